@@ -1,0 +1,56 @@
+"""The nullspace projector of the tip's linear-velocity Jacobian (PSRAB, CoRL 2021, eq. 9-10).
+
+``N = I - J+ J`` with ``J+ = J^T (J J^T + lambda^2 I)^-1``. The damping ``lambda^2`` is zero while
+the smallest singular value of J stays above ``threshold`` (so J+ is then exactly the Moore-Penrose
+pseudo-inverse) and rises smoothly to ``max_damping^2`` at a singular pose (so J+ stays finite):
+the adaptive damping of Maciejewski & Klein (1988). Everything is batched over leading axes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+SINGULAR_THRESHOLD = 0.02
+"""Smallest singular value of J_v (m/rad) below which the pseudo-inverse is damped."""
+MAX_DAMPING = 0.02
+"""Damping lambda (m/rad) at an exactly singular pose."""
+
+
+def _check_jacobian(J: np.ndarray) -> np.ndarray:
+    J = np.asarray(J, dtype=float)
+    if J.ndim < 2:
+        raise ValueError(f"a Jacobian must have shape (..., m, n), got shape {J.shape}")
+    if not np.all(np.isfinite(J)):
+        raise ValueError("the Jacobian holds NaN or inf entries")
+    return J
+
+
+def damping(J: np.ndarray, threshold: float = SINGULAR_THRESHOLD, max_damping: float = MAX_DAMPING) -> np.ndarray:
+    """The squared damping lambda^2 for each Jacobian: shape (...) for J of shape (..., m, n)."""
+    J = _check_jacobian(J)
+    sigma_min_squared = np.linalg.eigvalsh(J @ np.swapaxes(J, -1, -2))[..., 0]
+    closeness = np.clip(1.0 - sigma_min_squared / threshold**2, 0.0, 1.0)
+    return closeness * max_damping**2
+
+
+def damped_pinv(
+    J: np.ndarray, threshold: float = SINGULAR_THRESHOLD, max_damping: float = MAX_DAMPING
+) -> np.ndarray:
+    """Damped pseudo-inverse of J (..., m, n): shape (..., n, m); the plain one away from singularities."""
+    J = _check_jacobian(J)
+    Jt = np.swapaxes(J, -1, -2)
+    lambda_squared = damping(J, threshold, max_damping)
+    JJt = J @ Jt + lambda_squared[..., None, None] * np.eye(J.shape[-2])
+    return np.swapaxes(np.linalg.solve(JJt, J), -1, -2)
+
+
+def nullspace_projector(
+    J: np.ndarray, threshold: float = SINGULAR_THRESHOLD, max_damping: float = MAX_DAMPING
+) -> np.ndarray:
+    """Nullspace projector N = I - J+ J of J (..., m, n): shape (..., n, n), symmetric.
+
+    Away from singularities N is the orthogonal projector onto ker J (J N = 0, N N = N); near them
+    its eigenvalues lie in [0, 1] and ``|J N| <= max_damping / 2``.
+    """
+    J = _check_jacobian(J)
+    return np.eye(J.shape[-1]) - damped_pinv(J, threshold, max_damping) @ J

@@ -1,0 +1,180 @@
+"""Secondary objectives that the redundant action bias descends (PSRAB, CoRL 2021, eq. 11-12).
+
+Each objective maps joint positions ``q`` (rad, shape (..., 7)) to a loss (shape (...)) and its
+gradient d loss / d q (shape (..., 7)):
+- ``ReferencePose`` (L1): 1/2 (q - q_ref)^T W (q - q_ref), distance to a reference posture;
+- ``ObstacleClearance`` (L2): sum over link geoms i and obstacles j of w_i / d_ij(q), with the
+  simulator's geometric distances d_ij and their gradients through point Jacobians;
+- ``JointLimitAvoidance``: Liegeois' (1977) classic 1/(2n) sum ((q - q_mid) / (q_max - q_min))^2,
+  beyond the paper.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol
+
+import mujoco
+import numpy as np
+
+from psrab.robot.panda import ARM_DOF, ARM_JOINTS, Q_MAX, Q_MIN, UPRIGHT_POSE, check_joint_positions
+
+
+class SecondaryObjective(Protocol):
+    """A secondary loss over joint positions: ``loss, gradient = objective(q)``."""
+
+    name: str
+
+    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Loss (...) and gradient (..., 7) at joint positions q (..., 7) in rad."""
+        ...
+
+
+def _check_q(q: np.ndarray) -> np.ndarray:
+    q = np.asarray(q, dtype=float)
+    if q.shape[-1:] != (ARM_DOF,):
+        raise ValueError(f"joint positions must have shape (..., {ARM_DOF}), got shape {q.shape}")
+    return q
+
+
+def _check_weights(weights: float | Sequence[float] | np.ndarray, count: int, what: str) -> np.ndarray:
+    weights = np.broadcast_to(np.asarray(weights, dtype=float), (count,)).copy()
+    if not np.all(np.isfinite(weights)) or np.any(weights < 0):
+        raise ValueError(f"{what} must be finite and >= 0, got {weights}")
+    return weights
+
+
+class ReferencePose:
+    """L1 = 1/2 (q - q_ref)^T W (q - q_ref), W = diag(weights) (unit: rad^2).
+
+    Args:
+        q_ref: reference pose (rad), shape (7,), within the joint limits; default the authors' upright pose.
+        weights: diagonal of W, a scalar or shape (7,), each >= 0.
+    """
+
+    name = "reference"
+
+    def __init__(self, q_ref: Sequence[float] | np.ndarray = UPRIGHT_POSE, weights: float | np.ndarray = 1.0):
+        q_ref = np.asarray(q_ref, dtype=float)
+        if q_ref.shape != (ARM_DOF,):
+            raise ValueError(f"reference pose must have {ARM_DOF} joint positions, got shape {q_ref.shape}")
+        self.q_ref = check_joint_positions(q_ref, "reference pose")
+        self.weights = _check_weights(weights, ARM_DOF, "reference-pose weights")
+
+    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        error = _check_q(q) - self.q_ref
+        gradient = self.weights * error
+        return 0.5 * np.sum(error * gradient, axis=-1), gradient
+
+
+class JointLimitAvoidance:
+    """1/(2n) sum_i w_i ((q_i - q_mid,i) / (q_max,i - q_min,i))^2 (dimensionless), n = 7.
+
+    Args:
+        weights: per-joint weights, a scalar or shape (7,), each >= 0.
+    """
+
+    name = "joint-limits"
+
+    def __init__(self, weights: float | np.ndarray = 1.0):
+        self.weights = _check_weights(weights, ARM_DOF, "joint-limit weights")
+        self._middle = (Q_MAX + Q_MIN) / 2
+        self._span = Q_MAX - Q_MIN
+
+    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        scaled = (_check_q(q) - self._middle) / self._span
+        loss = np.sum(self.weights * scaled**2, axis=-1) / (2 * ARM_DOF)
+        return loss, self.weights * scaled / (ARM_DOF * self._span)
+
+
+class ObstacleClearance:
+    """L2 = sum_i sum_j w_i / max(d_ij, distance_floor) (unit: 1/m), distances from MuJoCo.
+
+    d_ij is ``mj_geomDistance`` between robot link geom i and obstacle geom j; its gradient is
+    n_ij^T J_i(p_ij), with p_ij the nearest point on the link, n_ij the unit vector from the
+    obstacle's nearest point to it, and J_i the link's point Jacobian (``mj_jac``). Closer than
+    ``distance_floor`` (or penetrating) the term saturates: its gradient there is zero.
+
+    Args:
+        model: the compiled scene, holding the robot and the obstacles.
+        obstacle_geoms: names of the obstacle geoms (default: every geom named ``obstacle*``).
+        link_geoms: names of the robot geoms to keep clear (default: every arm and hand collision geom).
+        weights: w_i per link geom, a scalar or one per link geom, each >= 0.
+        distance_floor: distance (m) below which a term stops growing.
+        max_distance: distances beyond this (m) are taken as this.
+    """
+
+    name = "obstacle"
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        obstacle_geoms: Sequence[str] | None = None,
+        link_geoms: Sequence[str] | None = None,
+        weights: float | np.ndarray = 1.0,
+        distance_floor: float = 0.01,
+        max_distance: float = 10.0,
+    ):
+        names = [model.geom(i).name for i in range(model.ngeom)]
+        if obstacle_geoms is None:
+            obstacle_geoms = [n for n in names if n.startswith("obstacle")]
+        if link_geoms is None:
+            link_geoms = [n for n in names if n.endswith("_c")]
+        for name in [*obstacle_geoms, *link_geoms]:
+            if name not in names:
+                raise ValueError(f"unknown geom {name!r}; the model has {sorted(n for n in names if n)}")
+        if not obstacle_geoms:
+            raise ValueError("ObstacleClearance needs a model with at least one obstacle geom ('obstacle*')")
+        if not (distance_floor > 0 and max_distance > distance_floor):
+            raise ValueError(
+                f"need 0 < distance_floor < max_distance, got {distance_floor} and {max_distance}"
+            )
+        self.model = model
+        self.obstacle_ids = [model.geom(n).id for n in obstacle_geoms]
+        self.link_ids = [model.geom(n).id for n in link_geoms]
+        self.weights = _check_weights(weights, len(self.link_ids), "link weights")
+        self.distance_floor = distance_floor
+        self.max_distance = max_distance
+        self._data = mujoco.MjData(model)
+        joint_ids = [model.joint(n).id for n in ARM_JOINTS]
+        self._qpos_adr = model.jnt_qposadr[joint_ids]
+        self._dof_adr = model.jnt_dofadr[joint_ids]
+
+    def distances(self, q: np.ndarray) -> np.ndarray:
+        """Distances d_ij (m) of each link geom to each obstacle: shape (..., n_links, n_obstacles)."""
+        return self._evaluate(q)[0]
+
+    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        _, loss, gradient = self._evaluate(q)
+        return loss, gradient
+
+    def _evaluate(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        q = _check_q(q)
+        model, data = self.model, self._data
+        flat = q.reshape(-1, ARM_DOF)
+        distances = np.empty((len(flat), len(self.link_ids), len(self.obstacle_ids)))
+        losses, gradients = np.zeros(len(flat)), np.zeros((len(flat), ARM_DOF))
+        fromto, jacp = np.zeros(6), np.zeros((3, model.nv))
+        for b, qb in enumerate(flat):
+            data.qpos[self._qpos_adr] = qb
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_comPos(model, data)
+            for i, (link, weight) in enumerate(zip(self.link_ids, self.weights, strict=True)):
+                for j, obstacle in enumerate(self.obstacle_ids):
+                    d = mujoco.mj_geomDistance(model, data, link, obstacle, self.max_distance, fromto)
+                    distances[b, i, j] = d
+                    if d <= self.distance_floor:
+                        losses[b] += weight / self.distance_floor
+                        continue
+                    losses[b] += weight / d
+                    if d >= self.max_distance:
+                        continue
+                    normal = (fromto[:3] - fromto[3:]) / d
+                    mujoco.mj_jac(model, data, jacp, None, fromto[:3], model.geom_bodyid[link])
+                    gradients[b] -= weight / d**2 * (normal @ jacp[:, self._dof_adr])
+        batch = q.shape[:-1]
+        return (
+            distances.reshape(*batch, len(self.link_ids), len(self.obstacle_ids)),
+            losses.reshape(batch),
+            gradients.reshape(*batch, ARM_DOF),
+        )

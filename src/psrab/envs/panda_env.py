@@ -1,0 +1,109 @@
+"""The single Gymnasium environment of a Panda task: a batch of one ``PandaSimulation``."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from psrab.envs.simulation import ACTION_SIZE, ROBOT_OBSERVATION_SIZE, PandaSimulation
+from psrab.envs.task import Task, TaskOutcome
+from psrab.robot.panda import UPRIGHT_POSE
+
+
+def step_info(outcome: TaskOutcome, readings: dict[str, np.ndarray], index: Any = 0) -> dict[str, Any]:
+    """The ``info`` of env ``index`` (an int, or ``slice(None)`` for the whole batch's arrays)."""
+    info: dict[str, Any] = {key: value[index] for key, value in outcome.terms.items()}
+    info.update({key: value[index] for key, value in outcome.extra.items()})
+    info.update({key: value[index] for key, value in readings.items()})
+    info["is_success"] = outcome.success[index]
+    return info
+
+
+class PandaEnv(gym.Env):
+    """A Panda task as a Gymnasium environment; see the task classes' docstrings for the details.
+
+    ``model`` and ``data`` are MuJoCo's (``data`` holds the current qpos/qvel; its derived quantities
+    are those of the last physics substep, as in Gymnasium's MuJoCo environments).
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
+
+    def __init__(
+        self,
+        task: Task,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 360,
+        camera: str = "front",
+        reference_pose: np.ndarray = UPRIGHT_POSE,
+    ):
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.task = task
+        self.sim = PandaSimulation(task, num_envs=1, reference_pose=reference_pose)
+        self.render_mode = render_mode
+        self.width, self.height, self.camera = width, height, camera
+        size = ROBOT_OBSERVATION_SIZE + task.observation_size
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (size,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (ACTION_SIZE,), np.float32)
+        self._renderer: mujoco.Renderer | None = None
+        self._viewer = None
+        self._steps = 0
+        self._layout: dict[str, np.ndarray] = {}
+
+    @property
+    def model(self) -> mujoco.MjModel:
+        return self.sim.model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        return self.sim.datas[0]
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        self._layout = self.task.sample(self.np_random)
+        self.sim.reset([self._layout])
+        self.sim.sync_data()
+        self._steps = 0
+        outcome = self.sim.initial_outcome()
+        return self.sim.observe(outcome.observation)[0], {"tip_position": self.sim.tip[0].copy()}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        action = np.asarray(action, dtype=float)
+        if action.shape != (ACTION_SIZE,):
+            raise ValueError(f"action must have shape ({ACTION_SIZE},) (7 joint velocities + gripper), got {action.shape}")
+        outcome, readings = self.sim.step(action[None])
+        self._steps += 1
+        info = step_info(outcome, readings)
+        truncated = bool(self._steps >= self.task.episode_steps or info["sim_unstable"])
+        if self.render_mode == "human":
+            self.render()
+        return self.sim.observe(outcome.observation)[0], float(outcome.reward[0]), False, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        self.task.show(self.model, self._layout)
+        data = self.sim.sync_data()
+        if self.render_mode == "rgb_array":
+            if self._renderer is None:
+                self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+            self._renderer.update_scene(data, camera=self.camera)
+            return self._renderer.render()
+        if self.render_mode == "human":
+            if self._viewer is None:
+                from mujoco import viewer
+
+                self._viewer = viewer.launch_passive(self.model, data)
+            self._viewer.sync()
+        return None
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+        self.sim.close()

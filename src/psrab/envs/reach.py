@@ -1,0 +1,89 @@
+"""PandaReach: bring the tip to a target sphere in RLBench's reach_target box (PSRAB paper, sec. 5)."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from psrab.envs.panda_env import PandaEnv
+from psrab.envs.task import StepReadings, Task, TaskOutcome, distance_reward, in_cylinder
+from psrab.robot.panda import START_POSE
+
+TARGET_LOW = np.array([0.27, -0.35, 0.05])
+TARGET_HIGH = np.array([0.77, 0.35, 0.5])
+"""RLBench's 0.5 x 0.7 x 0.5 m target box in front of the base (m); its floor is lifted 5 cm off the
+table so that a target never lies where the fingers would have to touch the table to reach it."""
+SUCCESS_RADIUS = 0.05
+SUCCESS_HALF_HEIGHT = 0.04
+
+
+class ReachTask(Task):
+    """Reward r_d(tip, target); success: tip within the target's cylinder (r 0.05 m, +-0.04 m)."""
+
+    name = "reach"
+    episode_steps = 40
+    observation_size = 3
+
+    def build_scene(self, spec: mujoco.MjSpec) -> None:
+        spec.worldbody.add_site(
+            name="target", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.025, 0, 0], rgba=[0.1, 0.8, 0.2, 0.6]
+        )
+
+    def bind(self, model: mujoco.MjModel) -> None:
+        self._target_site = model.site("target").id
+
+    def sample(self, rng: np.random.Generator) -> dict[str, np.ndarray]:
+        return {"target": rng.uniform(TARGET_LOW, TARGET_HIGH)}
+
+    def initial_arm_pose(self, layout: dict[str, np.ndarray]) -> np.ndarray:
+        return START_POSE.copy()
+
+    def evaluate(self, readings: StepReadings) -> TaskOutcome:
+        target = readings.layout["target"]
+        reward = distance_reward(readings.tip, target)
+        return TaskOutcome(
+            observation=target,
+            reward=reward,
+            terms={"reward_distance": reward},
+            success=in_cylinder(readings.tip, target, SUCCESS_RADIUS, SUCCESS_HALF_HEIGHT),
+            extra={"target_distance": np.linalg.norm(readings.tip - target, axis=-1)},
+        )
+
+    def show(self, model: mujoco.MjModel, layout: dict[str, np.ndarray]) -> None:
+        model.site_pos[self._target_site] = layout["target"]
+
+
+class PandaReachEnv(PandaEnv):
+    """## Description
+    The Panda reaches for a target sphere (5 cm) placed uniformly in RLBench's reach_target box in
+    front of the robot: x 0.27..0.77 m, y -0.35..0.35 m, z 0.05..0.5 m above the table. PSRAB, CoRL 2021,
+    sec. 5 (RLBench ``reach_target``).
+
+    ## Action Space
+    ``Box(-1, 1, (8,))``: joint velocities of joint1..joint7 in units of 1 rad/s, and the gripper
+    command (closes when > 0). Executed joint velocities are clipped to the Panda's limits (2.175 and
+    2.61 rad/s), so an action plus a bias may exceed 1.
+
+    ## Observation Space
+    ``Box(-inf, inf, (27,))``: q / max(|q_min|, |q_max|) (7), qd / qd_max (7), tau / tau_max (7), finger
+    positions / 0.04 m (2), gripper-open flag (1), target position in m (3).
+
+    ## Rewards
+    ``r = 0.1 min(1 / |p_tip - p_target|, 100)`` (paper eq. 13), at most 10 a step; ``info`` carries
+    ``reward_distance``.
+
+    ## Starting State
+    RLBench's start pose [0, 0.1745, 0, -0.8029, 0, 1.2217, 0.7854] rad at rest, hand open.
+
+    ## Episode End
+    Never terminates; truncated after 40 control steps (2 s at 20 Hz), or early with
+    ``info["sim_unstable"]`` if the simulation diverges. ``is_success``: tip inside a cylinder of
+    radius 0.05 m and height +-0.04 m around the target.
+
+    ## Arguments
+    ``render_mode`` ("rgb_array" or "human"), ``width``/``height`` of rendered frames,
+    ``reference_pose`` (the q_ref of the L1 reported in ``info["secondary_loss"]``).
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(ReachTask(), **kwargs)

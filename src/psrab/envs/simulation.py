@@ -1,0 +1,249 @@
+"""A batch of Panda episodes of one task, stepped in MuJoCo's native threads (``mujoco.rollout``).
+
+``PandaSimulation`` owns B physics states of one compiled scene. A control step (dt = 0.05 s, 20 Hz)
+holds the commanded joint and finger velocities for ``substeps`` physics steps, run for the whole
+batch by ``mujoco.rollout`` (with ``nthread`` threads, or on the calling thread when 0); the
+observations, rewards and the task's verdicts are then computed in numpy for the batch at once.
+A single environment is the batch of one, so single and batched runs share every line of code.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from psrab.bias.objectives import ReferencePose
+from psrab.envs.task import StepReadings, Task, TaskOutcome
+from psrab.robot.kinematics import ArmKinematics
+from psrab.robot.panda import (
+    ACTION_SCALE,
+    ARM_DOF,
+    ARM_JOINTS,
+    FINGER_JOINTS,
+    FINGER_OPEN,
+    GRIPPER_SPEED,
+    OBSERVATION_Q_SCALE,
+    QD_MAX,
+    TAU_MAX,
+    UPRIGHT_POSE,
+    load_spec,
+)
+
+CONTROL_DT = 0.05
+"""Duration of one control step (s), as RLBench."""
+ACTION_SIZE = ARM_DOF + 1
+ROBOT_OBSERVATION_SIZE = 3 * ARM_DOF + 2 + 1
+"""q, qd, tau (7 each), finger positions (2), gripper-open flag (1)."""
+MAX_JOINT_SPEED = 50.0
+"""A joint faster than this (rad/s) marks the simulation unstable."""
+
+_STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+
+def build_model(task: Task) -> mujoco.MjModel:
+    """Compile our Panda scene with the task's objects added."""
+    spec = load_spec()
+    task.build_scene(spec)
+    return spec.compile()
+
+
+class PandaSimulation:
+    """B episodes of one task: physics, kinematics, observations and rewards, batched.
+
+    Args:
+        task: the task (reach, pick-and-lift, ...).
+        num_envs: batch size B.
+        nthread: threads of the physics pool; 0 steps on the calling thread.
+        reference_pose: q_ref of the L1 that every step reports (rad, shape (7,)).
+        model: a model compiled by ``build_model(task)`` to share (default: compile a new one).
+    """
+
+    def __init__(
+        self,
+        task: Task,
+        num_envs: int = 1,
+        nthread: int = 0,
+        reference_pose: np.ndarray = UPRIGHT_POSE,
+        model: mujoco.MjModel | None = None,
+    ):
+        if int(num_envs) != num_envs or num_envs < 1:
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        if int(nthread) != nthread or nthread < 0:
+            raise ValueError(f"nthread must be a non-negative integer, got {nthread!r}")
+        self.task = task
+        self.num_envs = int(num_envs)
+        self.model = build_model(task) if model is None else model
+        task.bind(self.model)
+        model = self.model
+        self.substeps = round(CONTROL_DT / model.opt.timestep)
+        if not np.isclose(self.substeps * model.opt.timestep, CONTROL_DT):
+            raise ValueError(f"timestep {model.opt.timestep} s does not divide the control step {CONTROL_DT} s")
+        self.kinematics = ArmKinematics(model)
+        self.l1 = ReferencePose(reference_pose)
+        self.datas = [mujoco.MjData(model) for _ in range(max(1, int(nthread)))]
+        self._pool = rollout.Rollout(nthread=int(nthread))
+        arm = [model.joint(n).id for n in ARM_JOINTS]
+        fingers = [model.joint(n).id for n in FINGER_JOINTS]
+        self._state_size = mujoco.mj_stateSize(model, _STATE)
+        offset = 1  # the state starts with the time
+        self._qpos = slice(offset, offset + model.nq)
+        self._qvel = slice(offset + model.nq, offset + model.nq + model.nv)
+        self.arm_qpos_adr = model.jnt_qposadr[arm]
+        self.arm_dof_adr = model.jnt_dofadr[arm]
+        self.finger_qpos_adr = model.jnt_qposadr[fingers]
+        self._tau = model.sensor("tau1").adr[0] + np.arange(ARM_DOF)
+        self._table_contact = model.sensor("table_contact").adr[0]
+        self._arm_actuators = [model.actuator(n).id for n in ARM_JOINTS]
+        self._finger_actuators = [model.actuator(n).id for n in ("finger1", "finger2")]
+        B = self.num_envs
+        self.state = np.zeros((B, self._state_size))
+        self.layout: dict[str, np.ndarray] = {}
+        self.gripper_open = np.ones(B, dtype=bool)
+        self._control = np.zeros((B, self.substeps, model.nu))
+        self._warmstart = np.zeros((B, model.nv))
+        self._states_out = np.zeros((B, self.substeps, self._state_size))
+        self._sensors_out = np.zeros((B, self.substeps, model.nsensordata))
+        self.sensors = np.zeros((B, model.nsensordata))
+        self.tip = np.zeros((B, 3))
+        """Tip positions (B, 3) in m at the current state."""
+        self.jacobian = np.zeros((B, 3, ARM_DOF))
+        """Tip linear-velocity Jacobians J_v (B, 3, 7) in m/rad at the current state."""
+
+    # -- state ------------------------------------------------------------------------------------
+    @property
+    def qpos(self) -> np.ndarray:
+        """Generalised positions (B, nq)."""
+        return self.state[:, self._qpos]
+
+    @property
+    def qvel(self) -> np.ndarray:
+        """Generalised velocities (B, nv)."""
+        return self.state[:, self._qvel]
+
+    @property
+    def arm_q(self) -> np.ndarray:
+        """Arm joint positions (B, 7), rad."""
+        return self.qpos[:, self.arm_qpos_adr]
+
+    def reset(self, layouts: list[dict[str, np.ndarray]], mask: np.ndarray | None = None) -> None:
+        """Start new episodes with the given layouts (one per selected env; ``mask`` selects, default all)."""
+        index = np.arange(self.num_envs) if mask is None else np.flatnonzero(mask)
+        if len(layouts) != len(index):
+            raise ValueError(f"need one layout per reset env ({len(index)}), got {len(layouts)}")
+        data, model = self.datas[0], self.model
+        for i, layout in zip(index, layouts, strict=True):
+            mujoco.mj_resetData(model, data)
+            data.qpos[self.arm_qpos_adr] = self.task.initial_arm_pose(layout)
+            data.qpos[self.finger_qpos_adr] = FINGER_OPEN
+            objects = self.task.object_qpos(layout)
+            if len(objects):
+                data.qpos[-len(objects) :] = objects
+            mujoco.mj_forward(model, data)
+            mujoco.mj_getState(model, data, self.state[i], _STATE)
+            self.sensors[i] = data.sensordata
+        stacked = {key: np.stack([layout[key] for layout in layouts]) for key in layouts[0]}
+        if not self.layout:
+            self.layout = {key: np.zeros((self.num_envs, *value.shape[1:])) for key, value in stacked.items()}
+        for key, value in stacked.items():
+            self.layout[key][index] = value
+        self.gripper_open[index] = True
+        self._update_kinematics()
+
+    def _update_kinematics(self) -> None:
+        self.tip, self.jacobian = self.kinematics.tip_jacobian(self.arm_q)
+
+    # -- stepping ---------------------------------------------------------------------------------
+    def check_actions(self, actions: np.ndarray) -> np.ndarray:
+        """Return ``actions`` as float (B, 8) after checking shape and finiteness (ValueError otherwise)."""
+        actions = np.asarray(actions, dtype=float)
+        if actions.shape != (self.num_envs, ACTION_SIZE):
+            raise ValueError(
+                f"actions must have shape ({self.num_envs}, {ACTION_SIZE}) (7 joint velocities + gripper),"
+                f" got shape {actions.shape}"
+            )
+        bad = ~np.isfinite(actions)
+        if np.any(bad):
+            env, entry = np.argwhere(bad)[0]
+            raise ValueError(f"action of env {env} holds {actions[env, entry]} at index {entry}: must be finite")
+        return actions
+
+    def step(self, actions: np.ndarray) -> tuple[TaskOutcome, dict[str, np.ndarray]]:
+        """Run one control step of every env with ``actions`` (B, 8) (checked; state untouched if bad).
+
+        Returns:
+            the task's outcome and the robot's per-env readings: ``tip_position`` (B, 3),
+            ``table_contact`` (B,), ``secondary_loss`` (B,, L1 to the reference pose), ``sim_unstable`` (B,).
+        """
+        actions = self.check_actions(actions)
+        joint_velocity = np.clip(actions[:, :ARM_DOF] * ACTION_SCALE, -QD_MAX, QD_MAX)
+        closing = actions[:, ARM_DOF] > 0
+        self._control[:, :, self._arm_actuators] = joint_velocity[:, None, :]
+        self._control[:, :, self._finger_actuators] = np.where(closing, -GRIPPER_SPEED, GRIPPER_SPEED)[:, None, None]
+        self._warmstart[:] = 0.0
+        self._pool.rollout(
+            [self.model] * self.num_envs,
+            self.datas,
+            self.state,
+            self._control,
+            control_spec=mujoco.mjtState.mjSTATE_CTRL.value,
+            skip_checks=True,
+            nstep=self.substeps,
+            initial_warmstart=self._warmstart,
+            state=self._states_out,
+            sensordata=self._sensors_out,
+        )
+        final = self._states_out[:, -1]
+        expected_time = self.state[:, 0] + self.substeps * self.model.opt.timestep
+        unstable = (
+            ~np.all(np.isfinite(final), axis=1)
+            | ~np.isclose(final[:, 0], expected_time)  # MuJoCo resets a diverged state to time 0
+            | np.any(np.abs(final[:, self._qvel]) > MAX_JOINT_SPEED, axis=1)
+        )
+        # A diverged env keeps its last good state, so observations stay finite.
+        self.state = np.where(unstable[:, None], self.state, final)
+        self.sensors = np.where(unstable[:, None], self.sensors, self._sensors_out[:, -1])
+        self.gripper_open = ~closing
+        table_contact = np.any(self._sensors_out[:, :, self._table_contact] > 0, axis=1)
+        self._update_kinematics()
+        outcome = self.task.evaluate(StepReadings(self.tip, self.qpos, self.sensors, closing, self.layout))
+        readings = {
+            "tip_position": self.tip,
+            "table_contact": table_contact,
+            "secondary_loss": self.l1(self.arm_q)[0],
+            "sim_unstable": unstable,
+        }
+        return outcome, readings
+
+    def initial_outcome(self) -> TaskOutcome:
+        """The task's view of the current (just reset) state, gripper open."""
+        closing = np.zeros(self.num_envs, dtype=bool)
+        return self.task.evaluate(StepReadings(self.tip, self.qpos, self.sensors, closing, self.layout))
+
+    def observe(self, task_observation: np.ndarray) -> np.ndarray:
+        """Observations (B, 24 + task size), float32: scaled robot terms and the task part (paper eq. 7)."""
+        qvel = self.qvel[:, self.arm_dof_adr]
+        robot = np.concatenate(
+            [
+                self.arm_q / OBSERVATION_Q_SCALE,
+                qvel / QD_MAX,
+                self.sensors[:, self._tau] / TAU_MAX,
+                self.qpos[:, self.finger_qpos_adr] / FINGER_OPEN,
+                self.gripper_open[:, None],
+            ],
+            axis=1,
+        )
+        return np.concatenate([robot, task_observation], axis=1).astype(np.float32)
+
+    def sync_data(self, index: int = 0) -> mujoco.MjData:
+        """Load env ``index``'s state into ``datas[0]`` and run ``mj_forward`` (for rendering)."""
+        data = self.datas[0]
+        mujoco.mj_setState(self.model, data, self.state[index], _STATE)
+        mujoco.mj_forward(self.model, data)
+        return data
+
+    def close(self) -> None:
+        """Stop the physics thread pool."""
+        if self._pool is not None:
+            self._pool.close()
+            self._pool = None

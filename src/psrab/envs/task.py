@@ -1,0 +1,107 @@
+"""What a task adds to the Panda scene and how it scores a step, for a batch of episodes at once.
+
+A task builds its objects into the scene (``build_scene``), samples one episode's layout from a seeded
+generator (``sample``), and turns the simulator's batched readings into the observation's task part,
+the reward and its terms, and success (``evaluate``). The shared reward shape is the paper's eq. 13:
+``r_d(p, p') = scale * min(1 / |p - p'|, 1 / d_min)``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import ClassVar
+
+import mujoco
+import numpy as np
+
+DISTANCE_REWARD_SCALE = 0.1
+"""lambda of r_d (PSRAB authors)."""
+DISTANCE_REWARD_MIN = 0.01
+"""d_min of r_d (m): r_d is at most lambda / d_min = 10 a step (PSRAB authors)."""
+
+
+def distance_reward(p: np.ndarray, p_other: np.ndarray) -> np.ndarray:
+    """r_d(p, p') = 0.1 min(1/|p - p'|, 1/0.01) for points of shape (..., 3) (m): shape (...)."""
+    distance = np.linalg.norm(np.asarray(p) - np.asarray(p_other), axis=-1)
+    return DISTANCE_REWARD_SCALE / np.maximum(distance, DISTANCE_REWARD_MIN)
+
+
+def in_cylinder(point: np.ndarray, centre: np.ndarray, radius: float, half_height: float) -> np.ndarray:
+    """Whether points (..., 3) lie in upright cylinders of ``radius`` and +-``half_height`` (m) at ``centre``."""
+    offset = np.asarray(point) - np.asarray(centre)
+    return (np.linalg.norm(offset[..., :2], axis=-1) <= radius) & (np.abs(offset[..., 2]) <= half_height)
+
+
+@dataclass(frozen=True)
+class StepReadings:
+    """The simulator's readings after a control step, batched over B episodes.
+
+    Attributes:
+        tip: tip positions (B, 3), m.
+        qpos: full generalised positions (B, nq).
+        sensors: sensor readings at the last physics substep (B, nsensordata).
+        closing: whether the gripper was commanded to close this step (B,).
+        layout: the episodes' sampled layouts, each entry stacked over B.
+    """
+
+    tip: np.ndarray
+    qpos: np.ndarray
+    sensors: np.ndarray
+    closing: np.ndarray
+    layout: dict[str, np.ndarray]
+
+
+@dataclass(frozen=True)
+class TaskOutcome:
+    """A task's verdict on one control step, batched over B episodes.
+
+    Attributes:
+        observation: the task part of the observation, (B, task_observation_size).
+        reward: (B,) reward of the step.
+        terms: named reward terms, each (B,).
+        success: (B,) whether the task is solved at this step.
+        extra: other per-step readings for ``info`` (e.g. ``grasped``), each (B, ...).
+    """
+
+    observation: np.ndarray
+    reward: np.ndarray
+    terms: dict[str, np.ndarray]
+    success: np.ndarray
+    extra: dict[str, np.ndarray]
+
+
+class Task(ABC):
+    """One task on the Panda scene (subclasses: reach, pick-and-lift, reach with an obstacle)."""
+
+    name: ClassVar[str]
+    episode_steps: ClassVar[int]
+    """Control steps per episode; episodes always run full length (PSRAB authors)."""
+    observation_size: ClassVar[int]
+    """Length of the task part xi of the observation."""
+
+    @abstractmethod
+    def build_scene(self, spec: mujoco.MjSpec) -> None:
+        """Add the task's bodies, sites and sensors to the robot's scene."""
+
+    def bind(self, model: mujoco.MjModel) -> None:  # noqa: B027 - optional hook
+        """Look up the ids and addresses the task reads, once the scene is compiled."""
+
+    @abstractmethod
+    def sample(self, rng: np.random.Generator) -> dict[str, np.ndarray]:
+        """One episode's layout (target, object pose, ...), drawn from ``rng``."""
+
+    @abstractmethod
+    def initial_arm_pose(self, layout: dict[str, np.ndarray]) -> np.ndarray:
+        """The arm's joint positions (7,) at the episode start."""
+
+    def object_qpos(self, layout: dict[str, np.ndarray]) -> np.ndarray:
+        """Initial positions of the task's own free joints (empty when it has none)."""
+        return np.zeros(0)
+
+    @abstractmethod
+    def evaluate(self, readings: StepReadings) -> TaskOutcome:
+        """Observation part, reward, reward terms and success of a batch of steps."""
+
+    def show(self, model: mujoco.MjModel, layout: dict[str, np.ndarray]) -> None:  # noqa: B027
+        """Move the task's visual markers (non-physical sites) of ``model`` to one episode's layout."""
