@@ -1,0 +1,171 @@
+"""Ring-buffer experience replay for off-policy learners (TD3).
+
+"Policy search with redundant action bias" (CoRL 2021, sec. 3) trains TD3 from a replay buffer of
+1e6 transitions. The buffer stores whatever action the learner passes: the UNBIASED policy action
+``a``, never the executed ``a_hat = a + b`` (the bias is part of the environment from the learner's
+point of view). Only ``terminated`` is stored: time-limit truncation is not a terminal state and
+must not cut the bootstrap.
+
+The buffer is plain numpy; :meth:`ReplayBuffer.state_dict` gives numpy arrays and ints only, ready for
+``np.savez`` (no pickle).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+
+class Batch(NamedTuple):
+    """A batch of transitions; leading axes ``(...)``: ``(batch_size,)`` or ``(num_batches, batch_size)``."""
+
+    obs: npt.NDArray[np.float32]
+    """Observations s, shape ``(..., obs_dim)``."""
+    action: npt.NDArray[np.float32]
+    """Unbiased actions a in [-1, 1], shape ``(..., act_dim)``."""
+    reward: npt.NDArray[np.float32]
+    """Rewards r, shape ``(...)``."""
+    next_obs: npt.NDArray[np.float32]
+    """Next observations s', shape ``(..., obs_dim)``."""
+    terminated: npt.NDArray[np.float32]
+    """1.0 where s' is terminal (never for truncation), else 0.0, shape ``(...)``."""
+
+
+_FIELDS = Batch._fields
+
+
+class ReplayBuffer:
+    """Fixed-capacity FIFO buffer of transitions; the oldest are overwritten when full.
+
+    Args:
+        capacity: maximum number of transitions held.
+        obs_dim: observation size.
+        act_dim: action size.
+    """
+
+    def __init__(self, capacity: int, obs_dim: int, act_dim: int) -> None:
+        for name, value in (("capacity", capacity), ("obs_dim", obs_dim), ("act_dim", act_dim)):
+            if int(value) != value or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        self.capacity = int(capacity)
+        self.obs_dim = int(obs_dim)
+        self.act_dim = int(act_dim)
+        self._data = Batch(
+            obs=np.zeros((self.capacity, self.obs_dim), np.float32),
+            action=np.zeros((self.capacity, self.act_dim), np.float32),
+            reward=np.zeros((self.capacity,), np.float32),
+            next_obs=np.zeros((self.capacity, self.obs_dim), np.float32),
+            terminated=np.zeros((self.capacity,), np.float32),
+        )
+        self._position = 0  # next slot to write
+        self._size = 0
+
+    @property
+    def size(self) -> int:
+        """Number of transitions currently held (<= capacity)."""
+        return self._size
+
+    def __len__(self) -> int:
+        return self._size
+
+    def _field_shapes(self, batch: int) -> dict[str, tuple[int, ...]]:
+        return {
+            "obs": (batch, self.obs_dim),
+            "action": (batch, self.act_dim),
+            "reward": (batch,),
+            "next_obs": (batch, self.obs_dim),
+            "terminated": (batch,),
+        }
+
+    def add_batch(
+        self,
+        obs: npt.ArrayLike,
+        action: npt.ArrayLike,
+        reward: npt.ArrayLike,
+        next_obs: npt.ArrayLike,
+        terminated: npt.ArrayLike,
+    ) -> None:
+        """Append B transitions at once (one per env worker).
+
+        Args:
+            obs: ``(B, obs_dim)``.
+            action: ``(B, act_dim)``, the unbiased action the learner chose.
+            reward: ``(B,)``.
+            next_obs: ``(B, obs_dim)``, the observation after the step (the real final observation at an
+                episode end, not the one after a reset).
+            terminated: ``(B,)`` bool or 0/1; truncation must be passed as False.
+
+        Raises:
+            ValueError: on a wrong shape or a non-finite value; the buffer is then unchanged.
+        """
+        values = {
+            "obs": np.asarray(obs, np.float32),
+            "action": np.asarray(action, np.float32),
+            "reward": np.asarray(reward, np.float32),
+            "next_obs": np.asarray(next_obs, np.float32),
+            "terminated": np.asarray(terminated, np.float32),
+        }
+        if values["reward"].ndim != 1:
+            raise ValueError(f"reward must have shape (B,), got {values['reward'].shape}")
+        batch = values["reward"].shape[0]
+        for name, shape in self._field_shapes(batch).items():
+            if values[name].shape != shape:
+                raise ValueError(f"{name} must have shape {shape}, got {values[name].shape}")
+            if not np.all(np.isfinite(values[name])):
+                raise ValueError(f"{name} contains non-finite values")
+        if batch > self.capacity:  # only the newest `capacity` survive
+            values = {name: v[-self.capacity :] for name, v in values.items()}
+            batch = self.capacity
+        idx = (self._position + np.arange(batch)) % self.capacity
+        for name in _FIELDS:
+            getattr(self._data, name)[idx] = values[name]
+        self._position = int((self._position + batch) % self.capacity)
+        self._size = min(self._size + batch, self.capacity)
+
+    def sample(self, rng: np.random.Generator, batch_size: int, num_batches: int | None = None) -> Batch:
+        """Sample transitions uniformly with replacement.
+
+        Args:
+            rng: numpy generator (e.g. ``np.random.default_rng([seed, step])`` for resumable determinism).
+            batch_size: transitions per batch.
+            num_batches: if given, return ``num_batches`` independent batches stacked on a leading axis
+                (for several jitted updates in one call).
+
+        Returns:
+            A :class:`Batch` with leading shape ``(batch_size,)`` or ``(num_batches, batch_size)``.
+        """
+        if self._size == 0:
+            raise ValueError("cannot sample from an empty replay buffer")
+        shape = (batch_size,) if num_batches is None else (num_batches, batch_size)
+        idx = rng.integers(0, self._size, size=shape)
+        return Batch(*(getattr(self._data, name)[idx] for name in _FIELDS))
+
+    def state_dict(self) -> dict[str, np.ndarray | int]:
+        """Contents as plain numpy arrays and ints (only the filled part), for ``np.savez``."""
+        state: dict[str, np.ndarray | int] = {
+            name: getattr(self._data, name)[: self._size].copy() for name in _FIELDS
+        }
+        state.update(capacity=self.capacity, position=self._position, size=self._size)
+        return state
+
+    def load_state_dict(self, state: dict[str, npt.ArrayLike]) -> None:
+        """Restore from :meth:`state_dict` output (or the arrays of an ``np.load``-ed ``.npz``).
+
+        Raises:
+            ValueError: if capacity or array shapes do not match this buffer.
+        """
+        capacity, position, size = (int(np.asarray(state[k])) for k in ("capacity", "position", "size"))
+        if capacity != self.capacity:
+            raise ValueError(f"state capacity {capacity} does not match buffer capacity {self.capacity}")
+        if not (0 <= size <= capacity and 0 <= position < capacity):
+            raise ValueError(f"inconsistent state: size={size}, position={position}, capacity={capacity}")
+        arrays = {name: np.asarray(state[name], np.float32) for name in _FIELDS}
+        for name, shape in self._field_shapes(size).items():
+            if arrays[name].shape != shape:
+                raise ValueError(f"state[{name!r}] must have shape {shape}, got {arrays[name].shape}")
+        for name in _FIELDS:
+            getattr(self._data, name)[:size] = arrays[name]
+        self._position = position
+        self._size = size
