@@ -8,9 +8,9 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from psrab.envs.simulation import ACTION_SIZE, ROBOT_OBSERVATION_SIZE, PandaSimulation
+from psrab.envs.simulation import ROBOT_OBSERVATION_SIZE, PandaSimulation
 from psrab.envs.task import Task, TaskOutcome
-from psrab.robot.panda import UPRIGHT_POSE
+from psrab.robot.panda import ACTION_SIZE, UPRIGHT_POSE
 
 
 def step_info(outcome: TaskOutcome, readings: dict[str, np.ndarray], index: Any = 0) -> dict[str, Any]:

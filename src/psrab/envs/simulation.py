@@ -18,6 +18,7 @@ from psrab.envs.task import StepReadings, Task, TaskOutcome
 from psrab.robot.kinematics import ArmKinematics
 from psrab.robot.panda import (
     ACTION_SCALE,
+    ACTION_SIZE,
     ARM_DOF,
     ARM_JOINTS,
     FINGER_JOINTS,
@@ -32,7 +33,6 @@ from psrab.robot.panda import (
 
 CONTROL_DT = 0.05
 """Duration of one control step (s), as RLBench."""
-ACTION_SIZE = ARM_DOF + 1
 ROBOT_OBSERVATION_SIZE = 3 * ARM_DOF + 2 + 1
 """q, qd, tau (7 each), finger positions (2), gripper-open flag (1)."""
 MAX_JOINT_SPEED = 50.0
@@ -173,7 +173,8 @@ class PandaSimulation:
 
         Returns:
             the task's outcome and the robot's per-env readings: ``tip_position`` (B, 3),
-            ``table_contact`` (B,), ``secondary_loss`` (B,, L1 to the reference pose), ``sim_unstable`` (B,).
+            ``table_contact`` (B,), ``secondary_loss`` and ``l1`` (B,), both the L1 to the reference pose (a bias wrapper
+            replaces ``secondary_loss`` with its own objective's), ``sim_unstable`` (B,).
         """
         actions = self.check_actions(actions)
         joint_velocity = np.clip(actions[:, :ARM_DOF] * ACTION_SCALE, -QD_MAX, QD_MAX)
@@ -206,11 +207,13 @@ class PandaSimulation:
         self.gripper_open = ~closing
         table_contact = np.any(self._sensors_out[:, :, self._table_contact] > 0, axis=1)
         self._update_kinematics()
+        l1 = self.l1(self.arm_q)[0]
         outcome = self.task.evaluate(StepReadings(self.tip, self.qpos, self.sensors, closing, self.layout))
         readings = {
             "tip_position": self.tip,
             "table_contact": table_contact,
-            "secondary_loss": self.l1(self.arm_q)[0],
+            "secondary_loss": l1,
+            "l1": l1,
             "sim_unstable": unstable,
         }
         return outcome, readings

@@ -15,7 +15,6 @@ import numpy as np
 
 from psrab.robot.panda import ARM_DOF, ARM_JOINTS, TIP_SITE
 
-
 SMALL_BATCH = 16
 """Batches of at most this many configurations take the MuJoCo path, larger ones the numpy path."""
 

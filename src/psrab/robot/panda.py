@@ -16,6 +16,8 @@ MODEL_PATH = Path(__file__).with_name("panda.xml")
 ARM_JOINTS = tuple(f"joint{i}" for i in range(1, 8))
 FINGER_JOINTS = ("finger_joint1", "finger_joint2")
 ARM_DOF = 7
+ACTION_SIZE = ARM_DOF + 1
+"""An action: 7 joint velocities (in units of ACTION_SCALE) and the gripper command."""
 TIP_SITE = "tip"
 
 Q_MIN = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])

@@ -1,0 +1,149 @@
+"""The redundant action bias as Gymnasium wrappers (PSRAB, CoRL 2021, eq. 8-12).
+
+Before each step, at the current joint positions q, the bias is the joint velocity
+``qd_0 = -alpha N(q) grad L(q)``, a step down the secondary loss inside the nullspace of the tip's
+linear-velocity Jacobian, expressed as an action ``b = (qd_0 / 1 rad/s, 0)`` (the gripper is never
+biased). The environment executes ``a + b``; the learner keeps its own, unbiased ``a``: the wrapper's
+step takes ``a`` and nothing of ``b`` flows back except through ``info["bias"]``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium.vector import VectorWrapper
+
+from psrab.bias.nullspace import MAX_DAMPING, SINGULAR_THRESHOLD, nullspace_projector
+from psrab.bias.objectives import JointLimitAvoidance, ObstacleClearance, ReferencePose, SecondaryObjective
+from psrab.robot.panda import ACTION_SCALE, ACTION_SIZE, ARM_DOF
+
+OBJECTIVES = ("reference", "obstacle", "joint-limits")
+
+
+def make_objective(name: str, model: mujoco.MjModel, **kwargs: Any) -> SecondaryObjective:
+    """The objective called ``name`` (one of ``OBJECTIVES``) for the scene ``model``."""
+    if name == "reference":
+        return ReferencePose(**kwargs)
+    if name == "obstacle":
+        return ObstacleClearance(model, **kwargs)
+    if name == "joint-limits":
+        return JointLimitAvoidance(**kwargs)
+    raise ValueError(f"unknown secondary objective {name!r}; choose one of {list(OBJECTIVES)}")
+
+
+def bias_action(
+    jacobian: np.ndarray,
+    gradient: np.ndarray,
+    step_size: float = 1.0,
+    threshold: float = SINGULAR_THRESHOLD,
+    max_damping: float = MAX_DAMPING,
+) -> np.ndarray:
+    """The bias b = (-alpha N grad L / 1 rad/s, 0) for J_v (..., 3, 7) and grad L (..., 7): shape (..., 8)."""
+    N = nullspace_projector(jacobian, threshold, max_damping)
+    joint_velocity = -step_size * np.einsum("...ij,...j->...i", N, gradient)
+    gripper = np.zeros((*joint_velocity.shape[:-1], ACTION_SIZE - ARM_DOF))
+    return np.concatenate([joint_velocity / ACTION_SCALE, gripper], axis=-1)
+
+
+class _BiasTerms:
+    """What both wrappers share: the objective, its step size, and the loss and gradient at the current q."""
+
+    def __init__(self, env: Any, objective: str | SecondaryObjective, step_size: float, **projector):
+        sim = getattr(env.unwrapped, "sim", None)
+        if not all(hasattr(sim, name) for name in ("arm_q", "jacobian", "check_actions", "model")):
+            raise TypeError(f"the redundant action bias needs a psrab Panda env, got {env.unwrapped!r}")
+        if not (np.isfinite(step_size) and step_size >= 0):
+            raise ValueError(f"step_size (alpha) must be finite and >= 0, got {step_size}")
+        self.sim = sim
+        self.objective = make_objective(objective, sim.model) if isinstance(objective, str) else objective
+        self.step_size = float(step_size)
+        self.projector = projector
+        self.loss = self.gradient = np.zeros(0)
+
+    def update(self) -> np.ndarray:
+        """Evaluate the objective at the current q; return the loss (B,)."""
+        self.loss, self.gradient = self.objective(self.sim.arm_q)
+        return self.loss
+
+    def bias(self) -> np.ndarray:
+        return bias_action(self.sim.jacobian, self.gradient, self.step_size, **self.projector)
+
+
+class RedundantActionBias(gym.Wrapper):
+    """Executes ``a + b`` in a psrab Panda env; ``info`` adds ``bias`` (8,) and ``secondary_loss``.
+
+    ``info["secondary_loss"]`` becomes this objective's loss after the step; the env's L1 to its
+    reference pose stays in ``info["l1"]``.
+
+    Args:
+        env: a psrab Panda environment (``gymnasium.make("psrab/PandaReach-v0")`` or the like).
+        objective: ``"reference"`` (L1), ``"obstacle"`` (L2), ``"joint-limits"``, or an objective object.
+        step_size: alpha, the gradient step (rad/s per unit gradient).
+        threshold, max_damping: of the damped pseudo-inverse (see ``psrab.bias.nullspace``).
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        objective: str | SecondaryObjective = "reference",
+        step_size: float = 1.0,
+        threshold: float = SINGULAR_THRESHOLD,
+        max_damping: float = MAX_DAMPING,
+    ):
+        super().__init__(env)
+        self.terms = _BiasTerms(env, objective, step_size, threshold=threshold, max_damping=max_damping)
+
+    @property
+    def objective(self) -> SecondaryObjective:
+        return self.terms.objective
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        info["secondary_loss"] = self.terms.update()[0]
+        return obs, info
+
+    def step(self, action: np.ndarray) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        action = self.terms.sim.check_actions(np.asarray(action, dtype=float)[None])[0]
+        bias = self.terms.bias()[0]
+        obs, reward, terminated, truncated, info = self.env.step(action + bias)
+        info["bias"] = bias
+        info["secondary_loss"] = self.terms.update()[0]
+        return obs, reward, terminated, truncated, info
+
+
+class BatchedRedundantActionBias(VectorWrapper):
+    """The batched form: executes ``a + b`` for every env of a ``BatchedPandaEnv`` at once.
+
+    ``infos["bias"]`` is (B, 8), ``infos["secondary_loss"]`` (B,). Arguments as ``RedundantActionBias``.
+    """
+
+    def __init__(
+        self,
+        env: Any,
+        objective: str | SecondaryObjective = "reference",
+        step_size: float = 1.0,
+        threshold: float = SINGULAR_THRESHOLD,
+        max_damping: float = MAX_DAMPING,
+    ):
+        super().__init__(env)
+        self.terms = _BiasTerms(env, objective, step_size, threshold=threshold, max_damping=max_damping)
+
+    @property
+    def objective(self) -> SecondaryObjective:
+        return self.terms.objective
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        info["secondary_loss"] = self.terms.update()
+        return obs, info
+
+    def step(self, actions: np.ndarray) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
+        actions = self.terms.sim.check_actions(actions)
+        bias = self.terms.bias()
+        obs, rewards, terminated, truncated, infos = self.env.step(actions + bias)
+        infos["bias"] = bias
+        infos["secondary_loss"] = self.terms.update()
+        return obs, rewards, terminated, truncated, infos

@@ -1,0 +1,144 @@
+"""PandaPickAndLift: grasp a 5 cm cube from the table and lift it to a target point (PSRAB paper, sec. 5)."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from psrab.envs.panda_env import PandaEnv
+from psrab.envs.task import StepReadings, Task, TaskOutcome, distance_reward
+from psrab.robot.panda import START_POSE
+
+CUBE_HALF_SIZE = 0.025
+CUBE_MASS = 0.125
+SPAWN_LOW = np.array([0.23, -0.2825])
+SPAWN_HIGH = np.array([0.66, 0.2825])
+"""RLBench's 0.43 x 0.565 m spawn area centred 0.445 m in front of the base (m)."""
+CUBE_YAW = np.pi / 4
+"""Cube yaw is uniform in +-CUBE_YAW (rad); a cube looks the same every quarter turn."""
+TARGET_HEIGHT = 0.248
+SUCCESS_DISTANCE = 0.05
+GRASP_REWARD = 1.0
+SUCCESS_REWARD = 5.0
+
+
+def add_contact_sensor(spec: mujoco.MjSpec, name: str, geom1: str, geom2: str, subtree: bool = False) -> None:
+    """Add a MuJoCo ``contact`` sensor reporting whether ``geom1`` (or its body's subtree) touches ``geom2``."""
+    spec.add_sensor(
+        name=name,
+        type=mujoco.mjtSensor.mjSENS_CONTACT,
+        objtype=mujoco.mjtObj.mjOBJ_XBODY if subtree else mujoco.mjtObj.mjOBJ_GEOM,
+        objname=geom1,
+        reftype=mujoco.mjtObj.mjOBJ_GEOM,
+        refname=geom2,
+        intprm=[1, 1, 1],  # data: found; reduce: mindist; num: 1
+    )
+
+
+class PickAndLiftTask(Task):
+    """Reward (1 - succ)(r_d(tip, cube) + grasped r_d(cube, target)) + grasped + 5 succ (paper eq. 15)."""
+
+    name = "pick-and-lift"
+    episode_steps = 100
+    observation_size = 11
+
+    def build_scene(self, spec: mujoco.MjSpec) -> None:
+        cube = spec.worldbody.add_body(name="cube", pos=[0.45, 0, CUBE_HALF_SIZE])
+        cube.add_freejoint(name="cube")
+        cube.add_geom(
+            name="cube",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[CUBE_HALF_SIZE] * 3,
+            mass=CUBE_MASS,
+            rgba=[0.85, 0.2, 0.2, 1],
+            friction=[1.0, 0.01, 0.001],
+            condim=4,
+            contype=1,
+            conaffinity=3,
+        )
+        spec.worldbody.add_site(
+            name="lift_target", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.02, 0, 0], rgba=[0.1, 0.8, 0.2, 0.6]
+        )
+        add_contact_sensor(spec, "left_pad_cube", "left_pad", "cube")
+        add_contact_sensor(spec, "right_pad_cube", "right_pad", "cube")
+
+    def bind(self, model: mujoco.MjModel) -> None:
+        self._cube_qpos = model.jnt_qposadr[model.joint("cube").id]
+        self._pads = [model.sensor(n).adr[0] for n in ("left_pad_cube", "right_pad_cube")]
+        self._target_site = model.site("lift_target").id
+
+    def sample(self, rng: np.random.Generator) -> dict[str, np.ndarray]:
+        cube = rng.uniform(SPAWN_LOW, SPAWN_HIGH)
+        yaw = rng.uniform(-CUBE_YAW, CUBE_YAW)
+        spot = rng.uniform(SPAWN_LOW, SPAWN_HIGH)
+        return {
+            "cube": np.array([cube[0], cube[1], CUBE_HALF_SIZE]),
+            "cube_yaw": np.array(yaw),
+            "target": np.array([spot[0], spot[1], TARGET_HEIGHT]),
+        }
+
+    def initial_arm_pose(self, layout: dict[str, np.ndarray]) -> np.ndarray:
+        return START_POSE.copy()
+
+    def object_qpos(self, layout: dict[str, np.ndarray]) -> np.ndarray:
+        yaw = float(layout["cube_yaw"])
+        return np.concatenate([layout["cube"], [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]])
+
+    def evaluate(self, readings: StepReadings) -> TaskOutcome:
+        cube_pose = readings.qpos[:, self._cube_qpos : self._cube_qpos + 7]
+        cube, target = cube_pose[:, :3], readings.layout["target"]
+        grasped = readings.closing & np.all(readings.sensors[:, self._pads] > 0, axis=1)
+        success = grasped & (np.linalg.norm(cube - target, axis=-1) <= SUCCESS_DISTANCE)
+        approach = distance_reward(readings.tip, cube)
+        lift = grasped * distance_reward(cube, target)
+        terms = {
+            "reward_approach": (1 - success) * approach,
+            "reward_lift": (1 - success) * lift,
+            "reward_grasp": GRASP_REWARD * grasped,
+            "reward_success": SUCCESS_REWARD * success,
+        }
+        return TaskOutcome(
+            observation=np.concatenate([cube_pose, target, grasped[:, None]], axis=1),
+            reward=sum(terms.values()),
+            terms=terms,
+            success=success,
+            extra={"grasped": grasped, "cube_position": cube},
+        )
+
+    def show(self, model: mujoco.MjModel, layout: dict[str, np.ndarray]) -> None:
+        model.site_pos[self._target_site] = layout["target"]
+
+
+class PandaPickAndLiftEnv(PandaEnv):
+    """## Description
+    The Panda grasps a 5 cm, 0.125 kg cube lying on the table and lifts it to a target point 0.248 m
+    above the table (RLBench ``pick_and_lift``; PSRAB, CoRL 2021, sec. 5). The cube spawns uniformly in
+    a 0.43 x 0.565 m area centred 0.445 m in front of the base, yaw uniform in +-45 deg; the target
+    point lies above an independently sampled spot of the same area.
+
+    ## Action Space
+    ``Box(-1, 1, (8,))``: joint velocities of joint1..joint7 in units of 1 rad/s (clipped to the
+    Panda's limits when executed), and the gripper command: close (fingers at 0.2 m/s, up to 20 N) when > 0.
+
+    ## Observation Space
+    ``Box(-inf, inf, (35,))``: the 24 robot terms of PandaReach (scaled q, qd, tau, fingers, open flag),
+    then the cube position (3, m), cube quaternion (4, w x y z), target position (3, m), grasped flag (1).
+
+    ## Rewards
+    ``r = (1 - succ) (r_d(tip, cube) + grasped r_d(cube, target)) + grasped * 1 + succ * 5`` with
+    ``r_d(p, p') = 0.1 min(1/|p - p'|, 100)`` (paper eq. 15). Terms in ``info``: ``reward_approach``,
+    ``reward_lift``, ``reward_grasp``, ``reward_success``.
+
+    ## Starting State
+    RLBench's start pose at rest, hand open, cube resting on the table.
+
+    ## Episode End
+    Never terminates; truncated after 100 control steps (5 s), or early with ``info["sim_unstable"]``.
+    ``is_success``: cube grasped (both pads touch it while the gripper closes) and within 0.05 m of the target.
+
+    ## Arguments
+    ``render_mode`` ("rgb_array" or "human"), ``width``/``height``, ``camera``, ``reference_pose``.
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(PickAndLiftTask(), **kwargs)

@@ -1,0 +1,80 @@
+"""PandaReachObstacle: reach with a static sphere the agent cannot see (PSRAB paper, Fig. 6)."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from psrab.envs.panda_env import PandaEnv
+from psrab.envs.pick_and_lift import add_contact_sensor
+from psrab.envs.reach import ReachTask
+from psrab.envs.task import StepReadings, TaskOutcome
+from psrab.robot.panda import START_POSE
+
+OBSTACLE_CENTRE = np.array([0.37, 0.11, 0.65])
+OBSTACLE_RADIUS = 0.15
+"""The authors' obstacle: a 0.3 m sphere ~(0.37, 0.11, 0.65) m from the base (m)."""
+JOINT1_START_OFFSET = 1.2
+"""Joint 1 starts turned by this much (rad) from RLBench's start pose, so the arm must pass the sphere."""
+
+
+class ReachObstacleTask(ReachTask):
+    """Reach (same reward, success and observation) with an unobserved obstacle sphere in the scene."""
+
+    name = "reach-obstacle"
+
+    def build_scene(self, spec: mujoco.MjSpec) -> None:
+        super().build_scene(spec)
+        spec.worldbody.add_geom(
+            name="obstacle",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[OBSTACLE_RADIUS, 0, 0],
+            pos=OBSTACLE_CENTRE,
+            rgba=[0.3, 0.4, 0.9, 0.5],
+            contype=1,
+            conaffinity=3,
+        )
+        add_contact_sensor(spec, "obstacle_contact", "link0", "obstacle", subtree=True)
+
+    def bind(self, model: mujoco.MjModel) -> None:
+        super().bind(model)
+        self._obstacle_contact = model.sensor("obstacle_contact").adr[0]
+
+    def initial_arm_pose(self, layout: dict[str, np.ndarray]) -> np.ndarray:
+        pose = START_POSE.copy()
+        pose[0] += JOINT1_START_OFFSET
+        return pose
+
+    def evaluate(self, readings: StepReadings) -> TaskOutcome:
+        outcome = super().evaluate(readings)
+        outcome.extra["obstacle_contact"] = readings.sensors[:, self._obstacle_contact] > 0
+        return outcome
+
+
+class PandaReachObstacleEnv(PandaEnv):
+    """## Description
+    PandaReach with a static sphere (0.3 m diameter, centre (0.37, 0.11, 0.65) m) in the workspace that
+    the observation does not show and the reward ignores (PSRAB, CoRL 2021, Fig. 6: with the obstacle
+    objective L2 the arm "ducks" under it). Joint 1 starts turned +1.2 rad from RLBench's start pose.
+
+    ## Action Space
+    As PandaReach: ``Box(-1, 1, (8,))``, joint velocities in units of 1 rad/s and the gripper command.
+
+    ## Observation Space
+    As PandaReach: ``Box(-inf, inf, (27,))``; the obstacle is not observed.
+
+    ## Rewards
+    As PandaReach: ``r = 0.1 min(1 / |p_tip - p_target|, 100)``.
+
+    ## Starting State
+    RLBench's start pose with joint 1 at +1.2 rad, at rest, hand open.
+
+    ## Episode End
+    As PandaReach (40 steps). ``info["obstacle_contact"]`` tells whether any robot geom touched the sphere.
+
+    ## Arguments
+    ``render_mode``, ``width``/``height``, ``camera``, ``reference_pose``.
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(ReachObstacleTask(), **kwargs)

@@ -1,0 +1,366 @@
+"""Twin Delayed Deep Deterministic policy gradient (TD3), Fujimoto et al. 2018, ICML.
+
+The off-policy learner of "Policy search with redundant action bias" (CoRL 2021, sec. 3 and 5.1):
+a deterministic actor and twin critics, each [400, 300] ReLU; Adam 1e-3; batch 100; gamma 0.99;
+Polyak tau 0.001; target-policy smoothing noise N(0, 0.1) clipped to +-0.5; the actor and the target
+networks are updated every ``policy_delay``-th critic update (2 for reach, 20 for pick-and-lift).
+Exploration (authors' code): a share epsilon of purely uniform random actions, epsilon decaying
+linearly 0.9 -> 0.2 over training, otherwise the greedy action plus N(0, 0.4), clipped to [-1, 1];
+before that, a purely random warm-up fills the buffer to ``warmup_steps`` transitions.
+
+Truncation at the time limit is never terminal: the target bootstraps with ``(1 - terminated)`` only.
+Actions live in [-1, 1]; the learner sees and stores the UNBIASED action (the redundant action bias
+belongs to the environment). Everything here is pure JAX on pytrees; :class:`TD3State` converts to
+and from a flat dict of numpy arrays (:func:`td3_state_to_arrays`, :func:`td3_state_from_arrays`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import numpy.typing as npt
+import optax
+
+from psrab.learn.networks import (
+    MLPParams,
+    actor_apply,
+    mlp_apply,
+    mlp_init,
+    pytree_from_arrays,
+    pytree_to_arrays,
+)
+from psrab.learn.replay import Batch
+
+Critics = tuple[MLPParams, MLPParams]
+
+
+@dataclasses.dataclass(frozen=True)
+class TD3Config:
+    """Hyper-parameters of TD3; defaults are the paper's / authors' (METHOD.md, TD3)."""
+
+    hidden_sizes: tuple[int, ...] = (400, 300)
+    """Hidden layer widths of the actor and of each critic (ReLU)."""
+    actor_learning_rate: float = 1e-3
+    """Adam step size of the actor."""
+    critic_learning_rate: float = 1e-3
+    """Adam step size of the twin critics (one optimiser over both)."""
+    batch_size: int = 100
+    """Transitions per gradient update."""
+    gamma: float = 0.99
+    """Discount factor."""
+    tau: float = 0.001
+    """Polyak factor of the target networks: target <- tau * online + (1 - tau) * target."""
+    target_noise: float = 0.1
+    """Std of the Gaussian target-policy smoothing noise (action units, actions in [-1, 1])."""
+    target_noise_clip: float = 0.5
+    """The smoothing noise is clipped to [-target_noise_clip, target_noise_clip]."""
+    policy_delay: int = 2
+    """d_pi: actor and target updates every d_pi-th critic update (paper: 2 reach, 20 pick-and-lift)."""
+    exploration_noise: float = 0.4
+    """Std of the Gaussian exploration noise added to the greedy action."""
+    epsilon_start: float = 0.9
+    """Share of purely random actions right after warm-up (see :func:`epsilon_schedule`)."""
+    epsilon_end: float = 0.2
+    """Share of purely random actions at the end of training."""
+    buffer_capacity: int = 1_000_000
+    """Replay buffer capacity in transitions."""
+    warmup_steps: int = 500_000
+    """Transitions collected with a purely random policy before learning starts (authors: half the buffer)."""
+
+    def __post_init__(self) -> None:
+        if self.policy_delay < 1:
+            raise ValueError(f"policy_delay must be >= 1, got {self.policy_delay}")
+        if not 0.0 <= self.gamma <= 1.0:
+            raise ValueError(f"gamma must be in [0, 1], got {self.gamma}")
+        if not 0.0 < self.tau <= 1.0:
+            raise ValueError(f"tau must be in (0, 1], got {self.tau}")
+        for name in ("epsilon_start", "epsilon_end"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+        if self.batch_size < 1 or self.buffer_capacity < 1 or self.warmup_steps < 0:
+            raise ValueError(
+                "batch_size and buffer_capacity must be >= 1 and warmup_steps >= 0, got "
+                f"{self.batch_size}, {self.buffer_capacity}, {self.warmup_steps}"
+            )
+
+
+class TD3State(NamedTuple):
+    """Everything TD3 learns and needs to resume: a pytree of arrays."""
+
+    actor: MLPParams
+    """Online actor, obs_dim -> hidden -> act_dim, tanh output."""
+    critics: Critics
+    """Online twin critics, obs_dim + act_dim -> hidden -> 1."""
+    actor_target: MLPParams
+    critics_target: Critics
+    actor_opt_state: optax.OptState
+    critic_opt_state: optax.OptState
+    step: jax.Array
+    """Number of critic updates done so far, int32 scalar."""
+    key: jax.Array
+    """PRNG key (``jax.random.PRNGKey``, uint32 (2,)) for the target smoothing noise."""
+
+
+def _actor_optimizer(config: TD3Config) -> optax.GradientTransformation:
+    return optax.adam(config.actor_learning_rate)
+
+
+def _critic_optimizer(config: TD3Config) -> optax.GradientTransformation:
+    return optax.adam(config.critic_learning_rate)
+
+
+def td3_init(key: jax.Array, obs_dim: int, act_dim: int, config: TD3Config) -> TD3State:
+    """Fresh TD3 state: random networks, targets equal to them, zeroed Adam moments, step 0.
+
+    Args:
+        key: ``jax.random.PRNGKey(seed)``.
+        obs_dim: observation size (27 reach, 35 pick-and-lift).
+        act_dim: action size (8).
+        config: hyper-parameters.
+    """
+    actor_key, q1_key, q2_key, state_key = jax.random.split(key, 4)
+    actor = mlp_init(actor_key, (obs_dim, *config.hidden_sizes, act_dim))
+    critic_sizes = (obs_dim + act_dim, *config.hidden_sizes, 1)
+    critics = (mlp_init(q1_key, critic_sizes), mlp_init(q2_key, critic_sizes))
+    copy = functools.partial(jax.tree_util.tree_map, jnp.array)
+    return TD3State(
+        actor=actor,
+        critics=critics,
+        actor_target=copy(actor),
+        critics_target=copy(critics),
+        actor_opt_state=_actor_optimizer(config).init(actor),
+        critic_opt_state=_critic_optimizer(config).init(critics),
+        step=jnp.zeros((), jnp.int32),
+        key=state_key,
+    )
+
+
+def critic_apply(params: MLPParams, obs: jax.Array, action: jax.Array) -> jax.Array:
+    """Q(s, a): obs ``(..., obs_dim)``, action ``(..., act_dim)`` -> ``(...)``."""
+    return mlp_apply(params, jnp.concatenate([obs, action], axis=-1), "relu")[..., 0]
+
+
+@jax.jit
+def act(actor_params: MLPParams, obs: jax.Array) -> jax.Array:
+    """Greedy action pi(s): obs ``(..., obs_dim)`` -> action ``(..., act_dim)`` in [-1, 1]."""
+    return actor_apply(actor_params, obs, "relu")
+
+
+def random_action(key: jax.Array, shape: tuple[int, ...]) -> jax.Array:
+    """Purely random policy (warm-up): uniform in [-1, 1], ``shape`` e.g. ``(B, act_dim)``."""
+    return jax.random.uniform(key, shape, jnp.float32, -1.0, 1.0)
+
+
+@jax.jit
+def exploration_action(
+    actor_params: MLPParams, obs: jax.Array, key: jax.Array, epsilon: float, noise_std: float
+) -> jax.Array:
+    """Exploration policy of the authors' TD3.
+
+    For each row independently: with probability ``epsilon`` a uniform random action in [-1, 1];
+    otherwise ``clip(pi(s) + N(0, noise_std^2), -1, 1)``.
+
+    Args:
+        actor_params: online actor.
+        obs: ``(B, obs_dim)``.
+        key: PRNG key, consumed.
+        epsilon: share of random actions in [0, 1] (see :func:`epsilon_schedule`).
+        noise_std: exploration noise std (config.exploration_noise, 0.4).
+
+    Returns:
+        ``(B, act_dim)`` float32 actions in [-1, 1].
+    """
+    greedy = act(actor_params, obs)
+    choice_key, uniform_key, noise_key = jax.random.split(key, 3)
+    noisy = jnp.clip(greedy + noise_std * jax.random.normal(noise_key, greedy.shape), -1.0, 1.0)
+    uniform = random_action(uniform_key, greedy.shape)
+    use_uniform = jax.random.uniform(choice_key, (*greedy.shape[:-1], 1)) < epsilon
+    return jnp.where(use_uniform, uniform, noisy)
+
+
+def epsilon_schedule(step: int, total_steps: int, start: float = 0.9, end: float = 0.2) -> float:
+    """Share of purely random actions: linear from ``start`` at step 0 to ``end`` at ``total_steps``.
+
+    Constant ``end`` afterwards. ``step`` and ``total_steps`` count env steps of the exploration phase
+    (the caller decides whether the warm-up is included).
+    """
+    if total_steps <= 0:
+        raise ValueError(f"total_steps must be > 0, got {total_steps}")
+    if step < 0:
+        raise ValueError(f"step must be >= 0, got {step}")
+    fraction = min(step / total_steps, 1.0)
+    return float(start + (end - start) * fraction)
+
+
+def td3_target(
+    actor_target: MLPParams,
+    critics_target: Critics,
+    reward: jax.Array,
+    next_obs: jax.Array,
+    terminated: jax.Array,
+    noise: jax.Array,
+    *,
+    gamma: float,
+    target_noise: float,
+    target_noise_clip: float,
+) -> jax.Array:
+    """TD3 bootstrap target with clipped double-Q and target-policy smoothing.
+
+    ``a' = clip(pi'(s') + clip(target_noise * noise, -c, c), -1, 1)`` and
+    ``y = r + gamma * (1 - terminated) * min(Q1'(s', a'), Q2'(s', a'))``.
+
+    Args:
+        actor_target, critics_target: target networks.
+        reward: ``(B,)``.
+        next_obs: ``(B, obs_dim)``.
+        terminated: ``(B,)``, 1 for a true terminal state; truncation must be 0.
+        noise: ``(B, act_dim)`` standard-normal draws (scaled by ``target_noise`` here).
+        gamma, target_noise, target_noise_clip: as in :class:`TD3Config`.
+
+    Returns:
+        ``(B,)`` targets (no gradient flows through them).
+    """
+    smoothing = jnp.clip(target_noise * noise, -target_noise_clip, target_noise_clip)
+    next_action = jnp.clip(actor_apply(actor_target, next_obs, "relu") + smoothing, -1.0, 1.0)
+    q1 = critic_apply(critics_target[0], next_obs, next_action)
+    q2 = critic_apply(critics_target[1], next_obs, next_action)
+    target = reward + gamma * (1.0 - terminated) * jnp.minimum(q1, q2)
+    return jax.lax.stop_gradient(target)
+
+
+def _polyak(online: object, target: object, tau: float) -> object:
+    return jax.tree_util.tree_map(lambda o, t: tau * o + (1.0 - tau) * t, online, target)
+
+
+def _update(state: TD3State, batch: Batch, config: TD3Config) -> tuple[TD3State, dict[str, jax.Array]]:
+    key, noise_key = jax.random.split(state.key)
+    obs = jnp.asarray(batch.obs)
+    action = jnp.asarray(batch.action)
+    noise = jax.random.normal(noise_key, action.shape)
+    target = td3_target(
+        state.actor_target,
+        state.critics_target,
+        jnp.asarray(batch.reward),
+        jnp.asarray(batch.next_obs),
+        jnp.asarray(batch.terminated),
+        noise,
+        gamma=config.gamma,
+        target_noise=config.target_noise,
+        target_noise_clip=config.target_noise_clip,
+    )
+
+    def critic_loss(critics: Critics) -> tuple[jax.Array, jax.Array]:
+        q1 = critic_apply(critics[0], obs, action)
+        q2 = critic_apply(critics[1], obs, action)
+        return jnp.mean((q1 - target) ** 2) + jnp.mean((q2 - target) ** 2), q1
+
+    (c_loss, q1), c_grads = jax.value_and_grad(critic_loss, has_aux=True)(state.critics)
+    c_updates, critic_opt_state = _critic_optimizer(config).update(
+        c_grads, state.critic_opt_state, state.critics
+    )
+    critics = optax.apply_updates(state.critics, c_updates)
+    step = state.step + 1
+
+    def actor_and_targets(_: None) -> tuple:
+        def actor_loss(actor: MLPParams) -> jax.Array:
+            return -jnp.mean(critic_apply(critics[0], obs, actor_apply(actor, obs, "relu")))
+
+        a_loss, a_grads = jax.value_and_grad(actor_loss)(state.actor)
+        a_updates, actor_opt_state = _actor_optimizer(config).update(
+            a_grads, state.actor_opt_state, state.actor
+        )
+        actor = optax.apply_updates(state.actor, a_updates)
+        return (
+            actor,
+            actor_opt_state,
+            _polyak(actor, state.actor_target, config.tau),
+            _polyak(critics, state.critics_target, config.tau),
+            a_loss,
+        )
+
+    def keep(_: None) -> tuple:
+        return (
+            state.actor,
+            state.actor_opt_state,
+            state.actor_target,
+            state.critics_target,
+            jnp.float32(jnp.nan),
+        )
+
+    actor_updated = step % config.policy_delay == 0
+    actor, actor_opt_state, actor_target, critics_target, a_loss = jax.lax.cond(
+        actor_updated, actor_and_targets, keep, None
+    )
+    new_state = TD3State(
+        actor=actor,
+        critics=critics,
+        actor_target=actor_target,
+        critics_target=critics_target,
+        actor_opt_state=actor_opt_state,
+        critic_opt_state=critic_opt_state,
+        step=step,
+        key=key,
+    )
+    metrics = {
+        "critic_loss": c_loss,
+        "actor_loss": a_loss,
+        "actor_updated": actor_updated,
+        "q1_mean": jnp.mean(q1),
+        "target_mean": jnp.mean(target),
+    }
+    return new_state, metrics
+
+
+td3_update = jax.jit(_update, static_argnames=("config",))
+td3_update.__doc__ = """One TD3 gradient step (jitted, pure).
+
+Always updates the twin critics; on every ``config.policy_delay``-th call (counted by ``state.step``
+after its increment, as in Fujimoto's code) also the actor and, by Polyak averaging, the targets.
+
+Args:
+    state: current :class:`TD3State`.
+    batch: a :class:`~psrab.learn.replay.Batch` with leading shape ``(batch_size,)``.
+    config: hyper-parameters (static: a new config recompiles).
+
+Returns:
+    ``(new_state, metrics)``; metrics are scalars ``critic_loss``, ``actor_loss`` (NaN when the actor
+    was not updated), ``actor_updated`` (bool), ``q1_mean``, ``target_mean``.
+"""
+
+
+@functools.partial(jax.jit, static_argnames=("config",))
+def td3_update_steps(
+    state: TD3State, batches: Batch, config: TD3Config
+) -> tuple[TD3State, dict[str, jax.Array]]:
+    """Several :func:`td3_update` steps in one jitted call (``lax.scan`` over the leading axis).
+
+    Args:
+        batches: a :class:`~psrab.learn.replay.Batch` with leading shape ``(num_updates, batch_size)``,
+            e.g. ``buffer.sample(rng, config.batch_size, num_batches=B)`` after one step of B env workers.
+
+    Returns:
+        ``(new_state, metrics)`` with each metric of shape ``(num_updates,)``.
+    """
+    return jax.lax.scan(lambda s, b: _update(s, b, config), state, batches)
+
+
+def td3_state_to_arrays(state: TD3State) -> dict[str, np.ndarray]:
+    """Flat ``{name: np.ndarray}`` view of a state, e.g. ``"actor.0.W"``, for ``np.savez``."""
+    return pytree_to_arrays(state)
+
+
+def td3_state_from_arrays(
+    arrays: dict[str, npt.ArrayLike], obs_dim: int, act_dim: int, config: TD3Config
+) -> TD3State:
+    """Rebuild a :class:`TD3State` from :func:`td3_state_to_arrays` output (e.g. an ``np.load``-ed ``.npz``).
+
+    Raises:
+        ValueError: if names or shapes do not match a state for ``obs_dim``, ``act_dim`` and ``config``.
+    """
+    template = jax.eval_shape(lambda: td3_init(jax.random.PRNGKey(0), obs_dim, act_dim, config))
+    return pytree_from_arrays(arrays, template)

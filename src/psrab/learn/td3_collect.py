@@ -1,0 +1,176 @@
+"""Experience collection for TD3 (Fujimoto et al. 2018) with B lockstep env workers.
+
+As in "Policy search with redundant action bias" (CoRL 2021, sec. 3 / 5.1): until the buffer holds
+``warmup_steps`` transitions the policy is purely random; afterwards a share epsilon of uniform
+random actions, otherwise the greedy action plus N(0, 0.4) noise (:func:`psrab.learn.td3.exploration_action`).
+Every env step adds B transitions to one replay buffer (:meth:`ReplayBuffer.add_batch`) with the
+UNBIASED action the learner chose and ``terminated`` only (truncation is not terminal). Ended
+episodes are reset with the next task seeds, so a run is reproducible from its seeds.
+
+The env is a ``gymnasium.vector.VectorEnv`` with autoreset DISABLED (see :mod:`psrab.learn.vector_env`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from typing import Any
+
+import jax
+import numpy as np
+import numpy.typing as npt
+
+from psrab.learn.networks import MLPParams
+from psrab.learn.replay import ReplayBuffer
+from psrab.learn.td3 import exploration_action, random_action
+from psrab.learn.vector_env import info_column, reset_ended
+
+
+@dataclasses.dataclass
+class CompletedEpisodes:
+    """Episodes that ended during one :meth:`TD3Collector.step`; every array has shape ``(E,)``."""
+
+    returns: npt.NDArray[np.float64]
+    """Undiscounted return of each episode."""
+    lengths: npt.NDArray[np.int64]
+    """Steps in each episode."""
+    seeds: npt.NDArray[np.int64]
+    """The reset seed each episode started from."""
+    final_info: dict[str, npt.NDArray[np.float64]]
+    """Last-step value of each present info key (e.g. ``is_success``, ``secondary_loss``); NaN if unset."""
+    any_info: dict[str, npt.NDArray[np.float64]]
+    """1.0 where the key (e.g. ``is_success``) was truthy at any step of the episode."""
+
+
+class TD3Collector:
+    """Steps a batched env with B workers and feeds one :class:`ReplayBuffer`.
+
+    Args:
+        env: a ``VectorEnv`` with autoreset disabled, Box(-1, 1) actions of size ``buffer.act_dim``.
+        buffer: the replay buffer to fill.
+        seed: seed of the exploration PRNG key.
+        warmup_steps: purely random actions while ``buffer.size < warmup_steps``.
+        exploration_noise: Gaussian exploration std (TD3Config.exploration_noise).
+        first_episode_seed: reset seed of the first episode; episode k (counted over all workers, in
+            reset order) uses ``first_episode_seed + k``.
+        final_info_keys: info keys recorded at each episode's last step (when present).
+        any_info_keys: info keys recorded as "truthy at any step" (when present).
+    """
+
+    def __init__(
+        self,
+        env: Any,
+        buffer: ReplayBuffer,
+        *,
+        seed: int,
+        warmup_steps: int,
+        exploration_noise: float,
+        first_episode_seed: int = 0,
+        final_info_keys: Sequence[str] = ("is_success", "secondary_loss", "table_contact"),
+        any_info_keys: Sequence[str] = ("is_success", "table_contact"),
+    ) -> None:
+        self.env = env
+        self.buffer = buffer
+        self.num_envs = int(env.num_envs)
+        self.warmup_steps = int(warmup_steps)
+        self.exploration_noise = float(exploration_noise)
+        self.final_info_keys = tuple(final_info_keys)
+        self.any_info_keys = tuple(any_info_keys)
+        self._key = jax.random.PRNGKey(seed)
+        self._next_episode_seed = int(first_episode_seed)
+        self.env_steps = 0
+        """Transitions collected so far (B per :meth:`step`)."""
+        self._obs: npt.NDArray[np.float32] | None = None
+
+    def _take_seeds(self, count: int) -> npt.NDArray[np.int64]:
+        seeds = self._next_episode_seed + np.arange(count, dtype=np.int64)
+        self._next_episode_seed += count
+        return seeds
+
+    def _start_all(self) -> None:
+        n = self.num_envs
+        self._episode_seeds = self._take_seeds(n)
+        self._obs = reset_ended(self.env, np.ones(n, bool), self._episode_seeds)
+        self._returns = np.zeros(n)
+        self._lengths = np.zeros(n, np.int64)
+        self._any = {key: np.zeros(n) for key in self.any_info_keys}
+
+    def step(self, actor_params: MLPParams, epsilon: float) -> CompletedEpisodes:
+        """Advance all B workers by one env step and add the B transitions to the buffer.
+
+        Args:
+            actor_params: current online actor (unused during warm-up).
+            epsilon: share of uniform random actions after warm-up (from :func:`epsilon_schedule`).
+
+        Returns:
+            The episodes that ended at this step (possibly none); ended workers are reset.
+        """
+        if self._obs is None:
+            self._start_all()
+        assert self._obs is not None
+        self._key, action_key = jax.random.split(self._key)
+        shape = (self.num_envs, self.buffer.act_dim)
+        if self.buffer.size < self.warmup_steps:
+            action = np.asarray(random_action(action_key, shape))
+        else:
+            action = np.asarray(
+                exploration_action(actor_params, self._obs, action_key, epsilon, self.exploration_noise)
+            )
+        next_obs, reward, terminated, truncated, info = self.env.step(action)
+        next_obs = np.asarray(next_obs, np.float32)
+        terminated = np.asarray(terminated, bool)
+        ended = terminated | np.asarray(truncated, bool)
+        self.buffer.add_batch(self._obs, action, reward, next_obs, terminated)
+        self.env_steps += self.num_envs
+
+        self._returns += np.asarray(reward, np.float64)
+        self._lengths += 1
+        for key in self.any_info_keys:
+            column = info_column(info, key, self.num_envs)
+            if column is not None:
+                self._any[key] = np.maximum(self._any[key], np.nan_to_num(column) != 0)
+
+        done = np.flatnonzero(ended)
+        finals = {}
+        for key in self.final_info_keys:
+            column = info_column(info, key, self.num_envs)
+            if column is not None:
+                finals[key] = column[done]
+        completed = CompletedEpisodes(
+            returns=self._returns[done].copy(),
+            lengths=self._lengths[done].copy(),
+            seeds=self._episode_seeds[done].copy(),
+            final_info=finals,
+            any_info={key: self._any[key][done].copy() for key in self.any_info_keys if key in info},
+        )
+        self._obs = next_obs
+        if done.size:
+            new_seeds = self._take_seeds(done.size)
+            self._obs = reset_ended(self.env, ended, new_seeds)
+            self._episode_seeds[done] = new_seeds
+            self._returns[done] = 0.0
+            self._lengths[done] = 0
+            for key in self.any_info_keys:
+                self._any[key][done] = 0.0
+        return completed
+
+    def state_dict(self) -> dict[str, np.ndarray | int]:
+        """Exploration key and counters as numpy arrays / ints (for ``.npz``).
+
+        Episodes in progress are not saved: after :meth:`load_state_dict` all workers start new episodes.
+        """
+        return {
+            "key": np.asarray(self._key),
+            "next_episode_seed": self._next_episode_seed,
+            "env_steps": self.env_steps,
+        }
+
+    def load_state_dict(self, state: dict[str, npt.ArrayLike]) -> None:
+        """Restore :meth:`state_dict` output; the next :meth:`step` resets all workers."""
+        key = np.asarray(state["key"], dtype=np.uint32)
+        if key.shape != (2,):
+            raise ValueError(f"state['key'] must have shape (2,), got {key.shape}")
+        self._key = jax.numpy.asarray(key)
+        self._next_episode_seed = int(np.asarray(state["next_episode_seed"]))
+        self.env_steps = int(np.asarray(state["env_steps"]))
+        self._obs = None
