@@ -33,9 +33,7 @@ def damping(J: np.ndarray, threshold: float = SINGULAR_THRESHOLD, max_damping: f
     return closeness * max_damping**2
 
 
-def damped_pinv(
-    J: np.ndarray, threshold: float = SINGULAR_THRESHOLD, max_damping: float = MAX_DAMPING
-) -> np.ndarray:
+def damped_pinv(J: np.ndarray, threshold: float = SINGULAR_THRESHOLD, max_damping: float = MAX_DAMPING) -> np.ndarray:
     """Damped pseudo-inverse of J (..., m, n): shape (..., n, m); the plain one away from singularities."""
     J = _check_jacobian(J)
     Jt = np.swapaxes(J, -1, -2)

@@ -126,9 +126,7 @@ class ObstacleClearance:
         if not obstacle_geoms:
             raise ValueError("ObstacleClearance needs a model with at least one obstacle geom ('obstacle*')")
         if not (distance_floor > 0 and max_distance > distance_floor):
-            raise ValueError(
-                f"need 0 < distance_floor < max_distance, got {distance_floor} and {max_distance}"
-            )
+            raise ValueError(f"need 0 < distance_floor < max_distance, got {distance_floor} and {max_distance}")
         self.model = model
         self.obstacle_ids = [model.geom(n).id for n in obstacle_geoms]
         self.link_ids = [model.geom(n).id for n in link_geoms]

@@ -35,9 +35,7 @@ class BatchedPandaEnv(VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.DISABLED}
 
-    def __init__(
-        self, task: str | Task, num_envs: int, nthread: int = 1, reference_pose: np.ndarray = UPRIGHT_POSE
-    ):
+    def __init__(self, task: str | Task, num_envs: int, nthread: int = 1, reference_pose: np.ndarray = UPRIGHT_POSE):
         self.task = make_task(task) if isinstance(task, str) else task
         self.sim = PandaSimulation(self.task, num_envs=num_envs, nthread=nthread, reference_pose=reference_pose)
         self.num_envs = self.sim.num_envs
@@ -53,7 +51,9 @@ class BatchedPandaEnv(VectorEnv):
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Reset all envs (or ``options["reset_mask"]``'s); ``seed``: one int (env i gets seed + i) or one per env."""
-        mask = np.ones(self.num_envs, dtype=bool) if not options or "reset_mask" not in options else options["reset_mask"]
+        mask = (
+            np.ones(self.num_envs, dtype=bool) if not options or "reset_mask" not in options else options["reset_mask"]
+        )
         mask = np.asarray(mask, dtype=bool)
         if mask.shape != (self.num_envs,):
             raise ValueError(f"reset_mask must have shape ({self.num_envs},), got {mask.shape}")

@@ -74,7 +74,9 @@ class PandaEnv(gym.Env):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         action = np.asarray(action, dtype=float)
         if action.shape != (ACTION_SIZE,):
-            raise ValueError(f"action must have shape ({ACTION_SIZE},) (7 joint velocities + gripper), got {action.shape}")
+            raise ValueError(
+                f"action must have shape ({ACTION_SIZE},) (7 joint velocities + gripper), got {action.shape}"
+            )
         outcome, readings = self.sim.step(action[None])
         self._steps += 1
         info = step_info(outcome, readings)

@@ -173,8 +173,8 @@ class PandaSimulation:
 
         Returns:
             the task's outcome and the robot's per-env readings: ``tip_position`` (B, 3),
-            ``table_contact`` (B,), ``secondary_loss`` and ``l1`` (B,), both the L1 to the reference pose (a bias wrapper
-            replaces ``secondary_loss`` with its own objective's), ``sim_unstable`` (B,).
+            ``table_contact`` (B,), ``secondary_loss`` and ``l1`` (B,), both the L1 to the reference pose
+            (a bias wrapper replaces ``secondary_loss`` with its own objective's), ``sim_unstable`` (B,).
         """
         actions = self.check_actions(actions)
         joint_velocity = np.clip(actions[:, :ARM_DOF] * ACTION_SCALE, -QD_MAX, QD_MAX)

@@ -120,9 +120,7 @@ def flatten_mlp(params: MLPParams) -> jax.Array:
 
     Layout: for each layer in order, ``W.ravel()`` (row-major, shape ``(in, out)``) then ``b``.
     """
-    return jnp.concatenate([jnp.concatenate([layer["W"].ravel(), layer["b"]]) for layer in params]).astype(
-        jnp.float32
-    )
+    return jnp.concatenate([jnp.concatenate([layer["W"].ravel(), layer["b"]]) for layer in params]).astype(jnp.float32)
 
 
 def unflatten_mlp(flat: jax.Array, layer_sizes: Sequence[int]) -> MLPParams:

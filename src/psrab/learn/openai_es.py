@@ -138,9 +138,7 @@ def pair_noise(base_seed: int, generation: int, pairs: npt.ArrayLike, n_params: 
     Returns:
         ``(K, n_params)`` float32.
     """
-    return _pair_noise_batch(
-        _generation_key(base_seed, generation), jnp.asarray(pairs, jnp.uint32), int(n_params)
-    )
+    return _pair_noise_batch(_generation_key(base_seed, generation), jnp.asarray(pairs, jnp.uint32), int(n_params))
 
 
 def ask(state: ESState, config: ESConfig) -> OffspringSpecs:
@@ -196,9 +194,7 @@ def tell(state: ESState, specs: OffspringSpecs, fitness: npt.ArrayLike, config: 
         raise ValueError(f"specs are for generation {specs.generation}, state is at {state.generation}")
     utilities = centered_ranks(fitness)
     g = es_gradient(state, specs, utilities, config.sigma)
-    velocity = config.momentum * state.velocity + (1.0 - config.momentum) * (
-        g - config.weight_decay * state.theta
-    )
+    velocity = config.momentum * state.velocity + (1.0 - config.momentum) * (g - config.weight_decay * state.theta)
     theta = state.theta + config.learning_rate * velocity
     return ESState(theta=theta, velocity=velocity, generation=state.generation + 1, base_seed=state.base_seed)
 
@@ -218,12 +214,8 @@ def es_state_from_arrays(arrays: dict[str, npt.ArrayLike]) -> ESState:
     theta = jnp.asarray(arrays["theta"], jnp.float32)
     velocity = jnp.asarray(arrays["velocity"], jnp.float32)
     if theta.ndim != 1 or velocity.shape != theta.shape:
-        raise ValueError(
-            f"theta and velocity must both have shape (n_params,), got {theta.shape}, {velocity.shape}"
-        )
-    return ESState(
-        theta, velocity, int(np.asarray(arrays["generation"])), int(np.asarray(arrays["base_seed"]))
-    )
+        raise ValueError(f"theta and velocity must both have shape (n_params,), got {theta.shape}, {velocity.shape}")
+    return ESState(theta, velocity, int(np.asarray(arrays["generation"])), int(np.asarray(arrays["base_seed"])))
 
 
 @functools.partial(jax.jit, static_argnames=("layer_sizes", "hidden_activation"))
@@ -301,8 +293,7 @@ def evaluate_population(
     seeds = np.asarray(task_seeds, dtype=np.int64)
     if population_params.ndim != 2 or seeds.ndim != 1 or seeds.size == 0:
         raise ValueError(
-            "need population_params (P, n_params) and task_seeds (N,), got "
-            f"{population_params.shape}, {seeds.shape}"
+            f"need population_params (P, n_params) and task_seeds (N,), got {population_params.shape}, {seeds.shape}"
         )
     layer_sizes = tuple(int(n) for n in layer_sizes)
     num_pop, num_episodes = population_params.shape[0], seeds.size
@@ -325,9 +316,7 @@ def evaluate_population(
         chunk_any = {key: np.zeros(num_envs) for key in any_info_keys}
         chunk_final: dict[str, np.ndarray] = {}
         for _ in range(max_steps):
-            action = np.asarray(
-                population_act(params, jnp.asarray(obs, jnp.float32), layer_sizes, hidden_activation)
-            )
+            action = np.asarray(population_act(params, jnp.asarray(obs, jnp.float32), layer_sizes, hidden_activation))
             obs, reward, terminated, truncated, info = env.step(action)
             ended = np.asarray(terminated, bool) | np.asarray(truncated, bool)
             chunk_return += np.where(active, np.asarray(reward, np.float64), 0.0)

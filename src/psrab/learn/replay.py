@@ -144,9 +144,7 @@ class ReplayBuffer:
 
     def state_dict(self) -> dict[str, np.ndarray | int]:
         """Contents as plain numpy arrays and ints (only the filled part), for ``np.savez``."""
-        state: dict[str, np.ndarray | int] = {
-            name: getattr(self._data, name)[: self._size].copy() for name in _FIELDS
-        }
+        state: dict[str, np.ndarray | int] = {name: getattr(self._data, name)[: self._size].copy() for name in _FIELDS}
         state.update(capacity=self.capacity, position=self._position, size=self._size)
         return state
 

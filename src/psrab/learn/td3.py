@@ -260,9 +260,7 @@ def _update(state: TD3State, batch: Batch, config: TD3Config) -> tuple[TD3State,
         return jnp.mean((q1 - target) ** 2) + jnp.mean((q2 - target) ** 2), q1
 
     (c_loss, q1), c_grads = jax.value_and_grad(critic_loss, has_aux=True)(state.critics)
-    c_updates, critic_opt_state = _critic_optimizer(config).update(
-        c_grads, state.critic_opt_state, state.critics
-    )
+    c_updates, critic_opt_state = _critic_optimizer(config).update(c_grads, state.critic_opt_state, state.critics)
     critics = optax.apply_updates(state.critics, c_updates)
     step = state.step + 1
 
@@ -271,9 +269,7 @@ def _update(state: TD3State, batch: Batch, config: TD3Config) -> tuple[TD3State,
             return -jnp.mean(critic_apply(critics[0], obs, actor_apply(actor, obs, "relu")))
 
         a_loss, a_grads = jax.value_and_grad(actor_loss)(state.actor)
-        a_updates, actor_opt_state = _actor_optimizer(config).update(
-            a_grads, state.actor_opt_state, state.actor
-        )
+        a_updates, actor_opt_state = _actor_optimizer(config).update(a_grads, state.actor_opt_state, state.actor)
         actor = optax.apply_updates(state.actor, a_updates)
         return (
             actor,
@@ -334,9 +330,7 @@ Returns:
 
 
 @functools.partial(jax.jit, static_argnames=("config",))
-def td3_update_steps(
-    state: TD3State, batches: Batch, config: TD3Config
-) -> tuple[TD3State, dict[str, jax.Array]]:
+def td3_update_steps(state: TD3State, batches: Batch, config: TD3Config) -> tuple[TD3State, dict[str, jax.Array]]:
     """Several :func:`td3_update` steps in one jitted call (``lax.scan`` over the leading axis).
 
     Args:
@@ -354,9 +348,7 @@ def td3_state_to_arrays(state: TD3State) -> dict[str, np.ndarray]:
     return pytree_to_arrays(state)
 
 
-def td3_state_from_arrays(
-    arrays: dict[str, npt.ArrayLike], obs_dim: int, act_dim: int, config: TD3Config
-) -> TD3State:
+def td3_state_from_arrays(arrays: dict[str, npt.ArrayLike], obs_dim: int, act_dim: int, config: TD3Config) -> TD3State:
     """Rebuild a :class:`TD3State` from :func:`td3_state_to_arrays` output (e.g. an ``np.load``-ed ``.npz``).
 
     Raises:

@@ -10,6 +10,8 @@ configuration, where numpy's per-call overhead would dominate); both paths agree
 
 from __future__ import annotations
 
+import itertools
+
 import mujoco
 import numpy as np
 
@@ -35,7 +37,7 @@ class ArmKinematics:
     def __init__(self, model: mujoco.MjModel):
         joint_ids = [model.joint(name).id for name in ARM_JOINTS]
         bodies = [int(model.jnt_bodyid[j]) for j in joint_ids]
-        for parent, child in zip(bodies, bodies[1:], strict=False):
+        for parent, child in itertools.pairwise(bodies):
             if model.body_parentid[child] != parent:
                 raise ValueError("the arm joints do not form a serial chain in the model")
         if model.body_parentid[bodies[0]] != model.body("link0").id:
