@@ -48,9 +48,7 @@ def test_apply_matches_numpy() -> None:
     relu_hidden = np.maximum(np.maximum(x @ w[0] + b[0], 0) @ w[1] + b[1], 0)
     np.testing.assert_allclose(mlp_apply(params, x, "relu"), relu_hidden @ w[2] + b[2], rtol=1e-5, atol=1e-6)
     tanh_hidden = np.tanh(np.tanh(x @ w[0] + b[0]) @ w[1] + b[1])
-    np.testing.assert_allclose(
-        actor_apply(params, x, "tanh"), np.tanh(tanh_hidden @ w[2] + b[2]), rtol=1e-5, atol=1e-6
-    )
+    np.testing.assert_allclose(actor_apply(params, x, "tanh"), np.tanh(tanh_hidden @ w[2] + b[2]), rtol=1e-5, atol=1e-6)
 
 
 def test_actor_output_bounded() -> None:

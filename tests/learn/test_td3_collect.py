@@ -1,0 +1,92 @@
+"""TD3 collection over a batched lockstep VectorEnv feeding one replay buffer."""
+
+from __future__ import annotations
+
+import jax
+import numpy as np
+from toy_envs import PointReach, point_reach_vector_env
+
+from psrab.learn.replay import ReplayBuffer
+from psrab.learn.td3 import TD3Config, act, td3_init
+from psrab.learn.td3_collect import TD3Collector
+
+B = 3
+CONFIG = TD3Config(hidden_sizes=(8,), warmup_steps=10_000, buffer_capacity=10_000)
+
+
+def _target_of_seed(seed: int) -> np.ndarray:
+    env = PointReach()
+    obs, _ = env.reset(seed=seed)
+    return obs[2:]
+
+
+def test_truncated_episodes_fill_buffer_and_reset_with_next_seeds() -> None:
+    buffer = ReplayBuffer(1000, 4, 2)
+    collector = TD3Collector(
+        point_reach_vector_env(B), buffer, seed=0, warmup_steps=10_000, exploration_noise=0.4, first_episode_seed=50
+    )
+    state = td3_init(jax.random.PRNGKey(0), 4, 2, CONFIG)
+    for _ in range(24):
+        assert collector.step(state.actor, 0.9).returns.size == 0
+    done = collector.step(state.actor, 0.9)
+    assert collector.env_steps == buffer.size == 25 * B
+    np.testing.assert_array_equal(done.seeds, [50, 51, 52])
+    np.testing.assert_array_equal(done.lengths, [25, 25, 25])
+    data = buffer.state_dict()
+    rewards = np.asarray(data["reward"]).reshape(25, B)  # row t * B + b: step t of worker b
+    np.testing.assert_allclose(done.returns, rewards.sum(axis=0), rtol=1e-5)
+    assert not np.asarray(data["terminated"]).any()  # truncation is never terminal
+    for b in range(B):
+        np.testing.assert_allclose(np.asarray(data["obs"])[b, 2:], _target_of_seed(50 + b), rtol=1e-6)
+    last_next_obs = np.asarray(data["next_obs"])[-B:]
+    np.testing.assert_allclose(done.final_info["secondary_loss"], 0.5 * (last_next_obs[:, :2] ** 2).sum(1), rtol=1e-5)
+    assert set(done.final_info) == {"is_success", "secondary_loss"} and set(done.any_info) == {"is_success"}
+    actions = np.asarray(data["action"])
+    assert np.abs(actions).max() <= 1.0 and actions.std() > 0.4  # warm-up: uniform random
+    collector.step(state.actor, 0.9)  # the next episodes started from seeds 53, 54, 55
+    for b in range(B):
+        np.testing.assert_allclose(np.asarray(buffer.state_dict()["obs"])[25 * B + b, 2:], _target_of_seed(53 + b))
+
+
+def test_terminations_partial_resets_and_greedy_actions() -> None:
+    buffer = ReplayBuffer(1000, 4, 2)
+    collector = TD3Collector(
+        point_reach_vector_env(B, reach_radius=0.6), buffer, seed=1, warmup_steps=0, exploration_noise=0.0
+    )
+    state = td3_init(jax.random.PRNGKey(3), 4, 2, CONFIG)
+    lengths, ended_terminated = [], 0
+    for _ in range(60):
+        done = collector.step(state.actor, 0.0)
+        lengths.extend(done.lengths.tolist())
+        ended_terminated += int(np.sum(done.lengths < 25))
+    data = buffer.state_dict()
+    assert 0 < ended_terminated < len(lengths)  # some reach the target, some time out: partial resets ran
+    assert int(np.asarray(data["terminated"]).sum()) == ended_terminated
+    np.testing.assert_allclose(data["action"], act(state.actor, data["obs"]), atol=1e-6)  # epsilon 0, no noise
+    terminal_next = np.asarray(data["next_obs"])[np.asarray(data["terminated"]) == 1]
+    assert np.all(np.linalg.norm(terminal_next[:, :2] - terminal_next[:, 2:], axis=1) < 0.6)
+
+
+def test_state_dict_round_trip() -> None:
+    def make() -> TD3Collector:
+        return TD3Collector(
+            point_reach_vector_env(B), ReplayBuffer(100, 4, 2), seed=7, warmup_steps=100, exploration_noise=0.4
+        )
+
+    first = make()
+    state = td3_init(jax.random.PRNGKey(0), 4, 2, CONFIG)
+    for _ in range(5):
+        first.step(state.actor, 0.5)
+    second = make()
+    second.load_state_dict({k: np.asarray(v) for k, v in first.state_dict().items()})
+    assert second.env_steps == 15
+    # both restart all workers with seeds 3, 4, 5 and the same exploration key
+    first.load_state_dict(first.state_dict())
+    first.step(state.actor, 0.5)
+    second.step(state.actor, 0.5)
+    newest_first = {k: np.asarray(v)[-B:] for k, v in first.buffer.state_dict().items() if np.ndim(v)}
+    newest_second = {k: np.asarray(v)[-B:] for k, v in second.buffer.state_dict().items() if np.ndim(v)}
+    for name in ("obs", "action", "reward", "next_obs"):
+        np.testing.assert_array_equal(newest_first[name], newest_second[name])
+    for b in range(B):
+        np.testing.assert_allclose(newest_second["obs"][b, 2:], _target_of_seed(3 + b), rtol=1e-6)
