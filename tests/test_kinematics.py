@@ -1,0 +1,93 @@
+"""Tip kinematics: our batched FK against MuJoCo's site, the DH table, and finite differences."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from conftest import central_difference
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from psrab.robot.kinematics import SMALL_BATCH, ArmKinematics
+from psrab.robot.panda import Q_MAX, Q_MIN, load_model
+
+joint_positions = arrays(np.float64, 7, elements=st.floats(0, 1)).map(lambda u: Q_MIN + u * (Q_MAX - Q_MIN))
+
+MODEL = load_model()
+KINEMATICS = ArmKinematics(MODEL)
+DATA = mujoco.MjData(MODEL)
+TIP = MODEL.site("tip").id
+
+
+def simulator_tip(q: np.ndarray) -> np.ndarray:
+    DATA.qpos[:7] = q
+    mujoco.mj_kinematics(MODEL, DATA)
+    return DATA.site_xpos[TIP].copy()
+
+
+def dh_flange(q: np.ndarray) -> np.ndarray:
+    """Flange position from FRANKA.md's modified-DH table, written out independently of the model."""
+    table = [(0, 0.333, 0), (0, 0, -np.pi / 2), (0, 0.316, np.pi / 2), (0.0825, 0, np.pi / 2)]
+    table += [(-0.0825, 0.384, -np.pi / 2), (0, 0, np.pi / 2), (0.088, 0, np.pi / 2), (0, 0.107, 0)]
+    transform = np.eye(4)
+    for (a, d, alpha), theta in zip(table, [*q, 0.0], strict=True):
+        ca, sa, ct, stheta = np.cos(alpha), np.sin(alpha), np.cos(theta), np.sin(theta)
+        link = np.array(
+            [
+                [ct, -stheta, 0, a],
+                [stheta * ca, ct * ca, -sa, -d * sa],
+                [stheta * sa, ct * sa, ca, d * ca],
+                [0, 0, 0, 1],
+            ]
+        )
+        transform = transform @ link
+    return transform
+
+
+@settings(max_examples=60, deadline=None)
+@given(joint_positions)
+def test_model_follows_the_dh_table_and_tip_offset(q):
+    flange = dh_flange(q)
+    DATA.qpos[:7] = q
+    mujoco.mj_kinematics(MODEL, DATA)
+    np.testing.assert_allclose(DATA.body("hand").xpos, flange[:3, 3], atol=1e-12)
+    np.testing.assert_allclose(simulator_tip(q), flange[:3, 3] + 0.1034 * flange[:3, 2], atol=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(joint_positions)
+def test_tip_position_matches_the_simulator_site(q):
+    np.testing.assert_allclose(KINEMATICS.tip_position(q), simulator_tip(q), atol=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(joint_positions)
+def test_tip_jacobian_matches_central_differences_of_the_simulator(q):
+    tip, jacobian = KINEMATICS.tip_jacobian(q)
+    np.testing.assert_allclose(tip, simulator_tip(q), atol=1e-12)
+    np.testing.assert_allclose(jacobian, central_difference(simulator_tip, q), atol=1e-8)
+
+
+def test_batched_paths_agree_over_many_configurations():
+    q = np.random.default_rng(0).uniform(Q_MIN, Q_MAX, (4, 50, 7))
+    assert q[..., 0].size > SMALL_BATCH  # the numpy path
+    tip, jacobian = KINEMATICS.tip_jacobian(q)
+    assert tip.shape == (4, 50, 3) and jacobian.shape == (4, 50, 3, 7)
+    for index in [(0, 0), (1, 7), (3, 49)]:
+        tip_one, jacobian_one = KINEMATICS.tip_jacobian(q[index])  # the MuJoCo path
+        np.testing.assert_allclose(tip[index], tip_one, atol=1e-12)
+        np.testing.assert_allclose(jacobian[index], jacobian_one, atol=1e-12)
+    np.testing.assert_allclose(KINEMATICS.tip_position(q), tip, atol=1e-12)
+
+
+def test_point_jacobian_of_a_link_point_matches_mujoco():
+    q = np.random.default_rng(1).uniform(Q_MIN, Q_MAX)
+    origins, rotations = KINEMATICS.joint_frames(q)
+    point = origins[3] + rotations[3] @ np.array([0.05, -0.02, 0.1])  # a point fixed to link4
+    DATA.qpos[:7] = q
+    mujoco.mj_kinematics(MODEL, DATA)
+    mujoco.mj_comPos(MODEL, DATA)
+    jacp = np.zeros((3, MODEL.nv))
+    mujoco.mj_jac(MODEL, DATA, jacp, None, point, MODEL.body("link4").id)
+    np.testing.assert_allclose(KINEMATICS.point_jacobian(origins, rotations, point, 3), jacp[:, :7], atol=1e-12)

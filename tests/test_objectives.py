@@ -1,0 +1,95 @@
+"""Secondary objectives: values by hand, gradients against finite differences, bad input refused."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+from conftest import central_difference
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from psrab.bias import JointLimitAvoidance, ObstacleClearance, ReferencePose, make_objective
+from psrab.robot.panda import Q_MAX, Q_MIN, START_POSE, UPRIGHT_POSE
+
+joint_positions = arrays(np.float64, 7, elements=st.floats(0.02, 0.98)).map(lambda u: Q_MIN + u * (Q_MAX - Q_MIN))
+
+
+def test_reference_pose_loss_by_hand():
+    weights = np.array([1, 2, 1, 1, 0.5, 1, 3.0])
+    objective = ReferencePose(UPRIGHT_POSE, weights)
+    q = UPRIGHT_POSE + np.array([0.1, 0, 0, -0.2, 0, 0, 0.3])
+    loss, gradient = objective(q)
+    assert loss == pytest.approx(0.5 * (0.01 + 0.04 + 3 * 0.09))
+    np.testing.assert_allclose(gradient, weights * (q - UPRIGHT_POSE))
+    assert ReferencePose()(START_POSE)[0] == pytest.approx(0.5 * np.sum((START_POSE - UPRIGHT_POSE) ** 2))
+
+
+@settings(max_examples=40, deadline=None)
+@given(joint_positions)
+def test_reference_pose_and_joint_limit_gradients_match_finite_differences(q):
+    for objective in (ReferencePose(UPRIGHT_POSE, np.arange(1.0, 8.0)), JointLimitAvoidance(np.linspace(0.5, 2, 7))):
+        np.testing.assert_allclose(objective(q)[1], central_difference(lambda x: objective(x)[0], q), atol=1e-7)
+
+
+def test_joint_limit_avoidance_is_zero_mid_range_and_one_over_2n_at_a_limit():
+    objective = JointLimitAvoidance()
+    assert objective((Q_MIN + Q_MAX) / 2)[0] == pytest.approx(0)
+    assert objective(Q_MAX)[0] == pytest.approx(7 * 0.25 / 14)
+
+
+def test_obstacle_clearance_gradient_matches_finite_differences(obstacle_model):
+    objective = ObstacleClearance(obstacle_model)
+    rng = np.random.default_rng(3)
+    checked = 0
+    for _ in range(30):
+        q = rng.uniform(Q_MIN + 0.1, Q_MAX - 0.1)
+        if objective.distances(q).min() < 0.02:
+            continue  # near contact the floor makes L2 non-smooth
+        loss, gradient = objective(q)
+        numeric = central_difference(lambda x: objective(x)[0], q, h=1e-6)
+        np.testing.assert_allclose(gradient, numeric, rtol=1e-4, atol=1e-4 * max(1.0, np.abs(numeric).max()))
+        checked += 1
+    assert checked >= 10
+
+
+def test_obstacle_distances_are_the_simulators(obstacle_model):
+    objective = ObstacleClearance(obstacle_model)
+    data = mujoco.MjData(obstacle_model)
+    data.qpos[:7] = START_POSE
+    mujoco.mj_kinematics(obstacle_model, data)
+    hand = obstacle_model.geom("hand_c").id
+    obstacle = obstacle_model.geom("obstacle").id
+    expected = mujoco.mj_geomDistance(obstacle_model, data, hand, obstacle, 10.0, None)
+    distances = objective.distances(START_POSE)
+    assert distances[objective.link_ids.index(hand), 0] == pytest.approx(expected)
+    # Sphere minus capsule by hand: the hand capsule's axis is horizontal at the hand, radius 0.04.
+    assert objective(START_POSE)[0] == pytest.approx(np.sum(1 / np.maximum(distances, 0.01)))
+
+
+def test_batched_objectives_equal_one_at_a_time(obstacle_model):
+    q = np.random.default_rng(0).uniform(Q_MIN, Q_MAX, (3, 2, 7))
+    for objective in (ReferencePose(), JointLimitAvoidance(), ObstacleClearance(obstacle_model)):
+        loss, gradient = objective(q)
+        assert loss.shape == (3, 2) and gradient.shape == (3, 2, 7)
+        one_loss, one_gradient = objective(q[1, 1])
+        assert loss[1, 1] == pytest.approx(one_loss)
+        np.testing.assert_allclose(gradient[1, 1], one_gradient)
+
+
+def test_bad_reference_poses_and_names_are_refused(reach_model):
+    with pytest.raises(ValueError, match="7 joint positions"):
+        ReferencePose(np.zeros(6))
+    with pytest.raises(ValueError, match=r"joint4 = 0\.5000 rad is outside its limits \[-3\.0718, -0\.0698\]"):
+        ReferencePose(np.array([0, 0, 0, 0.5, 0, 1, 0]))
+    with pytest.raises(ValueError, match="finite"):
+        ReferencePose(np.array([0, 0, 0, np.nan, 0, 1, 0]))
+    with pytest.raises(ValueError, match=">= 0"):
+        ReferencePose(weights=-1.0)
+    with pytest.raises(ValueError, match=r"unknown secondary objective 'upright'; choose one of \['reference'"):
+        make_objective("upright", reach_model)
+    with pytest.raises(ValueError, match="at least one obstacle geom"):
+        ObstacleClearance(reach_model)
+    with pytest.raises(ValueError, match="unknown geom 'wall'"):
+        ObstacleClearance(reach_model, obstacle_geoms=["wall"])
