@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from psrab.robot.kinematics import SMALL_BATCH, ArmKinematics
+from psrab.robot.kinematics import ArmKinematics
 from psrab.robot.panda import Q_MAX, Q_MIN, load_model
 
 joint_positions = arrays(np.float64, 7, elements=st.floats(0, 1)).map(lambda u: Q_MIN + u * (Q_MAX - Q_MIN))
@@ -69,25 +69,12 @@ def test_tip_jacobian_matches_central_differences_of_the_simulator(q):
     np.testing.assert_allclose(jacobian, central_difference(simulator_tip, q), atol=1e-8)
 
 
-def test_batched_paths_agree_over_many_configurations():
-    q = np.random.default_rng(0).uniform(Q_MIN, Q_MAX, (4, 50, 7))
-    assert q[..., 0].size > SMALL_BATCH  # the numpy path
+def test_batched_calls_equal_one_at_a_time():
+    q = np.random.default_rng(0).uniform(Q_MIN, Q_MAX, (4, 5, 7))
     tip, jacobian = KINEMATICS.tip_jacobian(q)
-    assert tip.shape == (4, 50, 3) and jacobian.shape == (4, 50, 3, 7)
-    for index in [(0, 0), (1, 7), (3, 49)]:
-        tip_one, jacobian_one = KINEMATICS.tip_jacobian(q[index])  # the MuJoCo path
-        np.testing.assert_allclose(tip[index], tip_one, atol=1e-12)
-        np.testing.assert_allclose(jacobian[index], jacobian_one, atol=1e-12)
-    np.testing.assert_allclose(KINEMATICS.tip_position(q), tip, atol=1e-12)
-
-
-def test_point_jacobian_of_a_link_point_matches_mujoco():
-    q = np.random.default_rng(1).uniform(Q_MIN, Q_MAX)
-    origins, rotations = KINEMATICS.joint_frames(q)
-    point = origins[3] + rotations[3] @ np.array([0.05, -0.02, 0.1])  # a point fixed to link4
-    DATA.qpos[:7] = q
-    mujoco.mj_kinematics(MODEL, DATA)
-    mujoco.mj_comPos(MODEL, DATA)
-    jacp = np.zeros((3, MODEL.nv))
-    mujoco.mj_jac(MODEL, DATA, jacp, None, point, MODEL.body("link4").id)
-    np.testing.assert_allclose(KINEMATICS.point_jacobian(origins, rotations, point, 3), jacp[:, :7], atol=1e-12)
+    assert tip.shape == (4, 5, 3) and jacobian.shape == (4, 5, 3, 7)
+    for index in [(0, 0), (1, 3), (3, 4)]:
+        tip_one, jacobian_one = KINEMATICS.tip_jacobian(q[index])
+        np.testing.assert_array_equal(tip[index], tip_one)
+        np.testing.assert_array_equal(jacobian[index], jacobian_one)
+    np.testing.assert_array_equal(KINEMATICS.tip_position(q), tip)

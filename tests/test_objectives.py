@@ -30,7 +30,8 @@ def test_reference_pose_loss_by_hand():
 @given(joint_positions)
 def test_reference_pose_and_joint_limit_gradients_match_finite_differences(q):
     for objective in (ReferencePose(UPRIGHT_POSE, np.arange(1.0, 8.0)), JointLimitAvoidance(np.linspace(0.5, 2, 7))):
-        np.testing.assert_allclose(objective(q)[1], central_difference(lambda x: objective(x)[0], q), atol=1e-7)
+        numeric = central_difference(lambda x, objective=objective: objective(x)[0], q)
+        np.testing.assert_allclose(objective(q)[1], numeric, atol=1e-7)
 
 
 def test_joint_limit_avoidance_is_zero_mid_range_and_one_over_2n_at_a_limit():
@@ -47,7 +48,7 @@ def test_obstacle_clearance_gradient_matches_finite_differences(obstacle_model):
         q = rng.uniform(Q_MIN + 0.1, Q_MAX - 0.1)
         if objective.distances(q).min() < 0.02:
             continue  # near contact the floor makes L2 non-smooth
-        loss, gradient = objective(q)
+        _, gradient = objective(q)
         numeric = central_difference(lambda x: objective(x)[0], q, h=1e-6)
         np.testing.assert_allclose(gradient, numeric, rtol=1e-4, atol=1e-4 * max(1.0, np.abs(numeric).max()))
         checked += 1

@@ -3,7 +3,8 @@
 ``N = I - J+ J`` with ``J+ = J^T (J J^T + lambda^2 I)^-1``. The damping ``lambda^2`` is zero while
 the smallest singular value of J stays above ``threshold`` (so J+ is then exactly the Moore-Penrose
 pseudo-inverse) and rises smoothly to ``max_damping^2`` at a singular pose (so J+ stays finite):
-the adaptive damping of Maciejewski & Klein (1988). Everything is batched over leading axes.
+the adaptive damping of Maciejewski & Klein (1988). Everything is batched over leading axes, with
+products written as elementwise sums so that each matrix's result is the same in any batch.
 """
 
 from __future__ import annotations
@@ -14,6 +15,11 @@ SINGULAR_THRESHOLD = 0.02
 """Smallest singular value of J_v (m/rad) below which the pseudo-inverse is damped."""
 MAX_DAMPING = 0.02
 """Damping lambda (m/rad) at an exactly singular pose."""
+
+
+def batch_matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a @ b over leading axes, rounded the same for every batch size (unlike BLAS-backed matmul)."""
+    return np.sum(a[..., :, :, None] * b[..., None, :, :], axis=-2)
 
 
 def _check_jacobian(J: np.ndarray) -> np.ndarray:
@@ -28,7 +34,7 @@ def _check_jacobian(J: np.ndarray) -> np.ndarray:
 def damping(J: np.ndarray, threshold: float = SINGULAR_THRESHOLD, max_damping: float = MAX_DAMPING) -> np.ndarray:
     """The squared damping lambda^2 for each Jacobian: shape (...) for J of shape (..., m, n)."""
     J = _check_jacobian(J)
-    sigma_min_squared = np.linalg.eigvalsh(J @ np.swapaxes(J, -1, -2))[..., 0]
+    sigma_min_squared = np.linalg.eigvalsh(batch_matmul(J, np.swapaxes(J, -1, -2)))[..., 0]
     closeness = np.clip(1.0 - sigma_min_squared / threshold**2, 0.0, 1.0)
     return closeness * max_damping**2
 
@@ -38,7 +44,7 @@ def damped_pinv(J: np.ndarray, threshold: float = SINGULAR_THRESHOLD, max_dampin
     J = _check_jacobian(J)
     Jt = np.swapaxes(J, -1, -2)
     lambda_squared = damping(J, threshold, max_damping)
-    JJt = J @ Jt + lambda_squared[..., None, None] * np.eye(J.shape[-2])
+    JJt = batch_matmul(J, Jt) + lambda_squared[..., None, None] * np.eye(J.shape[-2])
     return np.swapaxes(np.linalg.solve(JJt, J), -1, -2)
 
 
@@ -51,4 +57,4 @@ def nullspace_projector(
     its eigenvalues lie in [0, 1] and ``|J N| <= max_damping / 2``.
     """
     J = _check_jacobian(J)
-    return np.eye(J.shape[-1]) - damped_pinv(J, threshold, max_damping) @ J
+    return np.eye(J.shape[-1]) - batch_matmul(damped_pinv(J, threshold, max_damping), J)

@@ -18,7 +18,7 @@ from gymnasium.vector import VectorWrapper
 
 from psrab.bias.nullspace import MAX_DAMPING, SINGULAR_THRESHOLD, nullspace_projector
 from psrab.bias.objectives import JointLimitAvoidance, ObstacleClearance, ReferencePose, SecondaryObjective
-from psrab.robot.panda import ACTION_SCALE, ACTION_SIZE, ARM_DOF
+from psrab.robot.panda import ACTION_SCALE, ACTION_SIZE, ARM_DOF, check_actions
 
 OBJECTIVES = ("reference", "obstacle", "joint-limits")
 
@@ -43,7 +43,7 @@ def bias_action(
 ) -> np.ndarray:
     """The bias b = (-alpha N grad L / 1 rad/s, 0) for J_v (..., 3, 7) and grad L (..., 7): shape (..., 8)."""
     N = nullspace_projector(jacobian, threshold, max_damping)
-    joint_velocity = -step_size * np.einsum("...ij,...j->...i", N, gradient)
+    joint_velocity = -step_size * np.sum(N * gradient[..., None, :], axis=-1)
     gripper = np.zeros((*joint_velocity.shape[:-1], ACTION_SIZE - ARM_DOF))
     return np.concatenate([joint_velocity / ACTION_SCALE, gripper], axis=-1)
 
@@ -53,7 +53,7 @@ class _BiasTerms:
 
     def __init__(self, env: Any, objective: str | SecondaryObjective, step_size: float, **projector):
         sim = getattr(env.unwrapped, "sim", None)
-        if not all(hasattr(sim, name) for name in ("arm_q", "jacobian", "check_actions", "model")):
+        if not all(hasattr(sim, name) for name in ("arm_q", "jacobian", "model")):
             raise TypeError(f"the redundant action bias needs a psrab Panda env, got {env.unwrapped!r}")
         if not (np.isfinite(step_size) and step_size >= 0):
             raise ValueError(f"step_size (alpha) must be finite and >= 0, got {step_size}")
@@ -72,7 +72,7 @@ class _BiasTerms:
         return bias_action(self.sim.jacobian, self.gradient, self.step_size, **self.projector)
 
 
-class RedundantActionBias(gym.Wrapper):
+class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Executes ``a + b`` in a psrab Panda env; ``info`` adds ``bias`` (8,) and ``secondary_loss``.
 
     ``info["secondary_loss"]`` becomes this objective's loss after the step; the env's L1 to its
@@ -93,7 +93,10 @@ class RedundantActionBias(gym.Wrapper):
         threshold: float = SINGULAR_THRESHOLD,
         max_damping: float = MAX_DAMPING,
     ):
-        super().__init__(env)
+        gym.utils.RecordConstructorArgs.__init__(
+            self, objective=objective, step_size=step_size, threshold=threshold, max_damping=max_damping
+        )
+        gym.Wrapper.__init__(self, env)
         self.terms = _BiasTerms(env, objective, step_size, threshold=threshold, max_damping=max_damping)
 
     @property
@@ -106,7 +109,7 @@ class RedundantActionBias(gym.Wrapper):
         return obs, info
 
     def step(self, action: np.ndarray) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        action = self.terms.sim.check_actions(np.asarray(action, dtype=float)[None])[0]
+        action = check_actions(action)
         bias = self.terms.bias()[0]
         obs, reward, terminated, truncated, info = self.env.step(action + bias)
         info["bias"] = bias
@@ -141,7 +144,7 @@ class BatchedRedundantActionBias(VectorWrapper):
         return obs, info
 
     def step(self, actions: np.ndarray) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
-        actions = self.terms.sim.check_actions(actions)
+        actions = check_actions(actions, (self.num_envs,))
         bias = self.terms.bias()
         obs, rewards, terminated, truncated, infos = self.env.step(actions + bias)
         infos["bias"] = bias

@@ -10,16 +10,13 @@ import numpy as np
 
 from psrab.envs.simulation import ROBOT_OBSERVATION_SIZE, PandaSimulation
 from psrab.envs.task import Task, TaskOutcome
-from psrab.robot.panda import ACTION_SIZE, UPRIGHT_POSE
+from psrab.robot.panda import ACTION_SIZE, UPRIGHT_POSE, check_actions
 
 
 def step_info(outcome: TaskOutcome, readings: dict[str, np.ndarray], index: Any = 0) -> dict[str, Any]:
-    """The ``info`` of env ``index`` (an int, or ``slice(None)`` for the whole batch's arrays)."""
-    info: dict[str, Any] = {key: value[index] for key, value in outcome.terms.items()}
-    info.update({key: value[index] for key, value in outcome.extra.items()})
-    info.update({key: value[index] for key, value in readings.items()})
-    info["is_success"] = outcome.success[index]
-    return info
+    """The ``info`` of env ``index`` (an int, or ``slice(None)`` for the whole batch's arrays), copied."""
+    entries = {**outcome.terms, **outcome.extra, **readings, "is_success": outcome.success}
+    return {key: np.array(value[index]) if np.ndim(value[index]) else value[index] for key, value in entries.items()}
 
 
 class PandaEnv(gym.Env):
@@ -72,12 +69,7 @@ class PandaEnv(gym.Env):
         return self.sim.observe(outcome.observation)[0], {"tip_position": self.sim.tip[0].copy()}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
-        action = np.asarray(action, dtype=float)
-        if action.shape != (ACTION_SIZE,):
-            raise ValueError(
-                f"action must have shape ({ACTION_SIZE},) (7 joint velocities + gripper), got {action.shape}"
-            )
-        outcome, readings = self.sim.step(action[None])
+        outcome, readings = self.sim.step(check_actions(action)[None])
         self._steps += 1
         info = step_info(outcome, readings)
         truncated = bool(self._steps >= self.task.episode_steps or info["sim_unstable"])

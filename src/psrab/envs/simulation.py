@@ -18,7 +18,6 @@ from psrab.envs.task import StepReadings, Task, TaskOutcome
 from psrab.robot.kinematics import ArmKinematics
 from psrab.robot.panda import (
     ACTION_SCALE,
-    ACTION_SIZE,
     ARM_DOF,
     ARM_JOINTS,
     FINGER_JOINTS,
@@ -28,6 +27,7 @@ from psrab.robot.panda import (
     QD_MAX,
     TAU_MAX,
     UPRIGHT_POSE,
+    check_actions,
     load_spec,
 )
 
@@ -154,20 +154,6 @@ class PandaSimulation:
         self.tip, self.jacobian = self.kinematics.tip_jacobian(self.arm_q)
 
     # -- stepping ---------------------------------------------------------------------------------
-    def check_actions(self, actions: np.ndarray) -> np.ndarray:
-        """Return ``actions`` as float (B, 8) after checking shape and finiteness (ValueError otherwise)."""
-        actions = np.asarray(actions, dtype=float)
-        if actions.shape != (self.num_envs, ACTION_SIZE):
-            raise ValueError(
-                f"actions must have shape ({self.num_envs}, {ACTION_SIZE}) (7 joint velocities + gripper),"
-                f" got shape {actions.shape}"
-            )
-        bad = ~np.isfinite(actions)
-        if np.any(bad):
-            env, entry = np.argwhere(bad)[0]
-            raise ValueError(f"action of env {env} holds {actions[env, entry]} at index {entry}: must be finite")
-        return actions
-
     def step(self, actions: np.ndarray) -> tuple[TaskOutcome, dict[str, np.ndarray]]:
         """Run one control step of every env with ``actions`` (B, 8) (checked; state untouched if bad).
 
@@ -176,7 +162,7 @@ class PandaSimulation:
             ``table_contact`` (B,), ``secondary_loss`` and ``l1`` (B,), both the L1 to the reference pose
             (a bias wrapper replaces ``secondary_loss`` with its own objective's), ``sim_unstable`` (B,).
         """
-        actions = self.check_actions(actions)
+        actions = check_actions(actions, (self.num_envs,))
         joint_velocity = np.clip(actions[:, :ARM_DOF] * ACTION_SCALE, -QD_MAX, QD_MAX)
         closing = actions[:, ARM_DOF] > 0
         self._control[:, :, self._arm_actuators] = joint_velocity[:, None, :]

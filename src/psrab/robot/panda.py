@@ -65,6 +65,23 @@ def check_joint_positions(q: np.ndarray, what: str = "joint positions") -> np.nd
     return q
 
 
+def check_actions(actions: np.ndarray, batch_shape: tuple[int, ...] = ()) -> np.ndarray:
+    """Return ``actions`` as a float array of shape (*batch_shape, 8) after checking shape and finiteness.
+
+    Raises:
+        ValueError: naming the expected shape, or the first non-finite entry and where it is.
+    """
+    actions = np.asarray(actions, dtype=float)
+    expected = (*batch_shape, ACTION_SIZE)
+    if actions.shape != expected:
+        raise ValueError(f"action must have shape {expected} (7 joint velocities + gripper), got shape {actions.shape}")
+    bad = ~np.isfinite(actions)
+    if np.any(bad):
+        index = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise ValueError(f"action holds {actions[index]} at index {index}: every entry must be finite")
+    return actions
+
+
 def load_spec() -> mujoco.MjSpec:
     """Our Panda on the table, as an editable ``mujoco.MjSpec`` (tasks add their objects to it)."""
     return mujoco.MjSpec.from_file(str(MODEL_PATH))

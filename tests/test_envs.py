@@ -1,0 +1,191 @@
+"""The three environments: API conformance, rewards by hand, determinism, batching, bad input, faults."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from psrab.bias import BatchedRedundantActionBias, RedundantActionBias
+from psrab.envs import ENV_IDS, BatchedPandaEnv, make_task
+from psrab.envs.task import distance_reward
+from psrab.robot.panda import FINGER_OPEN, OBSERVATION_Q_SCALE, START_POSE
+
+TASK_NAMES = sorted(ENV_IDS)
+OBJECTIVE_OF = {"reach": "reference", "pick-and-lift": "reference", "reach-obstacle": "obstacle"}
+
+
+@pytest.mark.parametrize("task", TASK_NAMES)
+@pytest.mark.parametrize("wrapped", [False, True])
+def test_check_env_passes(task, wrapped):
+    env = gym.make(ENV_IDS[task]).unwrapped
+    if wrapped:
+        env = RedundantActionBias(env, OBJECTIVE_OF[task])
+    check_env(env, skip_render_check=True)
+
+
+@pytest.mark.parametrize("task", TASK_NAMES)
+def test_spaces_and_info_keys(task):
+    env = gym.make(ENV_IDS[task])
+    obs, _ = env.reset(seed=0)
+    expected_size = {"reach": 27, "reach-obstacle": 27, "pick-and-lift": 35}[task]
+    assert env.observation_space.shape == (expected_size,) and obs.shape == (expected_size,)
+    assert env.action_space.shape == (8,)
+    np.testing.assert_allclose(obs[:7] * OBSERVATION_Q_SCALE, env.unwrapped.task.initial_arm_pose({}), rtol=1e-6)
+    np.testing.assert_allclose(obs[21:23], 1.0, atol=1e-3)  # fingers open, scaled by 0.04 m
+    assert obs[23] == 1.0  # gripper-open flag
+    _, _, terminated, truncated, info = env.step(env.action_space.sample())
+    for key in ("is_success", "tip_position", "secondary_loss", "l1", "table_contact", "sim_unstable"):
+        assert key in info
+    assert any(key.startswith("reward_") for key in info)
+    assert not terminated and not truncated
+
+
+def test_reach_observation_scaling_and_reward_by_hand():
+    env = gym.make("psrab/PandaReach-v0")
+    obs, _ = env.reset(seed=3)
+    sim = env.unwrapped.sim
+    np.testing.assert_allclose(obs[:7], START_POSE / OBSERVATION_Q_SCALE, rtol=1e-6)
+    np.testing.assert_allclose(obs[21:23], sim.qpos[0, sim.finger_qpos_adr] / FINGER_OPEN, rtol=1e-6)
+    target = obs[24:27].astype(float)
+    np.testing.assert_allclose(target, sim.layout["target"][0], rtol=1e-6)
+    _, reward, _, _, info = env.step(np.zeros(8))
+    distance = np.linalg.norm(info["tip_position"] - sim.layout["target"][0])
+    assert reward == pytest.approx(0.1 / distance)
+    assert info["reward_distance"] == pytest.approx(reward)
+    assert distance_reward(np.zeros(3), np.array([0.0, 0.0, 0.005])) == pytest.approx(10.0)  # capped at 1/d_min
+
+
+def test_reach_success_cylinder():
+    task = make_task("reach")
+    from psrab.envs.reach import SUCCESS_HALF_HEIGHT, SUCCESS_RADIUS
+
+    assert (SUCCESS_RADIUS, SUCCESS_HALF_HEIGHT) == (0.05, 0.04)
+    env = gym.make("psrab/PandaReach-v0")
+    env.reset(seed=0)
+    sim = env.unwrapped.sim
+    for offset, inside in [
+        ((0.049, 0, 0), True),
+        ((0.0, 0.0, 0.039), True),
+        ((0.051, 0, 0), False),
+        ((0, 0, 0.041), False),
+    ]:
+        sim.layout["target"][0] = sim.tip[0] - np.array(offset)
+        outcome, _ = sim.step(np.zeros((1, 8)))
+        sim.layout["target"][0] = sim.tip[0] - np.array(offset)
+        outcome = sim.initial_outcome()
+        assert bool(outcome.success[0]) is inside, offset
+    assert task.episode_steps == 40
+
+
+def test_pick_and_lift_reward_by_hand():
+    env = gym.make("psrab/PandaPickAndLift-v0")
+    obs, _ = env.reset(seed=5)
+    cube = obs[24:27].astype(float)
+    _, reward, _, _, info = env.step(np.zeros(8))
+    assert not info["grasped"]
+    expected = 0.1 / np.linalg.norm(info["tip_position"] - info["cube_position"])
+    assert reward == pytest.approx(expected)
+    assert np.linalg.norm(info["cube_position"] - cube) < 1e-3  # the cube rests on the table
+    assert env.unwrapped.task.episode_steps == 100
+
+
+@pytest.mark.parametrize("task", TASK_NAMES)
+def test_same_seed_same_trajectory(task):
+    def rollout(seed):
+        env = gym.make(ENV_IDS[task])
+        env.action_space.seed(seed)
+        observations = [env.reset(seed=seed)[0]]
+        for _ in range(15):
+            observations.append(env.step(env.action_space.sample())[0])
+        return np.array(observations)
+
+    np.testing.assert_array_equal(rollout(7), rollout(7))
+    assert not np.array_equal(rollout(7), rollout(8))
+
+
+@pytest.mark.parametrize("task", TASK_NAMES)
+@pytest.mark.parametrize("nthread", [0, 2])
+def test_batched_equals_single_envs(task, nthread):
+    seeds, steps = [11, 12, 13], 12
+    actions = np.random.default_rng(0).uniform(-1, 1, (steps, len(seeds), 8))
+    batched = BatchedRedundantActionBias(BatchedPandaEnv(task, len(seeds), nthread=nthread), OBJECTIVE_OF[task])
+    batch_obs = [batched.reset(seed=seeds)[0]]
+    batch_info = []
+    for t in range(steps):
+        obs, _, _, _, info = batched.step(actions[t])
+        batch_obs.append(obs)
+        batch_info.append(info)
+    for i, seed in enumerate(seeds):
+        env = RedundantActionBias(gym.make(ENV_IDS[task]), OBJECTIVE_OF[task])
+        single = [env.reset(seed=seed)[0]]
+        for t in range(steps):
+            obs, _, _, _, info = env.step(actions[t, i])
+            single.append(obs)
+            np.testing.assert_array_equal(info["bias"], batch_info[t]["bias"][i])
+            assert info["secondary_loss"] == batch_info[t]["secondary_loss"][i]
+        np.testing.assert_array_equal(np.array(single), np.array(batch_obs)[:, i])
+
+
+def test_batched_reset_mask_restarts_only_selected_envs():
+    env = BatchedPandaEnv("reach", 3, nthread=0)
+    env.reset(seed=[1, 2, 3])
+    for _ in range(40):
+        _, _, _, truncated, _ = env.step(np.zeros((3, 8)))
+    assert truncated.all()
+    before = env.sim.state.copy()
+    env.reset(seed=[None, 9, None], options={"reset_mask": np.array([False, True, False])})
+    np.testing.assert_array_equal(env.sim.state[[0, 2]], before[[0, 2]])
+    assert env.steps.tolist() == [40, 0, 40]
+
+
+@pytest.mark.parametrize(
+    ("action", "message"),
+    [
+        (np.full(8, np.nan), "must be finite"),
+        (np.array([0, 0, np.inf, 0, 0, 0, 0, 0]), "must be finite"),
+        (np.zeros(7), r"shape \(8,\)"),
+        (np.zeros((2, 8)), r"shape \(8,\)"),
+    ],
+)
+@pytest.mark.parametrize("wrapped", [False, True])
+def test_bad_actions_are_refused_and_leave_the_state_untouched(action, message, wrapped):
+    env = gym.make("psrab/PandaReach-v0")
+    if wrapped:
+        env = RedundantActionBias(env)
+    env.reset(seed=0)
+    env.step(np.full(8, 0.3))
+    before = env.unwrapped.sim.state.copy()
+    with pytest.raises(ValueError, match=message):
+        env.step(action)
+    np.testing.assert_array_equal(env.unwrapped.sim.state, before)
+
+
+def test_unknown_names_are_refused():
+    with pytest.raises(ValueError, match=r"unknown task 'push'; choose one of \['pick-and-lift', 'reach'"):
+        make_task("push")
+    with pytest.raises(ValueError, match="unknown secondary objective"):
+        RedundantActionBias(gym.make("psrab/PandaReach-v0"), "upright")
+    with pytest.raises(ValueError, match="render_mode"):
+        gym.make("psrab/PandaReach-v0", render_mode="ascii")
+
+
+def test_diverging_simulation_truncates_with_finite_observations():
+    env = gym.make("psrab/PandaReach-v0")
+    env.reset(seed=0)
+    sim = env.unwrapped.sim
+    sim.state[0, 1 + sim.model.nq] = 1e9  # joint1 spinning at 1e9 rad/s: the integration blows up
+    obs, _, terminated, truncated, info = env.step(np.zeros(8))
+    assert info["sim_unstable"] and truncated and not terminated
+    assert np.all(np.isfinite(obs))
+
+
+@pytest.mark.parametrize("task", TASK_NAMES)
+def test_rgb_rendering(task):
+    env = gym.make(ENV_IDS[task], render_mode="rgb_array", width=160, height=120)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
+    assert frame.std() > 5  # a real picture, not a blank
+    env.close()
