@@ -1,0 +1,185 @@
+"""OpenAI-ES (Salimans et al. 2017) as psrab uses it: seeds, mirrored gradient, update, population rollouts."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from toy_envs import PointReach, point_reach_vector_env
+
+from psrab.learn.networks import actor_apply, unflatten_mlp
+from psrab.learn.openai_es import (
+    ESConfig,
+    ESState,
+    ask,
+    es_gradient,
+    es_init,
+    es_state_from_arrays,
+    es_state_to_arrays,
+    evaluate_population,
+    offspring_params,
+    pair_noise,
+    policy_layer_sizes,
+    population_act,
+    tell,
+)
+
+TINY = ESConfig(population_size=4, hidden_sizes=(5,))
+
+
+def test_ask_is_mirrored_and_noise_comes_from_seeds() -> None:
+    state = es_init(jax.random.PRNGKey(0), 4, 2, TINY, base_seed=11)
+    specs = ask(state, TINY)
+    np.testing.assert_array_equal(specs.pair, [0, 0, 1, 1])
+    np.testing.assert_array_equal(specs.sign, [1, -1, 1, -1])
+    pop = np.asarray(offspring_params(state, specs, TINY))
+    theta = np.asarray(state.theta)
+    np.testing.assert_allclose(pop[0] + pop[1], 2 * theta, atol=1e-6)
+    np.testing.assert_allclose(pop[2] + pop[3], 2 * theta, atol=1e-6)
+    noise = np.asarray(pair_noise(11, 0, [0, 1], theta.size))
+    np.testing.assert_allclose(pop[[0, 2]], theta + TINY.sigma * noise, atol=1e-6)
+    assert abs(noise.std() - 1) < 0.2 and not np.allclose(noise[0], noise[1])
+    # a worker given one spec regenerates the same parameters
+    np.testing.assert_array_equal(np.asarray(offspring_params(state, specs.select([3]), TINY))[0], pop[3])
+    assert not np.allclose(pair_noise(11, 1, [0], theta.size), noise[0])  # new generation, new noise
+    assert not np.allclose(pair_noise(12, 0, [0], theta.size), noise[0])  # other base seed, other noise
+
+
+def test_mirrored_gradient_and_update_hand_computed() -> None:
+    config = ESConfig(population_size=4, sigma=0.05, learning_rate=0.01, momentum=0.9, weight_decay=1e-3)
+    theta = jnp.asarray([1.0, -2.0, 0.5])
+    velocity = jnp.asarray([0.2, 0.0, -0.1])
+    state = ESState(theta, velocity, generation=0, base_seed=5)
+    specs = ask(state, config)
+    pop = np.asarray(offspring_params(state, specs, config))
+    eps0, eps1 = (pop[0] - theta) / 0.05, (pop[2] - theta) / 0.05
+    fitness = [3.0, 1.0, 0.0, 2.0]  # centered ranks 0.5, -1/6, -0.5, 1/6
+    # g = 1/(4 * 0.05) * (0.5 eps0 - (-1/6) eps0 + (-0.5) eps1 - (1/6) eps1) = 10/3 (eps0 - eps1)
+    expected_g = 10 / 3 * (eps0 - eps1)
+    g = es_gradient(state, specs, [0.5, -1 / 6, -0.5, 1 / 6], 0.05)
+    np.testing.assert_allclose(g, expected_g, rtol=1e-4, atol=1e-5)
+    new = tell(state, specs, fitness, config)
+    expected_v = 0.9 * np.asarray(velocity) + 0.1 * (expected_g - 1e-3 * np.asarray(theta))
+    np.testing.assert_allclose(new.velocity, expected_v, rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(new.theta, np.asarray(theta) + 0.01 * expected_v, rtol=1e-5, atol=1e-6)
+    assert new.generation == 1 and new.base_seed == 5
+    with pytest.raises(ValueError, match="generation"):
+        tell(new, specs, fitness, config)  # stale specs
+
+
+def test_equal_pair_returns_give_no_gradient() -> None:
+    state = ESState(jnp.zeros(6), jnp.zeros(6), 0, 1)
+    specs = ask(state, TINY)
+    # each mirrored pair scores the same: ties share ranks, so the pair cancels exactly
+    new = tell(state, specs, [1.0, 1.0, 2.0, 2.0], TINY)
+    np.testing.assert_allclose(new.theta, 0.0, atol=1e-7)
+
+
+def test_sphere_improves() -> None:
+    config = ESConfig(population_size=32)  # paper sigma, lr, momentum, weight decay
+    target = np.linspace(-1, 1, 10).astype(np.float32)
+    state = ESState(jnp.zeros(10), jnp.zeros(10), 0, 3)
+    start = np.linalg.norm(target)
+    for _ in range(60):
+        specs = ask(state, config)
+        pop = np.asarray(offspring_params(state, specs, config))
+        state = tell(state, specs, -((pop - target) ** 2).sum(axis=1), config)
+    assert np.linalg.norm(np.asarray(state.theta) - target) < 0.2 * start
+
+
+def test_population_act_matches_per_policy() -> None:
+    sizes = (4, 6, 2)
+    flats = jax.random.normal(jax.random.PRNGKey(0), (5, 4 * 6 + 6 + 6 * 2 + 2))
+    obs = jax.random.normal(jax.random.PRNGKey(1), (5, 4))
+    out = population_act(flats, obs, sizes)
+    assert out.shape == (5, 2)
+    for p in range(5):
+        np.testing.assert_allclose(out[p], actor_apply(unflatten_mlp(flats[p], sizes), obs[p], "tanh"), atol=1e-6)
+
+
+def _reference_rollout(flat: jax.Array, sizes: tuple[int, ...], seed: int) -> tuple[float, int, dict]:
+    env = PointReach(reach_radius=0.6)
+    obs, _ = env.reset(seed=seed)
+    total, any_success = 0.0, False
+    for step in range(1, 1000):
+        action = np.asarray(population_act(flat[None], jnp.asarray(obs[None]), sizes))[0]
+        obs, reward, terminated, truncated, info = env.step(action)
+        total += reward
+        any_success |= info["is_success"]
+        if terminated or truncated:
+            return (
+                total,
+                step,
+                {"is_success": info["is_success"], "secondary_loss": info["secondary_loss"], "any": any_success},
+            )
+    raise AssertionError("episode did not end")
+
+
+@pytest.mark.filterwarnings("ignore:.*precision lowered.*")
+def test_evaluate_population_chunks_masks_and_info() -> None:
+    config = ESConfig(population_size=4, hidden_sizes=(6,))
+    sizes = policy_layer_sizes(4, 2, config)
+    state = es_init(jax.random.PRNGKey(2), 4, 2, config, base_seed=0)
+    pop = offspring_params(state, ask(state, config), config)[:3]  # P = 3
+    seeds = [7, 8]  # N = 2 -> 6 episodes in chunks of 4 (last one padded)
+    result = evaluate_population(point_reach_vector_env(4, reach_radius=0.6), pop, seeds, sizes)
+    assert result.fitness.shape == (3,) and result.returns.shape == (3, 2)
+    for p in range(3):
+        for n, seed in enumerate(seeds):
+            ret, length, info = _reference_rollout(pop[p], sizes, seed)
+            assert result.returns[p, n] == pytest.approx(ret, rel=1e-5)
+            assert result.lengths[p, n] == length
+            assert result.final_info["is_success"][p, n] == float(info["is_success"])
+            assert result.final_info["secondary_loss"][p, n] == pytest.approx(info["secondary_loss"], rel=1e-5)
+            assert result.any_info["is_success"][p, n] == float(info["any"])
+    assert (result.lengths < 25).any() and (result.lengths == 25).any()  # early ends were masked
+    np.testing.assert_allclose(result.fitness, result.returns.mean(axis=1))
+    # identical offspring on the shared task seeds score identically
+    same = evaluate_population(point_reach_vector_env(3), jnp.stack([pop[0]] * 3), seeds, sizes)
+    np.testing.assert_array_equal(same.returns, np.repeat(same.returns[:1], 3, axis=0))
+
+
+def test_state_round_trip(tmp_path: Path) -> None:
+    state = es_init(jax.random.PRNGKey(0), 4, 2, TINY, base_seed=9)
+    specs = ask(state, TINY)
+    state = tell(state, specs, [1.0, 2.0, 3.0, 0.0], TINY)
+    np.savez(tmp_path / "es.npz", **es_state_to_arrays(state))
+    with np.load(tmp_path / "es.npz", allow_pickle=False) as data:
+        back = es_state_from_arrays(dict(data))
+    np.testing.assert_array_equal(back.theta, state.theta)
+    np.testing.assert_array_equal(back.velocity, state.velocity)
+    assert (back.generation, back.base_seed) == (1, 9)
+
+
+def test_config_validation() -> None:
+    with pytest.raises(ValueError, match="even"):
+        ESConfig(population_size=5)
+    with pytest.raises(ValueError, match="base_seed"):
+        es_init(jax.random.PRNGKey(0), 4, 2, TINY, base_seed=-1)
+
+
+@pytest.mark.slow
+def test_es_learns_point_reach() -> None:
+    config = ESConfig(population_size=32, hidden_sizes=(16,), episodes_per_offspring=4)  # paper sigma, lr
+    sizes = policy_layer_sizes(4, 2, config)
+    env = point_reach_vector_env(32, reach_radius=0.05)
+    state = es_init(jax.random.PRNGKey(0), 4, 2, config, base_seed=1)
+    held_out = list(range(1_000_000, 1_000_020))
+
+    def mean_return() -> float:
+        return float(evaluate_population(env, state.theta[None], held_out, sizes).fitness[0])
+
+    before = mean_return()
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        specs = ask(state, config)
+        seeds = rng.integers(0, 2**31, config.episodes_per_offspring)
+        result = evaluate_population(env, offspring_params(state, specs, config), seeds, sizes)
+        state = tell(state, specs, result.fitness, config)
+    after = mean_return()
+    print(f"PointReach mean return over 20 held-out episodes: {before:.2f} -> {after:.2f}")
+    assert before < -15
+    assert after > -10
