@@ -185,7 +185,12 @@ def test_diverging_simulation_truncates_with_finite_observations():
 def test_rgb_rendering(task):
     env = gym.make(ENV_IDS[task], render_mode="rgb_array", width=160, height=120)
     env.reset(seed=0)
-    frame = env.render()
+    try:
+        frame = env.render()
+    except Exception as error:  # no OpenGL on this machine: .ci/run installs Mesa, so CI renders
+        if "gl" not in str(error).lower():
+            raise
+        pytest.skip(f"no offscreen OpenGL here ({error}); install libegl1 libgl1-mesa-dri or libosmesa6")
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
     assert frame.std() > 5  # a real picture, not a blank
     env.close()

@@ -94,8 +94,9 @@ class PandaSimulation:
         self.finger_qpos_adr = model.jnt_qposadr[fingers]
         self._tau = model.sensor("tau1").adr[0] + np.arange(ARM_DOF)
         self._table_contact = model.sensor("table_contact").adr[0]
-        self._arm_actuators = [model.actuator(n).id for n in ARM_JOINTS]
-        self._finger_actuators = [model.actuator(n).id for n in ("finger1", "finger2")]
+        self._arm_actuators = np.array([model.actuator(n).id for n in ARM_JOINTS])
+        self._finger_actuators = np.array([model.actuator(n).id for n in ("finger1", "finger2")])
+        self._models = [model] * self.num_envs
         B = self.num_envs
         self.state = np.zeros((B, self._state_size))
         self.layout: dict[str, np.ndarray] = {}
@@ -169,7 +170,7 @@ class PandaSimulation:
         self._control[:, :, self._finger_actuators] = np.where(closing, -GRIPPER_SPEED, GRIPPER_SPEED)[:, None, None]
         self._warmstart[:] = 0.0
         self._pool.rollout(
-            [self.model] * self.num_envs,
+            self._models,
             self.datas,
             self.state,
             self._control,
@@ -181,15 +182,16 @@ class PandaSimulation:
             sensordata=self._sensors_out,
         )
         final = self._states_out[:, -1]
-        expected_time = self.state[:, 0] + self.substeps * self.model.opt.timestep
+        elapsed = final[:, 0] - self.state[:, 0]
         unstable = (
-            ~np.all(np.isfinite(final), axis=1)
-            | ~np.isclose(final[:, 0], expected_time)  # MuJoCo resets a diverged state to time 0
-            | np.any(np.abs(final[:, self._qvel]) > MAX_JOINT_SPEED, axis=1)
+            ~np.isfinite(final).all(axis=1)
+            | (np.abs(elapsed - CONTROL_DT) > 1e-9)  # MuJoCo resets a diverged state to time 0
+            | (np.abs(final[:, self._qvel]) > MAX_JOINT_SPEED).any(axis=1)
         )
         # A diverged env keeps its last good state, so observations stay finite.
-        self.state = np.where(unstable[:, None], self.state, final)
-        self.sensors = np.where(unstable[:, None], self.sensors, self._sensors_out[:, -1])
+        stable = ~unstable
+        self.state[stable] = final[stable]
+        self.sensors[stable] = self._sensors_out[stable, -1]
         self.gripper_open = ~closing
         table_contact = np.any(self._sensors_out[:, :, self._table_contact] > 0, axis=1)
         self._update_kinematics()
@@ -211,18 +213,15 @@ class PandaSimulation:
 
     def observe(self, task_observation: np.ndarray) -> np.ndarray:
         """Observations (B, 24 + task size), float32: scaled robot terms and the task part (paper eq. 7)."""
-        qvel = self.qvel[:, self.arm_dof_adr]
-        robot = np.concatenate(
-            [
-                self.arm_q / OBSERVATION_Q_SCALE,
-                qvel / QD_MAX,
-                self.sensors[:, self._tau] / TAU_MAX,
-                self.qpos[:, self.finger_qpos_adr] / FINGER_OPEN,
-                self.gripper_open[:, None],
-            ],
-            axis=1,
-        )
-        return np.concatenate([robot, task_observation], axis=1).astype(np.float32)
+        qpos, qvel = self.state[:, self._qpos], self.state[:, self._qvel]
+        observation = np.empty((self.num_envs, ROBOT_OBSERVATION_SIZE + self.task.observation_size), np.float32)
+        observation[:, :7] = qpos[:, self.arm_qpos_adr] / OBSERVATION_Q_SCALE
+        observation[:, 7:14] = qvel[:, self.arm_dof_adr] / QD_MAX
+        observation[:, 14:21] = self.sensors[:, self._tau] / TAU_MAX
+        observation[:, 21:23] = qpos[:, self.finger_qpos_adr] / FINGER_OPEN
+        observation[:, 23] = self.gripper_open
+        observation[:, ROBOT_OBSERVATION_SIZE:] = task_observation
+        return observation
 
     def sync_data(self, index: int = 0) -> mujoco.MjData:
         """Load env ``index``'s state into ``datas[0]`` and run ``mj_forward`` (for rendering)."""
