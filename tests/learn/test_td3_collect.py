@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import jax
 import numpy as np
+import pytest
 from toy_envs import PointReach, point_reach_vector_env
 
 from psrab.learn.replay import ReplayBuffer
@@ -90,3 +91,11 @@ def test_state_dict_round_trip() -> None:
         np.testing.assert_array_equal(newest_first[name], newest_second[name])
     for b in range(B):
         np.testing.assert_allclose(newest_second["obs"][b, 2:], _target_of_seed(3 + b), rtol=1e-6)
+
+
+def test_rejects_bad_epsilon() -> None:
+    collector = TD3Collector(
+        point_reach_vector_env(B), ReplayBuffer(100, 4, 2), seed=0, warmup_steps=0, exploration_noise=0.4
+    )
+    with pytest.raises(ValueError, match="epsilon"):
+        collector.step(td3_init(jax.random.PRNGKey(0), 4, 2, CONFIG).actor, 1.5)

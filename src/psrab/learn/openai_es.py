@@ -54,6 +54,7 @@ class ESConfig:
     """Hidden activation of the policy (output is always tanh)."""
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "hidden_sizes", tuple(int(n) for n in self.hidden_sizes))  # hashable
         if self.population_size < 2 or self.population_size % 2:
             raise ValueError(f"population_size must be even and >= 2, got {self.population_size}")
         if self.sigma <= 0:

@@ -73,6 +73,7 @@ class TD3Config:
     """Transitions collected with a purely random policy before learning starts (authors: half the buffer)."""
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "hidden_sizes", tuple(int(n) for n in self.hidden_sizes))  # hashable
         if self.policy_delay < 1:
             raise ValueError(f"policy_delay must be >= 1, got {self.policy_delay}")
         if not 0.0 <= self.gamma <= 1.0:
@@ -312,21 +313,23 @@ def _update(state: TD3State, batch: Batch, config: TD3Config) -> tuple[TD3State,
     return new_state, metrics
 
 
-td3_update = jax.jit(_update, static_argnames=("config",))
-td3_update.__doc__ = """One TD3 gradient step (jitted, pure).
+@functools.partial(jax.jit, static_argnames=("config",))
+def td3_update(state: TD3State, batch: Batch, config: TD3Config) -> tuple[TD3State, dict[str, jax.Array]]:
+    """One TD3 gradient step (jitted, pure).
 
-Always updates the twin critics; on every ``config.policy_delay``-th call (counted by ``state.step``
-after its increment, as in Fujimoto's code) also the actor and, by Polyak averaging, the targets.
+    Always updates the twin critics; on every ``config.policy_delay``-th call (counted by ``state.step``
+    after its increment, as in Fujimoto's code) also the actor and, by Polyak averaging, the targets.
 
-Args:
-    state: current :class:`TD3State`.
-    batch: a :class:`~psrab.learn.replay.Batch` with leading shape ``(batch_size,)``.
-    config: hyper-parameters (static: a new config recompiles).
+    Args:
+        state: current :class:`TD3State`.
+        batch: a :class:`~psrab.learn.replay.Batch` with leading shape ``(batch_size,)``.
+        config: hyper-parameters (static: a new config recompiles).
 
-Returns:
-    ``(new_state, metrics)``; metrics are scalars ``critic_loss``, ``actor_loss`` (NaN when the actor
-    was not updated), ``actor_updated`` (bool), ``q1_mean``, ``target_mean``.
-"""
+    Returns:
+        ``(new_state, metrics)``; metrics are scalars ``critic_loss``, ``actor_loss`` (NaN when the actor
+        was not updated), ``actor_updated`` (bool), ``q1_mean``, ``target_mean``.
+    """
+    return _update(state, batch, config)
 
 
 @functools.partial(jax.jit, static_argnames=("config",))

@@ -105,6 +105,8 @@ class TD3Collector:
         Returns:
             The episodes that ended at this step (possibly none); ended workers are reset.
         """
+        if not 0.0 <= epsilon <= 1.0:
+            raise ValueError(f"epsilon must be in [0, 1], got {epsilon}")
         if self._obs is None:
             self._start_all()
         assert self._obs is not None
