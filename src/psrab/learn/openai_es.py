@@ -29,7 +29,7 @@ import numpy.typing as npt
 
 from psrab.learn.fitness import centered_ranks
 from psrab.learn.networks import Activation, actor_apply, flatten_mlp, mlp_init, unflatten_mlp
-from psrab.learn.vector_env import info_column, reset_ended
+from psrab.learn.vector_env import EpisodeInfoTracker, reset_ended
 
 
 @dataclasses.dataclass(frozen=True)
@@ -314,26 +314,14 @@ def evaluate_population(
         active = np.ones(num_envs, bool)
         chunk_return = np.zeros(num_envs)
         chunk_length = np.zeros(num_envs, np.int64)
-        chunk_any = {key: np.zeros(num_envs) for key in any_info_keys}
-        chunk_final: dict[str, np.ndarray] = {}
+        tracker = EpisodeInfoTracker(num_envs, final_info_keys, any_info_keys)
         for _ in range(max_steps):
             action = np.asarray(population_act(params, jnp.asarray(obs, jnp.float32), layer_sizes, hidden_activation))
             obs, reward, terminated, truncated, info = env.step(action)
             ended = np.asarray(terminated, bool) | np.asarray(truncated, bool)
             chunk_return += np.where(active, np.asarray(reward, np.float64), 0.0)
             chunk_length += active
-            for key in any_info_keys:
-                column = info_column(info, key, num_envs)
-                if column is not None:
-                    hit = active & (np.nan_to_num(column) != 0)
-                    chunk_any[key] = np.maximum(chunk_any[key], hit)
-                    any_info.setdefault(key, np.zeros(rows))
-            finishing = active & ended
-            for key in final_info_keys:
-                column = info_column(info, key, num_envs)
-                if column is not None:
-                    chunk_final.setdefault(key, np.full(num_envs, np.nan))
-                    chunk_final[key][finishing] = column[finishing]
+            tracker.update(info, active, active & ended)
             active &= ~ended
             if not active.any():
                 break
@@ -344,10 +332,11 @@ def evaluate_population(
         out = row[valid]
         returns[out] = chunk_return[valid]
         lengths[out] = chunk_length[valid]
+        chunk_final, chunk_any = tracker.take(valid)
         for key, values in chunk_final.items():
-            final_info.setdefault(key, np.full(rows, np.nan))[out] = values[valid]
-        for key in any_info:
-            any_info[key][out] = chunk_any[key][valid]
+            final_info.setdefault(key, np.full(rows, np.nan))[out] = values
+        for key, values in chunk_any.items():
+            any_info.setdefault(key, np.zeros(rows))[out] = values
 
     shape = (num_pop, num_episodes)
     return PopulationEvaluation(

@@ -23,7 +23,7 @@ import numpy.typing as npt
 from psrab.learn.networks import MLPParams
 from psrab.learn.replay import ReplayBuffer
 from psrab.learn.td3 import exploration_action, random_action
-from psrab.learn.vector_env import info_column, reset_ended
+from psrab.learn.vector_env import EpisodeInfoTracker, reset_ended
 
 
 @dataclasses.dataclass
@@ -74,8 +74,7 @@ class TD3Collector:
         self.num_envs = int(env.num_envs)
         self.warmup_steps = int(warmup_steps)
         self.exploration_noise = float(exploration_noise)
-        self.final_info_keys = tuple(final_info_keys)
-        self.any_info_keys = tuple(any_info_keys)
+        self._info = EpisodeInfoTracker(self.num_envs, final_info_keys, any_info_keys)
         self._key = jax.random.PRNGKey(seed)
         self._next_episode_seed = int(first_episode_seed)
         self.env_steps = 0
@@ -93,7 +92,7 @@ class TD3Collector:
         self._obs = reset_ended(self.env, np.ones(n, bool), self._episode_seeds)
         self._returns = np.zeros(n)
         self._lengths = np.zeros(n, np.int64)
-        self._any = {key: np.zeros(n) for key in self.any_info_keys}
+        self._info.clear(slice(None))
 
     def step(self, actor_params: MLPParams, epsilon: float) -> CompletedEpisodes:
         """Advance all B workers by one env step and add the B transitions to the buffer.
@@ -127,23 +126,16 @@ class TD3Collector:
 
         self._returns += np.asarray(reward, np.float64)
         self._lengths += 1
-        for key in self.any_info_keys:
-            column = info_column(info, key, self.num_envs)
-            if column is not None:
-                self._any[key] = np.maximum(self._any[key], np.nan_to_num(column) != 0)
+        self._info.update(info, np.ones(self.num_envs, bool), ended)
 
         done = np.flatnonzero(ended)
-        finals = {}
-        for key in self.final_info_keys:
-            column = info_column(info, key, self.num_envs)
-            if column is not None:
-                finals[key] = column[done]
+        final_info, any_info = self._info.take(done)
         completed = CompletedEpisodes(
             returns=self._returns[done].copy(),
             lengths=self._lengths[done].copy(),
             seeds=self._episode_seeds[done].copy(),
-            final_info=finals,
-            any_info={key: self._any[key][done].copy() for key in self.any_info_keys if key in info},
+            final_info=final_info,
+            any_info=any_info,
         )
         self._obs = next_obs
         if done.size:
@@ -152,8 +144,7 @@ class TD3Collector:
             self._episode_seeds[done] = new_seeds
             self._returns[done] = 0.0
             self._lengths[done] = 0
-            for key in self.any_info_keys:
-                self._any[key][done] = 0.0
+            self._info.clear(done)
         return completed
 
     def state_dict(self) -> dict[str, np.ndarray | int]:

@@ -52,3 +52,59 @@ def reset_ended(env: Any, ended: npt.NDArray[np.bool_], seeds: Sequence[int]) ->
             seed_list[i] = int(s)
         obs, _ = env.reset(seed=seed_list, options={"reset_mask": ended})
     return np.asarray(obs, dtype=np.float32)
+
+
+class EpisodeInfoTracker:
+    """Per-env aggregates of ``info`` keys over the episodes in progress of a batched env.
+
+    For each key of ``final_keys`` present in ``info``: its value at each episode's last step (NaN until
+    set); for each key of ``any_keys`` present: 1.0 where it was truthy at any counted step.
+
+    Args:
+        num_envs: B.
+        final_keys: e.g. ``("is_success", "secondary_loss", "table_contact")``.
+        any_keys: e.g. ``("is_success", "table_contact")``.
+    """
+
+    def __init__(self, num_envs: int, final_keys: Sequence[str], any_keys: Sequence[str]) -> None:
+        self.num_envs = int(num_envs)
+        self.final_keys = tuple(final_keys)
+        self.any_keys = tuple(any_keys)
+        self.final: dict[str, npt.NDArray[np.float64]] = {}
+        """``(B,)`` per key seen: value at the step an episode ended."""
+        self.any: dict[str, npt.NDArray[np.float64]] = {}
+        """``(B,)`` per key seen: 1.0 where truthy at any counted step of the episode."""
+
+    def update(self, info: Mapping[str, Any], counted: npt.NDArray[np.bool_], ending: npt.NDArray[np.bool_]) -> None:
+        """Fold in one step's ``info``.
+
+        Args:
+            info: the step's info dict of ``(B,)`` arrays.
+            counted: ``(B,)`` envs whose current episode this step belongs to (False after its own end).
+            ending: ``(B,)`` envs whose episode ends at this step.
+        """
+        for key in self.any_keys:
+            column = info_column(info, key, self.num_envs)
+            if column is not None:
+                seen = self.any.setdefault(key, np.zeros(self.num_envs))
+                np.maximum(seen, counted & (np.nan_to_num(column) != 0), out=seen)
+        for key in self.final_keys:
+            column = info_column(info, key, self.num_envs)
+            if column is not None:
+                self.final.setdefault(key, np.full(self.num_envs, np.nan))[ending] = column[ending]
+
+    def take(
+        self, envs: npt.ArrayLike
+    ) -> tuple[dict[str, npt.NDArray[np.float64]], dict[str, npt.NDArray[np.float64]]]:
+        """``(final, any)`` aggregates of the episodes of ``envs`` (indices or mask), as copies."""
+        return (
+            {key: values[envs].copy() for key, values in self.final.items()},
+            {key: values[envs].copy() for key, values in self.any.items()},
+        )
+
+    def clear(self, envs: npt.ArrayLike) -> None:
+        """Forget the aggregates of ``envs`` (their new episodes start)."""
+        for values in self.final.values():
+            values[envs] = np.nan
+        for values in self.any.values():
+            values[envs] = 0.0
