@@ -1,0 +1,90 @@
+"""The ``psrab`` command: train, evaluate and render runs (``psrab --help``).
+
+psrab train ALGORITHM TASK [--bias OBJECTIVE] [--preset quick|paper] [--seed N] [--any.config-field V]
+psrab train --resume runs/NAME
+psrab evaluate RUN [--episodes N]
+psrab render RUN [--out episode.mp4] [--seed S]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+import tyro
+
+from psrab.run.config import TrainConfig, from_dict, preset, replace
+
+
+def _train(argv: list[str]) -> None:
+    parser = argparse.ArgumentParser(
+        prog="psrab train",
+        description="Train TD3 or OpenAI-ES on a psrab task; every other TrainConfig field is an option "
+        "(see `psrab train td3 reach --help`).",
+        add_help=False,
+    )
+    parser.add_argument("algorithm", nargs="?", choices=["td3", "es"])
+    parser.add_argument("task", nargs="?", choices=["reach", "pick-and-lift", "reach-obstacle"])
+    parser.add_argument("--bias", default="none", choices=["none", "reference", "obstacle", "joint-limits"])
+    parser.add_argument("--preset", default="quick", choices=["quick", "paper"])
+    parser.add_argument("--resume", type=Path, help="continue the run in this folder")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    known, rest = parser.parse_known_args(argv)
+    from psrab.run.train import train
+
+    if known.resume is not None:
+        saved = from_dict(json.loads((known.resume / "config.json").read_text()))
+        run_dir = train(
+            replace(saved, runs_dir=str(known.resume.parent)), resume=True, show_progress=not known.no_progress
+        )
+    else:
+        if known.algorithm is None or known.task is None:
+            parser.print_usage()
+            raise SystemExit("psrab train: give ALGORITHM (td3, es) and TASK (reach, pick-and-lift, reach-obstacle)")
+        defaults = preset(known.preset, known.algorithm, known.task)
+        defaults = replace(defaults, bias=dataclasses.replace(defaults.bias, objective=known.bias))
+        config = tyro.cli(TrainConfig, default=defaults, args=rest, prog=f"psrab train {known.algorithm} {known.task}")
+        run_dir = train(config, show_progress=not known.no_progress)
+    print(f"run written to {run_dir}")
+    print((run_dir / "metrics.csv").read_text().splitlines()[-1] if (run_dir / "metrics.csv").exists() else "")
+
+
+def _evaluate(argv: list[str]) -> None:
+    parser = argparse.ArgumentParser(prog="psrab evaluate", description="Greedy episodes of a finished run.")
+    parser.add_argument("run", type=Path)
+    parser.add_argument("--episodes", type=int, default=100)
+    args = parser.parse_args(argv)
+    from psrab.run.evaluate import evaluate_run
+
+    metrics = evaluate_run(args.run, args.episodes)
+    print(json.dumps(metrics, indent=2))
+
+
+def _render(argv: list[str]) -> None:
+    parser = argparse.ArgumentParser(prog="psrab render", description="Record one greedy episode of a run.")
+    parser.add_argument("run", type=Path)
+    parser.add_argument("--out", type=Path, default=Path("episode.mp4"))
+    parser.add_argument("--seed", type=int, default=1_000_000_000)
+    args = parser.parse_args(argv)
+    from psrab.run.evaluate import render_run
+
+    print(f"wrote {render_run(args.run, args.out, args.seed)}")
+
+
+COMMANDS = {"train": _train, "evaluate": _evaluate, "render": _render}
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point of the ``psrab`` command."""
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv or argv[0] not in COMMANDS:
+        print(__doc__)
+        raise SystemExit(0 if argv and argv[0] in ("-h", "--help") else 2)
+    COMMANDS[argv[0]](argv[1:])
+
+
+if __name__ == "__main__":
+    main()

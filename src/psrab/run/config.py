@@ -1,0 +1,209 @@
+"""Training configuration: one dataclass tree, the ``paper`` and ``quick`` presets.
+
+``paper`` holds every value METHOD.md gives (the authors' code where the paper is silent, *ours*
+where both are). ``quick`` learns the reach task on 2 CPU cores in minutes; each field it changes is
+listed in ``QUICK_CHANGES`` with its reason, and the README prints that table.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from psrab.learn.openai_es import ESConfig
+from psrab.learn.td3 import TD3Config
+from psrab.robot.panda import UPRIGHT_POSE, check_joint_positions
+
+Algorithm = Literal["td3", "es"]
+TaskName = Literal["reach", "pick-and-lift", "reach-obstacle"]
+BiasName = Literal["none", "reference", "obstacle", "joint-limits"]
+PresetName = Literal["paper", "quick"]
+Backend = Literal["local", "ray"]
+
+
+@dataclass(frozen=True)
+class BiasConfig:
+    """The redundant action bias (paper eq. 8-12)."""
+
+    objective: BiasName = "none"
+    """Secondary objective the bias descends: none (plain agent), reference (L1), obstacle (L2), joint-limits."""
+    step_size: float = 1.0
+    """alpha, the gradient step of the bias (authors: 1.0)."""
+    reference_pose: tuple[float, ...] = tuple(UPRIGHT_POSE)
+    """q_ref of L1 (rad), for the bias and for the L1 every run reports (authors: upright pose)."""
+    weights: tuple[float, ...] = (1.0,) * 7
+    """Diagonal of W in L1 (authors: identity)."""
+
+
+@dataclass(frozen=True)
+class ValidationConfig:
+    """Greedy validation during training (paper Fig. 2)."""
+
+    interval_episodes: int = 2500
+    """Training episodes between validations (paper: 2500)."""
+    episodes: int = 1000
+    """Validation episodes, no exploration, bias still on for biased agents (paper: 1000)."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run: ``psrab train ALGORITHM TASK [--options]``."""
+
+    algorithm: Algorithm = "td3"
+    """Learner: td3 or es (OpenAI-ES)."""
+    task: TaskName = "reach"
+    """Environment: reach, pick-and-lift or reach-obstacle."""
+    preset: PresetName = "paper"
+    """Which preset the defaults came from (recorded in the run's config)."""
+    seed: int = 0
+    """Seeds networks, exploration, offspring noise and task layouts."""
+    total_episodes: int = 100_000
+    """Training episodes in all (ours: the paper's Fig. 2 axis is not legible in the extracted text)."""
+    num_envs: int = 20
+    """Environments stepped together (TD3 actor workers, or the ES evaluation batch)."""
+    nthread: int = 2
+    """Physics threads of the batched environment."""
+    bias: BiasConfig = field(default_factory=BiasConfig)
+    validation: ValidationConfig = field(default_factory=ValidationConfig)
+    td3: TD3Config = field(default_factory=TD3Config)
+    es: ESConfig = field(default_factory=ESConfig)
+    l1_penalty: float = 0.0
+    """Reward shaping baseline: subtract l1_penalty * L1 from every reward (0: the paper's agents)."""
+    run_name: str = ""
+    """Folder name under runs_dir (default: ALGORITHM-TASK-BIAS-seedN)."""
+    runs_dir: str = "runs"
+    """Where runs are written."""
+    backend: Backend = "local"
+    """local (this process) or ray (ES offspring / TD3 experience on Ray actors)."""
+    ray_address: str = ""
+    """Address of a running Ray cluster (empty: start a local one)."""
+    ray_workers: int = 2
+    """Ray actors, each owning a batched environment."""
+
+    def __post_init__(self) -> None:
+        check_joint_positions(self.bias.reference_pose, "bias.reference_pose")
+        if len(self.bias.weights) != 7 or min(self.bias.weights) < 0:
+            raise ValueError(f"bias.weights must be 7 values >= 0, got {self.bias.weights}")
+        for name in ("total_episodes", "num_envs"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.validation.interval_episodes < 1 or self.validation.episodes < 0:
+            raise ValueError(
+                "validation.interval_episodes must be >= 1 and validation.episodes >= 0, got "
+                f"{self.validation.interval_episodes} and {self.validation.episodes}"
+            )
+        if self.bias.objective == "obstacle" and self.task != "reach-obstacle":
+            raise ValueError(f"the obstacle objective needs the reach-obstacle task, not {self.task!r}")
+        if self.l1_penalty < 0:
+            raise ValueError(f"l1_penalty must be >= 0, got {self.l1_penalty}")
+        for name in ("validation.interval_episodes", "total_episodes"):
+            value = self.validation.interval_episodes if name.startswith("validation") else self.total_episodes
+            if self.algorithm == "td3" and value % self.num_envs:
+                raise ValueError(
+                    f"TD3 runs its {self.num_envs} workers in whole rounds of episodes: {name} ({value}) "
+                    "must be a multiple of num_envs"
+                )
+
+    @property
+    def name(self) -> str:
+        """The run's folder name."""
+        return self.run_name or f"{self.algorithm}-{self.task}-{self.bias.objective}-seed{self.seed}"
+
+
+def _paper_td3(task: str) -> TD3Config:
+    return TD3Config(policy_delay=20 if task == "pick-and-lift" else 2)
+
+
+QUICK_CHANGES: dict[str, tuple[Any, str]] = {
+    "total_episodes": (None, "a few CPU minutes instead of days"),
+    "validation.interval_episodes": (None, "a curve of ~10 points over the short run"),
+    "validation.episodes": (100, "1000 greedy episodes would cost more than the training"),
+    "td3.hidden_sizes": ((256, 256), "cheaper updates on 2 cores; learns reach as well"),
+    "td3.buffer_capacity": (200_000, "holds the whole quick run"),
+    "td3.warmup_steps": (4_000, "half the buffer (1e6 / 2) would exceed the whole quick run"),
+    "td3.tau": (0.005, "Fujimoto's default: targets follow faster in a short run"),
+    "es.population_size": (32, "a generation in about a second"),
+    "es.episodes_per_offspring": (2, "keeps N > 1 (the paper's fix) at half the cost"),
+    "es.hidden_sizes": ((64, 64), "fewer parameters: ES gradients converge faster in a short run"),
+    "es.learning_rate": (0.03, "larger steps for a short run"),
+}
+"""Every field ``quick`` changes from ``paper`` (None: depends on the algorithm), and why."""
+
+_QUICK_EPISODES = {"td3": (1_600, 160), "es": (12_800, 1_280)}
+"""(total_episodes, validation interval) of ``quick`` per algorithm."""
+
+
+def preset(name: str, algorithm: str, task: str) -> TrainConfig:
+    """The defaults of preset ``name`` (``paper`` or ``quick``) for an algorithm and task."""
+    if name not in ("paper", "quick"):
+        raise ValueError(f"unknown preset {name!r}; choose paper or quick")
+    if algorithm not in ("td3", "es"):
+        raise ValueError(f"unknown algorithm {algorithm!r}; choose td3 or es")
+    if task not in ("reach", "pick-and-lift", "reach-obstacle"):
+        raise ValueError(f"unknown task {task!r}; choose reach, pick-and-lift or reach-obstacle")
+    paper = TrainConfig(
+        algorithm=algorithm,  # type: ignore[arg-type]
+        task=task,  # type: ignore[arg-type]
+        preset="paper",
+        total_episodes=100_000 if algorithm == "td3" else 1_024_000,
+        num_envs=20 if algorithm == "td3" else 64,
+        td3=_paper_td3(task),
+    )
+    if name == "paper":
+        return paper
+    total, interval = _QUICK_EPISODES[algorithm]
+    return replace(
+        paper,
+        preset="quick",
+        total_episodes=total,
+        validation=ValidationConfig(interval_episodes=interval, episodes=QUICK_CHANGES["validation.episodes"][0]),
+        td3=dataclasses.replace(
+            paper.td3,
+            hidden_sizes=QUICK_CHANGES["td3.hidden_sizes"][0],
+            buffer_capacity=QUICK_CHANGES["td3.buffer_capacity"][0],
+            warmup_steps=QUICK_CHANGES["td3.warmup_steps"][0],
+            tau=QUICK_CHANGES["td3.tau"][0],
+        ),
+        es=dataclasses.replace(
+            paper.es,
+            population_size=QUICK_CHANGES["es.population_size"][0],
+            episodes_per_offspring=QUICK_CHANGES["es.episodes_per_offspring"][0],
+            hidden_sizes=QUICK_CHANGES["es.hidden_sizes"][0],
+            learning_rate=QUICK_CHANGES["es.learning_rate"][0],
+        ),
+    )
+
+
+def replace(config: TrainConfig, **changes: Any) -> TrainConfig:
+    """``dataclasses.replace`` that re-runs the checks."""
+    return dataclasses.replace(config, **changes)
+
+
+def to_dict(config: TrainConfig) -> dict[str, Any]:
+    """The resolved configuration as plain JSON-able data."""
+    return json_ready(dataclasses.asdict(config))
+
+
+def from_dict(data: dict[str, Any]) -> TrainConfig:
+    """Rebuild a config from :func:`to_dict` output (e.g. a run's ``config.json``)."""
+    data = dict(data)
+    return TrainConfig(
+        **{k: v for k, v in data.items() if k not in ("bias", "validation", "td3", "es")},
+        bias=BiasConfig(**_tuples(data["bias"])),
+        validation=ValidationConfig(**data["validation"]),
+        td3=TD3Config(**_tuples(data["td3"])),
+        es=ESConfig(**_tuples(data["es"])),
+    )
+
+
+def json_ready(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_ready(v) for v in value]
+    return value
+
+
+def _tuples(data: dict[str, Any]) -> dict[str, Any]:
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}

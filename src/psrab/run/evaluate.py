@@ -1,0 +1,72 @@
+"""Evaluate a finished run over greedy episodes, or record one of its episodes as a video."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from psrab.bias import RedundantActionBias
+from psrab.envs import ENV_IDS
+from psrab.run.config import TrainConfig, from_dict
+from psrab.run.policy import Policy
+from psrab.run.train import make_env, run_objective
+from psrab.run.validation import VALIDATION_SEED, validate
+
+
+def load_run(run_dir: str | Path) -> tuple[TrainConfig, Policy]:
+    """A finished run's configuration and final policy."""
+    run_dir = Path(run_dir)
+    if not (run_dir / "config.json").is_file():
+        raise FileNotFoundError(f"{run_dir} is not a psrab run folder (no config.json)")
+    if not (run_dir / "policy.npz").is_file():
+        raise FileNotFoundError(f"{run_dir} has no policy.npz yet: finish it with psrab train --resume {run_dir}")
+    config = from_dict(json.loads((run_dir / "config.json").read_text()))
+    return config, Policy.load(run_dir / "policy.npz")[0]
+
+
+def evaluate_run(run_dir: str | Path, episodes: int = 100) -> dict[str, float]:
+    """Success, return, L1 and contact rates over ``episodes`` greedy episodes; also written to evaluation.json."""
+    config, policy = load_run(run_dir)
+    env = make_env(config, min(config.num_envs, episodes))
+    metrics = {"episodes": episodes, **validate(env, policy, episodes)}
+    env.close()
+    (Path(run_dir) / "evaluation.json").write_text(json.dumps(metrics, indent=2))
+    return metrics
+
+
+def episode_env(config: TrainConfig, **make_kwargs: Any) -> gym.Env:
+    """A single env of the run's task with the run's bias, for watching an episode."""
+    env = gym.make(ENV_IDS[config.task], reference_pose=np.array(config.bias.reference_pose), **make_kwargs)
+    if config.bias.objective != "none":
+        env = RedundantActionBias(env, run_objective(config, env.unwrapped.model), step_size=config.bias.step_size)
+    return env
+
+
+def record_episode(
+    config: TrainConfig, policy: Policy, seed: int = VALIDATION_SEED, width: int = 480, height: int = 360
+) -> tuple[list[np.ndarray], list[dict[str, Any]]]:
+    """Frames (H, W, 3) uint8 and the step infos of one greedy episode."""
+    env = episode_env(config, render_mode="rgb_array", width=width, height=height)
+    obs, _ = env.reset(seed=seed)
+    frames, infos = [env.render()], []
+    truncated = terminated = False
+    while not (terminated or truncated):
+        obs, _, terminated, truncated, info = env.step(policy(obs))
+        frames.append(env.render())
+        infos.append(info)
+    env.close()
+    return frames, infos
+
+
+def render_run(run_dir: str | Path, out: str | Path, seed: int = VALIDATION_SEED) -> Path:
+    """Write an mp4 (or gif) of one greedy episode of a finished run."""
+    import imageio.v2 as imageio
+
+    config, policy = load_run(run_dir)
+    frames, _ = record_episode(config, policy, seed)
+    imageio.mimsave(str(out), frames, fps=20)
+    return Path(out)

@@ -1,0 +1,61 @@
+"""Greedy validation episodes and the numbers each point of the paper's Fig. 2 shows."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import jax.numpy as jnp
+import numpy as np
+
+from psrab.learn.openai_es import PopulationEvaluation, evaluate_population
+from psrab.run.policy import Policy
+
+VALIDATION_SEED = 1_000_000_000
+"""Validation episode i uses task seed VALIDATION_SEED + i: never a training seed."""
+FINAL_KEYS = ("is_success", "l1", "secondary_loss")
+ANY_KEYS = ("is_success", "table_contact", "obstacle_contact")
+METRICS = (
+    "success_rate",
+    "final_success_rate",
+    "episode_return",
+    "reward_per_step",
+    "l1",
+    "secondary_loss",
+    "table_contact_rate",
+    "obstacle_contact_rate",
+)
+"""What a validation reports, each a mean over its episodes (NaN where the task lacks it)."""
+
+
+def episode_metrics(evaluation: PopulationEvaluation) -> dict[str, float]:
+    """Means over all episodes of an evaluation: success at any step and at the last, return,
+    reward per step, L1 and the objective's loss at the last step, shares with table/obstacle contact."""
+
+    def mean(table: dict[str, np.ndarray], key: str) -> float:
+        return float(np.nanmean(table[key])) if key in table else float("nan")
+
+    return {
+        "success_rate": mean(evaluation.any_info, "is_success"),
+        "final_success_rate": mean(evaluation.final_info, "is_success"),
+        "episode_return": float(evaluation.returns.mean()),
+        "reward_per_step": float((evaluation.returns / np.maximum(evaluation.lengths, 1)).mean()),
+        "l1": mean(evaluation.final_info, "l1"),
+        "secondary_loss": mean(evaluation.final_info, "secondary_loss"),
+        "table_contact_rate": mean(evaluation.any_info, "table_contact"),
+        "obstacle_contact_rate": mean(evaluation.any_info, "obstacle_contact"),
+    }
+
+
+def validate(env, policy: Policy, episodes: int, seeds: Sequence[int] | None = None) -> dict[str, float]:
+    """Run ``episodes`` greedy episodes of ``policy`` on the batched ``env``; return :data:`METRICS`."""
+    seeds = list(range(VALIDATION_SEED, VALIDATION_SEED + episodes)) if seeds is None else list(seeds)
+    evaluation = evaluate_population(
+        env,
+        jnp.asarray(policy.flat)[None],
+        seeds,
+        policy.layer_sizes,
+        hidden_activation=policy.activation,
+        final_info_keys=FINAL_KEYS,
+        any_info_keys=ANY_KEYS,
+    )
+    return episode_metrics(evaluation)
