@@ -150,13 +150,15 @@ class TD3Collector:
     def state_dict(self) -> dict[str, np.ndarray | int]:
         """Exploration key and counters as numpy arrays / ints (for ``.npz``).
 
-        Episodes in progress are not saved: after :meth:`load_state_dict` all workers start new episodes.
+        Episodes in progress are not saved: after :meth:`load_state_dict` all workers start new episodes
+        (the same ones, with the same seeds, when the state was taken between two rounds of episodes).
         """
-        return {
-            "key": np.asarray(self._key),
-            "next_episode_seed": self._next_episode_seed,
-            "env_steps": self.env_steps,
-        }
+        next_seed = self._next_episode_seed
+        if self._obs is not None and not self._lengths.any():
+            # Every worker has just started an episode and not stepped it: a resumed collector restarts
+            # exactly these episodes, so a checkpoint between rounds resumes bit-identically.
+            next_seed = int(self._episode_seeds.min())
+        return {"key": np.asarray(self._key), "next_episode_seed": next_seed, "env_steps": self.env_steps}
 
     def load_state_dict(self, state: dict[str, npt.ArrayLike]) -> None:
         """Restore :meth:`state_dict` output; the next :meth:`step` resets all workers."""

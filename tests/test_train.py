@@ -1,0 +1,172 @@
+"""Training runs end to end: determinism, kill-and-resume, refused checkpoints, learning on PandaReach."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from psrab.run.checkpoint import CheckpointError, load_checkpoint
+from psrab.run.config import TrainConfig, ValidationConfig, preset, replace
+from psrab.run.policy import Policy
+from psrab.run.train import train
+
+
+def tiny(algorithm: str, runs_dir, **changes) -> TrainConfig:
+    """A run of a few seconds: small networks, few episodes, validation every round."""
+    config = preset("quick", algorithm, "reach")
+    config = replace(
+        config,
+        runs_dir=str(runs_dir),
+        num_envs=4,
+        nthread=0,
+        total_episodes=24 if algorithm == "td3" else 48,
+        validation=ValidationConfig(interval_episodes=8 if algorithm == "td3" else 16, episodes=4),
+        td3=dataclasses.replace(config.td3, hidden_sizes=(16, 16), warmup_steps=200, buffer_capacity=2000),
+        es=dataclasses.replace(config.es, hidden_sizes=(8, 8), population_size=4, episodes_per_offspring=2),
+        bias=dataclasses.replace(config.bias, objective="reference"),
+    )
+    return replace(config, **changes)
+
+
+def rows(run_dir) -> list[dict[str, str]]:
+    with (run_dir / "metrics.csv").open() as file:
+        return list(csv.DictReader(file))
+
+
+def without_time(table: list[dict[str, str]]) -> list[dict[str, str]]:
+    return [{k: v for k, v in row.items() if k != "wall_time_s"} for row in table]
+
+
+@pytest.mark.parametrize("algorithm", ["td3", "es"])
+def test_same_seed_same_run(tmp_path, algorithm):
+    first = train(tiny(algorithm, tmp_path / "a"), show_progress=False)
+    second = train(tiny(algorithm, tmp_path / "b"), show_progress=False)
+    np.testing.assert_array_equal(Policy.load(first / "policy.npz")[0].flat, Policy.load(second / "policy.npz")[0].flat)
+    assert without_time(rows(first)) == without_time(rows(second))
+    other = train(tiny(algorithm, tmp_path / "c", seed=1), show_progress=False)
+    assert not np.array_equal(Policy.load(first / "policy.npz")[0].flat, Policy.load(other / "policy.npz")[0].flat)
+    assert len(rows(first)) == 4  # validation at 0 and after each interval
+
+
+@pytest.mark.parametrize("algorithm", ["td3", "es"])
+def test_interrupted_and_resumed_run_ends_bit_identical(tmp_path, algorithm):
+    reference = train(tiny(algorithm, tmp_path / "whole"), show_progress=False)
+    interrupted = tiny(algorithm, tmp_path / "cut")
+    train(interrupted, show_progress=False, stop_after=1)
+    assert not (tmp_path / "cut" / interrupted.name / "policy.npz").exists()
+    resumed = train(interrupted, resume=True, show_progress=False)
+    np.testing.assert_array_equal(
+        Policy.load(reference / "policy.npz")[0].flat, Policy.load(resumed / "policy.npz")[0].flat
+    )
+    reference_arrays, _ = load_checkpoint(reference / "checkpoint.npz")
+    resumed_arrays, _ = load_checkpoint(resumed / "checkpoint.npz")
+    for name, value in reference_arrays.items():  # optimiser states, buffer, RNG keys too
+        np.testing.assert_array_equal(value, resumed_arrays[name], err_msg=name)
+    assert without_time(rows(reference)) == without_time(rows(resumed))
+
+
+def test_sigkill_at_a_random_point_then_resume_matches(tmp_path):
+    config = tiny("es", tmp_path / "whole", total_episodes=96)
+    reference = train(config, show_progress=False)
+    command = [sys.executable, "-m", "psrab.cli", "train", "es", "reach", "--bias", "reference", "--no-progress"]
+    command += ["--runs-dir", str(tmp_path / "killed"), "--num-envs", "4", "--nthread", "0", "--total-episodes", "96"]
+    command += ["--validation.interval-episodes", "16", "--validation.episodes", "4", "--es.hidden-sizes", "8", "8"]
+    command += ["--es.population-size", "4", "--es.episodes-per-offspring", "2"]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    run_dir = tmp_path / "killed" / config.name
+    deadline = time.time() + 120
+    while not (run_dir / "metrics.csv").exists() or len(rows(run_dir)) < 3:  # killed mid-run, after a checkpoint
+        assert process.poll() is None, process.stderr.read().decode()
+        assert time.time() < deadline
+        time.sleep(0.05)
+    time.sleep(float(np.random.default_rng(0).uniform(0, 0.5)))
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    assert not (run_dir / "policy.npz").exists(), "the run finished before the kill"
+    resume = subprocess.run(
+        [sys.executable, "-m", "psrab.cli", "train", "--resume", str(run_dir), "--no-progress"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert resume.returncode == 0, resume.stderr
+    np.testing.assert_array_equal(
+        Policy.load(reference / "policy.npz")[0].flat, Policy.load(run_dir / "policy.npz")[0].flat
+    )
+    assert without_time(rows(reference)) == without_time(rows(run_dir))
+
+
+def test_corrupt_or_foreign_checkpoints_are_refused(tmp_path):
+    es_run = train(tiny("es", tmp_path), show_progress=False, stop_after=1)
+    td3_config = tiny("td3", tmp_path)
+    td3_run = train(td3_config, show_progress=False, stop_after=1)
+    shutil.copy(es_run / "checkpoint.npz", td3_run / "checkpoint.npz")
+    with pytest.raises(CheckpointError, match="made for algorithm = 'es', but this run has algorithm = 'td3'"):
+        train(td3_config, resume=True, show_progress=False)
+    data = (es_run / "checkpoint.npz").read_bytes()
+    (es_run / "checkpoint.npz").write_bytes(data[: len(data) // 3])
+    with pytest.raises(CheckpointError, match="corrupt or truncated"):
+        train(tiny("es", tmp_path), resume=True, show_progress=False)
+
+
+def test_an_existing_run_is_never_overwritten(tmp_path):
+    config = tiny("es", tmp_path)
+    train(config, show_progress=False, stop_after=1)
+    with pytest.raises(FileExistsError, match="--resume"):
+        train(config, show_progress=False)
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"total_episodes": 0}, "total_episodes must be >= 1"),
+        ({"num_envs": 3}, "must be a multiple of num_envs"),
+        ({"bias": dataclasses.replace(TrainConfig().bias, objective="obstacle")}, "needs the reach-obstacle task"),
+        ({"bias": dataclasses.replace(TrainConfig().bias, reference_pose=(0, 0, 0, 0.5, 0, 1, 0))}, "joint4"),
+        ({"l1_penalty": -1.0}, "l1_penalty must be >= 0"),
+    ],
+)
+def test_impossible_configs_are_refused(tmp_path, changes, message):
+    with pytest.raises(ValueError, match=message):
+        replace(tiny("td3", tmp_path), **changes)
+
+
+def test_td3_quick_preset_improves_reach_success(tmp_path):
+    config = preset("quick", "td3", "reach")
+    config = replace(
+        config,
+        runs_dir=str(tmp_path),
+        total_episodes=400,
+        validation=ValidationConfig(interval_episodes=400, episodes=40),
+    )
+    table = rows(train(config, show_progress=False))
+    start, end = float(table[0]["val_success_rate"]), float(table[-1]["val_success_rate"])
+    print(f"TD3 quick, reach: validation success {start:.2f} -> {end:.2f} after 400 episodes")
+    assert end >= start + 0.15
+
+
+def test_es_quick_preset_improves_reach_success(tmp_path):
+    config = preset("quick", "es", "reach")
+    config = replace(
+        config,
+        runs_dir=str(tmp_path),
+        total_episodes=config.es.population_size * config.es.episodes_per_offspring * 40,
+        validation=ValidationConfig(interval_episodes=10**6, episodes=40),
+    )
+    table = rows(train(config, show_progress=False))
+    start, end = float(table[0]["val_success_rate"]), float(table[-1]["val_success_rate"])
+    reward_start, reward_end = float(table[0]["val_reward_per_step"]), float(table[-1]["val_reward_per_step"])
+    print(
+        f"ES quick, reach: validation success {start:.2f} -> {end:.2f}, reward/step {reward_start:.3f} -> {reward_end:.3f}"
+    )
+    assert end >= start + 0.1
+    assert reward_end > 1.5 * reward_start
