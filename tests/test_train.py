@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import os
 import shutil
 import signal
 import subprocess
@@ -165,8 +164,7 @@ def test_es_quick_preset_improves_reach_success(tmp_path):
     table = rows(train(config, show_progress=False))
     start, end = float(table[0]["val_success_rate"]), float(table[-1]["val_success_rate"])
     reward_start, reward_end = float(table[0]["val_reward_per_step"]), float(table[-1]["val_reward_per_step"])
-    print(
-        f"ES quick, reach: validation success {start:.2f} -> {end:.2f}, reward/step {reward_start:.3f} -> {reward_end:.3f}"
-    )
+    print(f"ES quick, reach: validation success {start:.2f} -> {end:.2f}, ", end="")
+    print(f"reward/step {reward_start:.3f} -> {reward_end:.3f}")
     assert end >= start + 0.1
     assert reward_end > 1.5 * reward_start
