@@ -119,9 +119,13 @@ def test_corrupt_or_foreign_checkpoints_are_refused(tmp_path):
 
 def test_an_existing_run_is_never_overwritten(tmp_path):
     config = tiny("es", tmp_path)
-    train(config, show_progress=False, stop_after=1)
+    first = train(config, show_progress=False, stop_after=1)
+    second = train(config, show_progress=False, stop_after=1)
+    assert second == first.with_name(first.name + "-2") and (first / "checkpoint.npz").exists()
+    named = replace(config, run_name="mine")
+    train(named, show_progress=False, stop_after=1)
     with pytest.raises(FileExistsError, match="--resume"):
-        train(config, show_progress=False)
+        train(named, show_progress=False)
 
 
 @pytest.mark.parametrize(

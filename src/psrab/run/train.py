@@ -10,6 +10,7 @@ repeats exactly what the interrupted run did and ends with bit-identical paramet
 
 from __future__ import annotations
 
+import itertools
 import json
 import time
 from pathlib import Path
@@ -247,11 +248,15 @@ def train(config: TrainConfig, resume: bool = False, show_progress: bool = True,
         CheckpointError: the checkpoint is corrupt or belongs to another kind of run.
     """
     run_dir = Path(config.runs_dir) / config.name
-    checkpoint_path = run_dir / "checkpoint.npz"
     if resume:
         config = from_dict({**json.loads((run_dir / "config.json").read_text()), "runs_dir": config.runs_dir})
     elif run_dir.exists() and any(run_dir.iterdir()):
-        raise FileExistsError(f"run folder {run_dir} exists: continue it with --resume, or pick another --run-name")
+        if config.run_name:
+            raise FileExistsError(f"run folder {run_dir} exists: continue it with --resume, or pick another --run-name")
+        run_dir = next(  # an unnamed run never overwrites an earlier one: it takes the next free suffix
+            path for n in itertools.count(2) if not (path := Path(f"{run_dir}-{n}")).exists()
+        )
+    checkpoint_path = run_dir / "checkpoint.npz"
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.json").write_text(json.dumps(to_dict(config), indent=2))
 
