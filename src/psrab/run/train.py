@@ -81,16 +81,21 @@ class TD3Learner:
         self.act_dim = int(env.single_action_space.shape[0])
         self.state = td3_init(jax.random.PRNGKey(config.seed), self.obs_dim, self.act_dim, td3)
         self.buffer = ReplayBuffer(td3.buffer_capacity, self.obs_dim, self.act_dim)
-        self.collector = TD3Collector(
-            env,
-            self.buffer,
-            seed=config.seed + 1,
-            warmup_steps=td3.warmup_steps,
-            exploration_noise=td3.exploration_noise,
-            first_episode_seed=config.seed * TRAINING_SEED_STRIDE,
-            final_info_keys=FINAL_KEYS,
-            any_info_keys=ANY_KEYS,
-        )
+        collector_args: dict[str, Any] = {
+            "seed": config.seed + 1,
+            "warmup_steps": td3.warmup_steps,
+            "exploration_noise": td3.exploration_noise,
+            "first_episode_seed": config.seed * TRAINING_SEED_STRIDE,
+            "final_info_keys": FINAL_KEYS,
+            "any_info_keys": ANY_KEYS,
+        }
+        self.collector: Any
+        if config.backend == "ray":
+            from psrab.scale.ray import make_td3_collector
+
+            self.collector = make_td3_collector(config, self.buffer, **collector_args)
+        else:
+            self.collector = TD3Collector(env, self.buffer, **collector_args)
         self.rng = np.random.default_rng(config.seed + 2)
         self.episodes = 0
         self.total_steps = config.total_episodes * env.unwrapped.task.episode_steps
@@ -308,14 +313,21 @@ def train(config: TrainConfig, resume: bool = False, show_progress: bool = True,
             started, before = time.perf_counter(), learner.episodes
             results += learner.advance()
             wall_time += time.perf_counter() - started
-            bar.update(learner.episodes - before)
+            if learner.episodes > before:
+                last = log.rows[-1]
+                bar.set_postfix(
+                    steps=learner.env_steps,
+                    val_success=f"{last['val_success_rate']:.2f}",
+                    val_L1=f"{last['val_l1']:.3f}",
+                    refresh=False,
+                )
+                bar.update(learner.episodes - before)
             if learner.episodes >= min(next_validation, config.total_episodes):
                 row = validation_row(results)
                 log.log(row)
                 save()
                 results, validations = [], validations + 1
                 next_validation += interval * max(1, (learner.episodes - next_validation) // interval + 1)
-                bar.set_postfix(success=f"{row['val_success_rate']:.2f}", L1=f"{row['val_l1']:.3f}", refresh=False)
                 if stop_after is not None and validations >= stop_after:
                     return run_dir
     finally:
