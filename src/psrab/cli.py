@@ -74,7 +74,34 @@ def _render(argv: list[str]) -> None:
     print(f"wrote {render_run(args.run, args.out, args.seed)}")
 
 
-COMMANDS = {"train": _train, "evaluate": _evaluate, "render": _render}
+def _experiment(argv: list[str]) -> None:
+    parser = argparse.ArgumentParser(
+        prog="psrab experiment", description="Run every run of a spec; finished runs are skipped, interrupted resumed."
+    )
+    parser.add_argument("spec", type=Path, help="configs/<spec>.toml")
+    parser.add_argument("--budget", default="quick", choices=["quick", "paper"])
+    parser.add_argument("--out", type=Path, default=Path("experiments"), help="experiments are written here")
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)
+    from psrab.run.experiment import load_spec, run_experiment
+
+    spec = load_spec(args.spec)
+    run_experiment(spec, args.budget, args.out, show_progress=not args.no_progress)
+    print(f"experiment written to {args.out / spec.name}; report it with: psrab report {args.out / spec.name}")
+
+
+def _report(argv: list[str]) -> None:
+    parser = argparse.ArgumentParser(prog="psrab report", description="report.md with figures from experiments.")
+    parser.add_argument("experiments", type=Path, nargs="+", help="experiment folders (written by psrab experiment)")
+    parser.add_argument("--out", type=Path, default=Path("report"))
+    parser.add_argument("--no-filmstrips", action="store_true", help="skip rendering final episodes")
+    args = parser.parse_args(argv)
+    from psrab.report.report import write_report
+
+    print(f"wrote {write_report(args.experiments, args.out, filmstrip_episodes=not args.no_filmstrips)}")
+
+
+COMMANDS = {"train": _train, "evaluate": _evaluate, "render": _render, "experiment": _experiment, "report": _report}
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -78,7 +78,7 @@ class PandaEnv(gym.Env):
         return self.sim.observe(outcome.observation)[0], float(outcome.reward[0]), False, truncated, info
 
     def render(self) -> np.ndarray | None:
-        self.task.show(self.model, self._layout)
+        self.task.show(self.data, self._layout)
         data = self.sim.sync_data()
         if self.render_mode == "rgb_array":
             if self._renderer is None:

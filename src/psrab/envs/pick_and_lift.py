@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 
 from psrab.envs.panda_env import PandaEnv
-from psrab.envs.task import StepReadings, Task, TaskOutcome, distance_reward
+from psrab.envs.task import StepReadings, Task, TaskOutcome, add_marker, distance_reward
 from psrab.robot.panda import START_POSE
 
 CUBE_HALF_SIZE = 0.025
@@ -56,16 +56,14 @@ class PickAndLiftTask(Task):
             contype=1,
             conaffinity=3,
         )
-        spec.worldbody.add_site(
-            name="lift_target", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.02, 0, 0], rgba=[0.1, 0.8, 0.2, 0.6]
-        )
+        add_marker(spec, "lift_target", 0.02)
         add_contact_sensor(spec, "left_pad_cube", "left_pad", "cube")
         add_contact_sensor(spec, "right_pad_cube", "right_pad", "cube")
 
     def bind(self, model: mujoco.MjModel) -> None:
         self._cube_qpos = model.jnt_qposadr[model.joint("cube").id]
         self._pads = [model.sensor(n).adr[0] for n in ("left_pad_cube", "right_pad_cube")]
-        self._target_site = model.site("lift_target").id
+        self._target_marker = model.body("lift_target").mocapid[0]
 
     def sample(self, rng: np.random.Generator) -> dict[str, np.ndarray]:
         cube = rng.uniform(SPAWN_LOW, SPAWN_HIGH)
@@ -105,8 +103,8 @@ class PickAndLiftTask(Task):
             extra={"grasped": grasped, "cube_position": cube},
         )
 
-    def show(self, model: mujoco.MjModel, layout: dict[str, np.ndarray]) -> None:
-        model.site_pos[self._target_site] = layout["target"]
+    def show(self, data: mujoco.MjData, layout: dict[str, np.ndarray]) -> None:
+        data.mocap_pos[self._target_marker] = layout["target"]
 
 
 class PandaPickAndLiftEnv(PandaEnv):

@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 
 from psrab.envs.panda_env import PandaEnv
-from psrab.envs.task import StepReadings, Task, TaskOutcome, distance_reward, in_cylinder
+from psrab.envs.task import StepReadings, Task, TaskOutcome, add_marker, distance_reward, in_cylinder
 from psrab.robot.panda import START_POSE
 
 TARGET_LOW = np.array([0.27, -0.35, 0.05])
@@ -25,12 +25,10 @@ class ReachTask(Task):
     observation_size = 3
 
     def build_scene(self, spec: mujoco.MjSpec) -> None:
-        spec.worldbody.add_site(
-            name="target", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.025, 0, 0], rgba=[0.1, 0.8, 0.2, 0.6]
-        )
+        add_marker(spec, "target", 0.025)
 
     def bind(self, model: mujoco.MjModel) -> None:
-        self._target_site = model.site("target").id
+        self._target_marker = model.body("target").mocapid[0]
 
     def sample(self, rng: np.random.Generator) -> dict[str, np.ndarray]:
         return {"target": rng.uniform(TARGET_LOW, TARGET_HIGH)}
@@ -49,8 +47,8 @@ class ReachTask(Task):
             extra={"target_distance": np.linalg.norm(readings.tip - target, axis=-1)},
         )
 
-    def show(self, model: mujoco.MjModel, layout: dict[str, np.ndarray]) -> None:
-        model.site_pos[self._target_site] = layout["target"]
+    def show(self, data: mujoco.MjData, layout: dict[str, np.ndarray]) -> None:
+        data.mocap_pos[self._target_marker] = layout["target"]
 
 
 class PandaReachEnv(PandaEnv):

@@ -33,6 +33,14 @@ def in_cylinder(point: np.ndarray, centre: np.ndarray, radius: float, half_heigh
     return (np.linalg.norm(offset[..., :2], axis=-1) <= radius) & (np.abs(offset[..., 2]) <= half_height)
 
 
+def add_marker(spec: mujoco.MjSpec, name: str, radius: float) -> None:
+    """A green, non-colliding sphere on a mocap body: shows a target in rendered frames, nothing else."""
+    body = spec.worldbody.add_body(name=name, mocap=True)
+    body.add_geom(
+        type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[radius, 0, 0], rgba=[0.1, 0.8, 0.2, 0.6], contype=0, conaffinity=0
+    )
+
+
 @dataclass(frozen=True)
 class StepReadings:
     """The simulator's readings after a control step, batched over B episodes.
@@ -103,5 +111,5 @@ class Task(ABC):
     def evaluate(self, readings: StepReadings) -> TaskOutcome:
         """Observation part, reward, reward terms and success of a batch of steps."""
 
-    def show(self, model: mujoco.MjModel, layout: dict[str, np.ndarray]) -> None:  # noqa: B027
-        """Move the task's visual markers (non-physical sites) of ``model`` to one episode's layout."""
+    def show(self, data: mujoco.MjData, layout: dict[str, np.ndarray]) -> None:  # noqa: B027
+        """Move the task's visual markers (non-colliding mocap bodies) in ``data`` to one episode's layout."""

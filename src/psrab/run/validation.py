@@ -46,10 +46,10 @@ def episode_metrics(evaluation: PopulationEvaluation) -> dict[str, float]:
     }
 
 
-def validate(env, policy: Policy, episodes: int, seeds: Sequence[int] | None = None) -> dict[str, float]:
-    """Run ``episodes`` greedy episodes of ``policy`` on the batched ``env``; return :data:`METRICS`."""
+def validation_episodes(env, policy: Policy, episodes: int, seeds: Sequence[int] | None = None) -> PopulationEvaluation:
+    """Run ``episodes`` greedy episodes of ``policy`` on the batched ``env`` (default seeds: the validation set)."""
     seeds = list(range(VALIDATION_SEED, VALIDATION_SEED + episodes)) if seeds is None else list(seeds)
-    evaluation = evaluate_population(
+    return evaluate_population(
         env,
         jnp.asarray(policy.flat)[None],
         seeds,
@@ -58,4 +58,8 @@ def validate(env, policy: Policy, episodes: int, seeds: Sequence[int] | None = N
         final_info_keys=FINAL_KEYS,
         any_info_keys=ANY_KEYS,
     )
-    return episode_metrics(evaluation)
+
+
+def validate(env, policy: Policy, episodes: int, seeds: Sequence[int] | None = None) -> dict[str, float]:
+    """Run ``episodes`` greedy episodes of ``policy`` on the batched ``env``; return :data:`METRICS`."""
+    return episode_metrics(validation_episodes(env, policy, episodes, seeds))

@@ -1,0 +1,77 @@
+"""Paper-style figures: learning curves (Fig. 2 layout), the shaping trade-off, episode filmstrips."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+CURVE_PANELS = (("val_success_rate", "success rate"), ("reward", "reward"), ("val_l1", "L1 at episode end"))
+
+
+def learning_curves(title: str, conditions: dict[str, list[dict[str, np.ndarray]]], reward_key: str, out: Path) -> Path:
+    """Success, reward and L1 against training episodes; mean and min-max band over seeds per condition.
+
+    Args:
+        conditions: label -> one dict of metrics.csv columns (arrays) per seed.
+        reward_key: ``val_reward_per_step`` (TD3, as the paper) or ``val_episode_return`` (ES).
+    """
+    figure, axes = plt.subplots(1, 3, figsize=(13, 3.6), constrained_layout=True)
+    for label, seeds in conditions.items():
+        length = min(len(s["episodes"]) for s in seeds)
+        episodes = seeds[0]["episodes"][:length]
+        for axis, (key, name) in zip(axes, CURVE_PANELS, strict=True):
+            column = reward_key if key == "reward" else key
+            values = np.stack([s[column][:length] for s in seeds])
+            (line,) = axis.plot(episodes, values.mean(axis=0), label=f"{label} (n={len(seeds)})")
+            axis.fill_between(episodes, values.min(axis=0), values.max(axis=0), color=line.get_color(), alpha=0.2)
+            axis.set_xlabel("training episodes")
+            axis.set_ylabel(name if key != "reward" else reward_key.removeprefix("val_").replace("_", " "))
+    axes[2].set_yscale("log")
+    axes[0].set_ylim(-0.02, 1.02)
+    axes[0].legend(fontsize=8)
+    figure.suptitle(title)
+    figure.savefig(out, dpi=110)
+    plt.close(figure)
+    return out
+
+
+def tradeoff(points: dict[str, tuple[float, float, float, float]], title: str, out: Path) -> Path:
+    """Final success against final L1 per condition: label -> (L1, L1 half-width, success, half-width)."""
+    figure, axis = plt.subplots(figsize=(6, 4.2), constrained_layout=True)
+    for label, (l1, l1_err, success, success_err) in points.items():
+        axis.errorbar(l1, success, xerr=l1_err, yerr=success_err, fmt="o", capsize=3, label=label)
+    axis.set_xlabel("final L1 (lower is better)")
+    axis.set_ylabel("final success rate (higher is better)")
+    axis.set_xscale("log")
+    axis.legend(fontsize=8)
+    axis.set_title(title)
+    figure.savefig(out, dpi=110)
+    plt.close(figure)
+    return out
+
+
+def filmstrip(rows: dict[str, Sequence[np.ndarray]], title: str, out: Path, frames: int = 6) -> Path:
+    """One row of ``frames`` evenly spaced frames per labelled episode."""
+    figure, axes = plt.subplots(len(rows), frames, figsize=(2.2 * frames, 1.9 * len(rows)), squeeze=False)
+    for r, (label, episode) in enumerate(rows.items()):
+        picks = np.linspace(0, len(episode) - 1, frames).round().astype(int)
+        for c, index in enumerate(picks):
+            axis = axes[r, c]
+            axis.imshow(episode[index])
+            axis.set_xticks([])
+            axis.set_yticks([])
+            if c == 0:
+                axis.set_ylabel(label, fontsize=8)
+            if r == 0:
+                axis.set_title(f"step {index}", fontsize=8)
+    figure.suptitle(title)
+    figure.tight_layout()
+    figure.savefig(out, dpi=100)
+    plt.close(figure)
+    return out

@@ -1,0 +1,202 @@
+"""``psrab report``: one markdown report with figures from the runs of one or more experiments.
+
+For every (algorithm, task) it draws the paper's Fig. 2 layout from the runs' ``metrics.csv``, tabulates the
+final greedy evaluation of each condition (``final_episodes.npz``: 95% intervals, and each biased or
+shaped condition tested against the plain agent), plots the success-vs-L1 trade-off where a spec sweeps
+the L1 penalty, and adds filmstrips of final episodes for specs that ask for them. ``report.json`` holds
+the same numbers for machines.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import platform
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from psrab.report.figures import filmstrip, learning_curves, tradeoff
+from psrab.report.stats import estimate, welch_p_value
+from psrab.run.config import TrainConfig, from_dict
+from psrab.run.experiment import FINAL_EPISODES_FILE
+from psrab.run.policy import Policy
+
+FINAL_COLUMNS = (
+    ("success", "any_is_success"),
+    ("final-step success", "final_is_success"),
+    ("return", "returns"),
+    ("L1", "final_l1"),
+    ("table contact", "any_table_contact"),
+)
+
+
+@dataclass
+class Run:
+    """One finished run: its configuration, its metrics.csv columns, its final episodes."""
+
+    path: Path
+    config: TrainConfig
+    curves: dict[str, np.ndarray]
+    final: dict[str, np.ndarray]
+
+    @property
+    def condition(self) -> str:
+        label = f"bias={self.config.bias.objective}"
+        return label + (f", L1 penalty {self.config.l1_penalty:g}" if self.config.l1_penalty else "")
+
+
+def load_runs(experiment_dirs: list[Path]) -> list[Run]:
+    """Every finished run (it has ``final_episodes.npz``) under the experiment folders."""
+    runs = []
+    for folder in experiment_dirs:
+        for path in sorted(p for p in Path(folder).iterdir() if (p / FINAL_EPISODES_FILE).exists()):
+            config = from_dict(json.loads((path / "config.json").read_text()))
+            with (path / "metrics.csv").open() as file:
+                table = list(csv.DictReader(file))
+            curves = {key: np.array([float(row[key]) for row in table]) for key in table[0]}
+            with np.load(path / FINAL_EPISODES_FILE) as archive:
+                final = {key: archive[key] for key in archive.files}
+            runs.append(Run(path, config, curves, final))
+    if not runs:
+        raise FileNotFoundError(f"no finished runs under {[str(d) for d in experiment_dirs]}")
+    return runs
+
+
+def _pooled(runs: list[Run], key: str) -> np.ndarray:
+    return np.concatenate([run.final.get(key, np.full(len(run.final["returns"]), np.nan)) for run in runs])
+
+
+def summarise(runs: list[Run]) -> dict[str, Any]:
+    """The report's numbers: per (algorithm, task, condition) estimates, and tests against bias=none."""
+    groups: dict[tuple[str, str], dict[str, list[Run]]] = defaultdict(lambda: defaultdict(list))
+    for run in runs:
+        groups[run.config.algorithm, run.config.task][run.condition].append(run)
+    summary: dict[str, Any] = {}
+    for (algorithm, task), conditions in sorted(groups.items()):
+        entry: dict[str, Any] = {}
+        for label, members in sorted(conditions.items()):
+            last = [run.curves for run in members]
+            entry[label] = {
+                "seeds": sorted(run.config.seed for run in members),
+                "episodes": int(members[0].curves["episodes"][-1]),
+                "wall_time_s": float(sum(run.curves["wall_time_s"][-1] for run in members)),
+                "last_validation_success": float(np.mean([c["val_success_rate"][-1] for c in last])),
+                "last_validation_l1": float(np.mean([c["val_l1"][-1] for c in last])),
+                **{name: vars(estimate(_pooled(members, key))) for name, key in FINAL_COLUMNS},
+            }
+        baseline = conditions.get("bias=none")
+        for label, members in conditions.items():
+            if baseline is None or label == "bias=none":
+                continue
+            entry[label]["vs_none"] = {
+                name: {
+                    "ratio": entry[label][name]["mean"] / entry["bias=none"][name]["mean"]
+                    if entry["bias=none"][name]["mean"]
+                    else float("nan"),
+                    "p_value": welch_p_value(_pooled(members, key), _pooled(baseline, key)),
+                }
+                for name, key in (("success", "any_is_success"), ("L1", "final_l1"))
+            }
+        summary[f"{algorithm}/{task}"] = entry
+    return summary
+
+
+def _format(value: dict[str, float]) -> str:
+    if not value["n"]:
+        return "n/a"
+    return f"{value['mean']:.3f} [{value['low']:.3f}, {value['high']:.3f}]"
+
+
+def write_report(experiment_dirs: list[Path], out_dir: Path, filmstrip_episodes: bool = True) -> Path:
+    """Write ``out_dir/report.md``, ``report.json`` and the figures; return the report's path."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    runs = load_runs(experiment_dirs)
+    summary = summarise(runs)
+    lines = [
+        "# psrab results",
+        "",
+        f"Experiments: {', '.join(Path(d).name for d in experiment_dirs)}. Machine: {platform.machine()}, "
+        f"{os.cpu_count()} cores, Python {platform.python_version()}. Wall time = training time summed over "
+        "seeds (validation excluded).",
+        "",
+    ]
+    for key, entry in summary.items():
+        algorithm, task = key.split("/")
+        members = [run for run in runs if (run.config.algorithm, run.config.task) == (algorithm, task)]
+        by_condition: dict[str, list[dict[str, np.ndarray]]] = defaultdict(list)
+        for run in members:
+            by_condition[run.condition].append(run.curves)
+        reward_key = "val_reward_per_step" if algorithm == "td3" else "val_episode_return"
+        figure = learning_curves(
+            f"{algorithm.upper()} {task}",
+            dict(sorted(by_condition.items())),
+            reward_key,
+            out_dir / f"curves-{algorithm}-{task}.png",
+        )
+        lines += [f"## {algorithm.upper()} on {task}", "", f"![learning curves]({figure.name})", ""]
+        lines += [
+            "Final greedy evaluation, pooled over seeds (mean [95% CI]); last validation from metrics.csv "
+            "(mean over seeds).",
+            "",
+            "| condition | seeds | episodes | wall time (s) | success | final-step success | return | L1 "
+            "| table contact | last val. success | last val. L1 |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        for label, row in entry.items():
+            lines.append(
+                f"| {label} | {len(row['seeds'])} | {row['episodes']} | {row['wall_time_s']:.0f} | "
+                + " | ".join(_format(row[name]) for name, _ in FINAL_COLUMNS)
+                + f" | {row['last_validation_success']:.3f} | {row['last_validation_l1']:.3f} |"
+            )
+        comparisons = [(label, row["vs_none"]) for label, row in entry.items() if "vs_none" in row]
+        if comparisons:
+            lines += ["", "Against the plain agent (bias=none): ratio of means, Welch p-value over episodes.", ""]
+            lines += ["| condition | success ratio | p | L1 ratio | p |", "|---|---|---|---|---|"]
+            for label, test in comparisons:
+                lines.append(
+                    f"| {label} | {test['success']['ratio']:.3f} | {test['success']['p_value']:.2g} | "
+                    f"{test['L1']['ratio']:.3f} | {test['L1']['p_value']:.2g} |"
+                )
+        if any(run.config.l1_penalty for run in members):
+            points = {
+                label: (
+                    row["L1"]["mean"],
+                    row["L1"]["high"] - row["L1"]["mean"],
+                    row["success"]["mean"],
+                    row["success"]["high"] - row["success"]["mean"],
+                )
+                for label, row in entry.items()
+            }
+            figure = tradeoff(
+                points,
+                f"{algorithm.upper()} {task}: bias vs reward shaping",
+                out_dir / f"tradeoff-{algorithm}-{task}.png",
+            )
+            lines += ["", f"![success vs L1]({figure.name})"]
+        if filmstrip_episodes:
+            figure = _filmstrip(members, out_dir / f"episodes-{algorithm}-{task}.png", f"{algorithm.upper()} {task}")
+            lines += ["", f"![final episodes]({figure.name})"]
+        lines.append("")
+    (out_dir / "report.json").write_text(json.dumps(summary, indent=2))
+    path = out_dir / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _filmstrip(members: list[Run], out: Path, title: str) -> Path:
+    """Frames of the first validation episode of the lowest-seed run of each condition."""
+    from psrab.run.evaluate import record_episode
+
+    rows = {}
+    for run in sorted(members, key=lambda r: (r.condition, r.config.seed)):
+        if run.condition in rows:
+            continue
+        policy, _ = Policy.load(run.path / "policy.npz")
+        frames, _ = record_episode(run.config, policy, width=240, height=180)
+        rows[run.condition] = frames
+    return filmstrip(rows, title, out)

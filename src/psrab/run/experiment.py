@@ -1,0 +1,212 @@
+"""Experiment specs (``configs/*.toml``): a grid of training runs with a ``quick`` and a ``paper`` budget.
+
+A spec names the runs of one paper figure (or of our reward-shaping baseline)::
+
+    name = "fig2-reach"
+    description = "..."
+    figure = "learning-curves"          # how `psrab report` shows it: learning-curves, behaviour, shaping
+    [grid]                              # every combination is one run
+    algorithm = ["td3", "es"]
+    task = ["reach"]
+    bias = ["none", "reference"]
+    seed = [0, 1, 2]
+    [budgets.quick]                     # TrainConfig fields over the `quick` preset (tables for nested ones)
+    total_episodes = 1600
+    [budgets.paper]                     # ... over the `paper` preset
+
+Instead of spanning ``bias`` and ``l1_penalty`` in the grid, a spec may list ``[[conditions]]`` (tables
+of ``bias`` and ``l1_penalty``), each combined with every grid point: the reward-shaping baseline's
+"no bias, penalty w" conditions beside "bias, no penalty".
+
+``run_experiment`` runs every run of a spec; finished runs are skipped and interrupted ones resumed, so
+the same command continues an experiment after any interruption. Each finished run also gets
+``final_episodes.npz``: per-episode results of ``final_episodes`` greedy episodes, for the report's
+confidence intervals and tests.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import shutil
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from psrab.run.config import TrainConfig, preset, replace
+from psrab.run.policy import Policy
+from psrab.run.train import make_env, train
+from psrab.run.validation import validation_episodes
+
+SPEC_KEYS = {
+    "name",
+    "description",
+    "figure",
+    "grid",
+    "conditions",
+    "budgets",
+    "final_episodes",
+    "reference_pose",
+    "filmstrip",
+}
+CONDITION_KEYS = {"bias", "l1_penalty"}
+GRID_KEYS = {"algorithm", "task", "bias", "seed", "l1_penalty"}
+FIGURES = {"learning-curves", "behaviour", "shaping"}
+BUDGETS = {"quick", "paper"}
+FINAL_EPISODES_FILE = "final_episodes.npz"
+
+
+@dataclass(frozen=True)
+class ExperimentSpec:
+    """A parsed spec. ``runs(budget)`` gives the TrainConfig of every run."""
+
+    name: str
+    description: str
+    figure: str
+    grid: dict[str, list[Any]]
+    budgets: dict[str, dict[str, Any]]
+    conditions: tuple[dict[str, Any], ...] = ({},)
+    final_episodes: int = 200
+    reference_pose: tuple[float, ...] | None = None
+    filmstrip: bool = False
+
+    def runs(self, budget: str, out_dir: str | Path) -> list[TrainConfig]:
+        """One configuration per grid point, written under ``out_dir/<spec name>/``."""
+        if budget not in self.budgets:
+            raise ValueError(f"spec {self.name!r} has no budget {budget!r}; it has {sorted(self.budgets)}")
+        keys = sorted(self.grid)
+        configs = []
+        for values, condition in itertools.product(itertools.product(*(self.grid[k] for k in keys)), self.conditions):
+            point = {**dict(zip(keys, values, strict=True)), **condition}
+            config = preset(budget, point["algorithm"], point["task"])
+            config = _apply(config, self.budgets[budget], f"budgets.{budget}")
+            bias = dataclasses.replace(config.bias, objective=point.get("bias", "none"))
+            if self.reference_pose is not None:
+                bias = dataclasses.replace(bias, reference_pose=tuple(self.reference_pose))
+            penalty = float(point.get("l1_penalty", 0.0))
+            name = f"{point['algorithm']}-{point['task']}-{bias.objective}-pen{penalty:g}-seed{point.get('seed', 0)}"
+            configs.append(
+                replace(
+                    config,
+                    seed=int(point.get("seed", 0)),
+                    bias=bias,
+                    l1_penalty=penalty,
+                    run_name=name,
+                    runs_dir=str(Path(out_dir) / self.name),
+                )
+            )
+        return configs
+
+
+def load_spec(path: str | Path) -> ExperimentSpec:
+    """Parse and check a spec file; a malformed one is refused with the offending key named."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as error:
+        raise ValueError(f"{path}: not valid TOML ({error})") from error
+    for key in data:
+        if key not in SPEC_KEYS:
+            raise ValueError(f"{path}: unknown key {key!r}; a spec has {sorted(SPEC_KEYS)}")
+    for key in ("name", "grid", "budgets"):
+        if key not in data:
+            raise ValueError(f"{path}: missing key {key!r}")
+    figure = data.get("figure", "learning-curves")
+    if figure not in FIGURES:
+        raise ValueError(f"{path}: figure = {figure!r} is not one of {sorted(FIGURES)}")
+    grid = data["grid"]
+    for key, values in grid.items():
+        if key not in GRID_KEYS:
+            raise ValueError(f"{path}: unknown key 'grid.{key}'; the grid spans {sorted(GRID_KEYS)}")
+        if not isinstance(values, list) or not values:
+            raise ValueError(f"{path}: grid.{key} must be a non-empty list, got {values!r}")
+    for key in ("algorithm", "task"):
+        if key not in grid:
+            raise ValueError(f"{path}: missing key 'grid.{key}'")
+    conditions = data.get("conditions", [{}])
+    for index, condition in enumerate(conditions):
+        for key in condition:
+            if key not in CONDITION_KEYS or key in grid:
+                allowed = sorted(CONDITION_KEYS - set(grid))
+                raise ValueError(f"{path}: unknown key 'conditions[{index}].{key}'; a condition sets {allowed}")
+    for budget in data["budgets"]:
+        if budget not in BUDGETS:
+            raise ValueError(f"{path}: unknown key 'budgets.{budget}'; budgets are {sorted(BUDGETS)}")
+    spec = ExperimentSpec(
+        name=data["name"],
+        description=data.get("description", ""),
+        figure=figure,
+        grid=grid,
+        budgets=data["budgets"],
+        conditions=tuple(conditions),
+        final_episodes=int(data.get("final_episodes", 200)),
+        reference_pose=tuple(data["reference_pose"]) if "reference_pose" in data else None,
+        filmstrip=bool(data.get("filmstrip", False)),
+    )
+    for budget in spec.budgets:
+        try:
+            spec.runs(budget, ".")
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"{path}: {error}") from error
+    return spec
+
+
+def _apply(config: Any, overrides: dict[str, Any], where: str) -> Any:
+    """``config`` with ``overrides`` (nested dicts for nested dataclasses); unknown fields are named."""
+    fields = {f.name: f for f in dataclasses.fields(config)}
+    changes = {}
+    for key, value in overrides.items():
+        if key not in fields:
+            raise ValueError(f"unknown key '{where}.{key}'; {type(config).__name__} has {sorted(fields)}")
+        current = getattr(config, key)
+        if dataclasses.is_dataclass(current):
+            if not isinstance(value, dict):
+                raise ValueError(f"'{where}.{key}' must be a table of {type(current).__name__} fields")
+            changes[key] = _apply(current, value, f"{where}.{key}")
+        else:
+            changes[key] = tuple(value) if isinstance(value, list) else value
+    return dataclasses.replace(config, **changes)
+
+
+def run_status(config: TrainConfig) -> str:
+    """``finished``, ``interrupted`` (has a checkpoint) or ``new``."""
+    run_dir = Path(config.runs_dir) / config.name
+    if (run_dir / FINAL_EPISODES_FILE).exists():
+        return "finished"
+    if (run_dir / "checkpoint.npz").exists():
+        return "interrupted"
+    return "new"
+
+
+def finish_run(config: TrainConfig, episodes: int) -> Path:
+    """Write ``final_episodes.npz``: per-episode results of the final policy over the validation seeds."""
+    run_dir = Path(config.runs_dir) / config.name
+    policy, _ = Policy.load(run_dir / "policy.npz")
+    env = make_env(config, min(config.num_envs, max(episodes, 1)))
+    evaluation = validation_episodes(env, policy, episodes)
+    env.close()
+    arrays = {"returns": evaluation.returns[0], "lengths": evaluation.lengths[0]}
+    arrays.update({f"final_{k}": v[0] for k, v in evaluation.final_info.items()})
+    arrays.update({f"any_{k}": v[0] for k, v in evaluation.any_info.items()})
+    np.savez(run_dir / FINAL_EPISODES_FILE, **arrays)
+    return run_dir
+
+
+def run_experiment(spec: ExperimentSpec, budget: str, out_dir: str | Path, show_progress: bool = True) -> list[Path]:
+    """Run every run of ``spec`` under ``out_dir/<name>/``: skip finished ones, resume interrupted ones."""
+    run_dirs = []
+    configs = spec.runs(budget, out_dir)
+    for index, config in enumerate(configs, 1):
+        status = run_status(config)
+        run_dir = Path(config.runs_dir) / config.name
+        print(f"[{index}/{len(configs)}] {config.name}: {status}", flush=True)
+        if status == "new" and run_dir.exists():
+            shutil.rmtree(run_dir)  # stopped before its first checkpoint: nothing was trained yet
+        if status != "finished":
+            train(config, resume=status == "interrupted", show_progress=show_progress)
+            finish_run(config, spec.final_episodes)
+        run_dirs.append(Path(config.runs_dir) / config.name)
+    return run_dirs
