@@ -123,6 +123,11 @@ QUICK_CHANGES: dict[str, tuple[Any, str]] = {
     "td3.buffer_capacity": (200_000, "holds the whole quick run"),
     "td3.warmup_steps": (4_000, "half the buffer (1e6 / 2) would exceed the whole quick run"),
     "td3.tau": (0.005, "Fujimoto's default: targets follow faster in a short run"),
+    "td3.epsilon_start": (
+        0.5,
+        "a short run must act on its own policy sooner (0.9: 5% success after 640 episodes, 0.5: 35-60%)",
+    ),
+    "td3.epsilon_end": (0.05, "as above"),
     "es.population_size": (32, "a generation in about a second"),
     "es.episodes_per_offspring": (2, "keeps N > 1 (the paper's fix) at half the cost"),
     "es.hidden_sizes": ((64, 64), "fewer parameters: ES gradients converge faster in a short run"),
@@ -164,6 +169,8 @@ def preset(name: str, algorithm: str, task: str) -> TrainConfig:
             buffer_capacity=QUICK_CHANGES["td3.buffer_capacity"][0],
             warmup_steps=QUICK_CHANGES["td3.warmup_steps"][0],
             tau=QUICK_CHANGES["td3.tau"][0],
+            epsilon_start=QUICK_CHANGES["td3.epsilon_start"][0],
+            epsilon_end=QUICK_CHANGES["td3.epsilon_end"][0],
         ),
         es=dataclasses.replace(
             paper.es,
