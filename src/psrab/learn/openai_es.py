@@ -28,7 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from psrab.learn.fitness import centered_ranks
-from psrab.learn.networks import Activation, actor_apply, flatten_mlp, mlp_init, unflatten_mlp
+from psrab.learn.networks import Activation, MLPParams, actor_apply, flatten_mlp, mlp_init, unflatten_mlp
 from psrab.learn.vector_env import EpisodeInfoTracker, reset_ended
 
 
@@ -159,7 +159,10 @@ def offspring_params(state: ESState, specs: OffspringSpecs, config: ESConfig) ->
     """Flat parameters of the offspring in ``specs``: ``(P, n_params)`` float32."""
     if specs.generation != state.generation:
         raise ValueError(f"specs are for generation {specs.generation}, state is at {state.generation}")
-    noise = pair_noise(state.base_seed, specs.generation, specs.pair, state.theta.shape[0])
+    pairs, inverse = np.unique(specs.pair, return_inverse=True)
+    noise = pair_noise(state.base_seed, specs.generation, pairs, state.theta.shape[0])  # each pair once
+    if pairs.size < specs.pair.size:  # mirrored offspring share their pair's noise
+        noise = noise[jnp.asarray(inverse)]
     return state.theta[None, :] + config.sigma * jnp.asarray(specs.sign)[:, None] * noise
 
 
@@ -219,28 +222,55 @@ def es_state_from_arrays(arrays: dict[str, npt.ArrayLike]) -> ESState:
     return ESState(theta, velocity, int(np.asarray(arrays["generation"])), int(np.asarray(arrays["base_seed"])))
 
 
-@functools.partial(jax.jit, static_argnames=("layer_sizes", "hidden_activation"))
+@functools.partial(jax.jit, static_argnames=("layer_sizes",))
+def unflatten_population(flat_params_batch: jax.Array, layer_sizes: tuple[int, ...]) -> MLPParams:
+    """P flat policies as one MLP pytree with a leading population axis (one jitted call).
+
+    Args:
+        flat_params_batch: ``(P, n_params)`` (layout of :func:`psrab.learn.networks.flatten_mlp`).
+        layer_sizes: ``(obs_dim, *hidden, act_dim)`` (static).
+
+    Returns:
+        Layers ``{"W": (P, in, out), "b": (P, out)}``, the input to :func:`population_apply`.
+    """
+    return jax.vmap(lambda p: unflatten_mlp(p, layer_sizes))(flat_params_batch)
+
+
+@functools.partial(jax.jit, static_argnames=("hidden_activation",))
+def population_apply(population: MLPParams, obs: jax.Array, hidden_activation: Activation = "tanh") -> jax.Array:
+    """Actions of P policies (from :func:`unflatten_population`) on P observations ``(P, obs_dim)``.
+
+    Returns:
+        ``(P, act_dim)`` actions in [-1, 1]; row p is policy p on ``obs[p]``.
+    """
+    return jax.vmap(lambda p, o: actor_apply(p, o, hidden_activation))(population, obs)
+
+
 def population_act(
     flat_params_batch: jax.Array,
     obs: jax.Array,
     layer_sizes: tuple[int, ...],
     hidden_activation: Activation = "tanh",
 ) -> jax.Array:
-    """Actions of P different policies on P observations, one vmapped jitted call.
+    """Actions of P different policies on P observations: :func:`unflatten_population`, then
+    :func:`population_apply`.
+
+    Two jitted calls on purpose: fused into one, XLA:CPU slices the layers out of the flat rows inside the
+    matrix products, about 10x slower for [400, 300] policies. To act many steps with the same policies
+    (as :func:`evaluate_population` does), unflatten once and call :func:`population_apply` per step.
 
     Args:
         flat_params_batch: ``(P, n_params)``, row p the flat parameters of policy p (layout of
             :func:`psrab.learn.networks.flatten_mlp` for ``layer_sizes``).
         obs: ``(P, obs_dim)``, row p observed by policy p.
-        layer_sizes: ``(obs_dim, *hidden, act_dim)`` (static).
-        hidden_activation: ``"tanh"`` (paper) or ``"relu"`` (static).
+        layer_sizes: ``(obs_dim, *hidden, act_dim)``.
+        hidden_activation: ``"tanh"`` (paper) or ``"relu"``.
 
     Returns:
         ``(P, act_dim)`` actions in [-1, 1].
     """
-    return jax.vmap(lambda p, o: actor_apply(unflatten_mlp(p, layer_sizes), o, hidden_activation))(
-        flat_params_batch, obs
-    )
+    population = unflatten_population(flat_params_batch, tuple(int(n) for n in layer_sizes))
+    return population_apply(population, obs, hidden_activation)
 
 
 @dataclasses.dataclass
@@ -305,18 +335,20 @@ def evaluate_population(
     final_info: dict[str, np.ndarray] = {}
     any_info: dict[str, np.ndarray] = {}
 
+    population = unflatten_population(population_params, layer_sizes)  # once, not per step (population_act)
     for start in range(0, rows, num_envs):
         row = np.minimum(np.arange(start, start + num_envs), rows - 1)  # pad with the last row
         valid = np.arange(start, start + num_envs) < rows
         row_seeds = seeds[row % num_episodes]
-        params = population_params[jnp.asarray(row // num_episodes)]
+        offspring = jnp.asarray(row // num_episodes)
+        params = jax.tree_util.tree_map(lambda leaf, idx=offspring: leaf[idx], population)
         obs = reset_ended(env, np.ones(num_envs, bool), row_seeds)
         active = np.ones(num_envs, bool)
         chunk_return = np.zeros(num_envs)
         chunk_length = np.zeros(num_envs, np.int64)
         tracker = EpisodeInfoTracker(num_envs, final_info_keys, any_info_keys)
         for _ in range(max_steps):
-            action = np.asarray(population_act(params, jnp.asarray(obs, jnp.float32), layer_sizes, hidden_activation))
+            action = np.asarray(population_apply(params, jnp.asarray(obs, jnp.float32), hidden_activation))
             obs, reward, terminated, truncated, info = env.step(action)
             ended = np.asarray(terminated, bool) | np.asarray(truncated, bool)
             chunk_return += np.where(active, np.asarray(reward, np.float64), 0.0)
