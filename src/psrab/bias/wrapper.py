@@ -9,6 +9,7 @@ step takes ``a`` and nothing of ``b`` flows back except through ``info["bias"]``
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
@@ -48,12 +49,13 @@ def bias_action(
     return np.concatenate([joint_velocity / ACTION_SCALE, gripper], axis=-1)
 
 
-class _BiasTerms:
-    """What both wrappers share: the objective, its step size, and the loss and gradient at the current q."""
+class _Bias:
+    """What both wrappers do: the objective, its step size, the loss and gradient at the current q, and
+    the biased step. ``index`` picks env 0 of a single env's batch of one, or the whole batch."""
 
-    def __init__(self, env: Any, objective: str | SecondaryObjective, step_size: float, **projector):
+    def __init__(self, env: Any, objective: str | SecondaryObjective, step_size: float, batched: bool, **projector):
         sim = getattr(env.unwrapped, "sim", None)
-        if not all(hasattr(sim, name) for name in ("arm_q", "jacobian", "model")):
+        if not all(hasattr(sim, name) for name in ("arm_q", "jacobian", "model", "num_envs")):
             raise TypeError(f"the redundant action bias needs a psrab Panda env, got {env.unwrapped!r}")
         if not (np.isfinite(step_size) and step_size >= 0):
             raise ValueError(f"step_size (alpha) must be finite and >= 0, got {step_size}")
@@ -61,15 +63,27 @@ class _BiasTerms:
         self.objective = make_objective(objective, sim.model) if isinstance(objective, str) else objective
         self.step_size = float(step_size)
         self.projector = projector
-        self.loss = self.gradient = np.zeros(0)
+        self.batch_shape = (sim.num_envs,) if batched else ()
+        self.index: int | slice = slice(None) if batched else 0
+        self.gradient = np.zeros(0)
 
-    def update(self) -> np.ndarray:
-        """Evaluate the objective at the current q; return the loss (B,)."""
-        self.loss, self.gradient = self.objective(self.sim.arm_q)
-        return self.loss
+    def _update(self) -> np.ndarray:
+        """Evaluate the objective at the current q; return its loss for ``info``."""
+        loss, self.gradient = self.objective(self.sim.arm_q)
+        return loss[self.index]
 
-    def bias(self) -> np.ndarray:
-        return bias_action(self.sim.jacobian, self.gradient, self.step_size, **self.projector)
+    def reset(self, result: tuple[Any, dict[str, Any]]) -> tuple[Any, dict[str, Any]]:
+        obs, info = result
+        info["secondary_loss"] = self._update()
+        return obs, info
+
+    def step(self, env_step: Callable[[np.ndarray], tuple], actions: np.ndarray) -> tuple:
+        actions = check_actions(actions, self.batch_shape)
+        bias = bias_action(self.sim.jacobian, self.gradient, self.step_size, **self.projector)[self.index]
+        obs, reward, terminated, truncated, info = env_step(actions + bias)
+        info["bias"] = bias
+        info["secondary_loss"] = self._update()
+        return obs, reward, terminated, truncated, info
 
 
 class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
@@ -97,24 +111,17 @@ class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
             self, objective=objective, step_size=step_size, threshold=threshold, max_damping=max_damping
         )
         gym.Wrapper.__init__(self, env)
-        self.terms = _BiasTerms(env, objective, step_size, threshold=threshold, max_damping=max_damping)
+        self.bias = _Bias(env, objective, step_size, False, threshold=threshold, max_damping=max_damping)
 
     @property
     def objective(self) -> SecondaryObjective:
-        return self.terms.objective
+        return self.bias.objective
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        obs, info = self.env.reset(**kwargs)
-        info["secondary_loss"] = self.terms.update()[0]
-        return obs, info
+        return self.bias.reset(self.env.reset(**kwargs))
 
     def step(self, action: np.ndarray) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        action = check_actions(action)
-        bias = self.terms.bias()[0]
-        obs, reward, terminated, truncated, info = self.env.step(action + bias)
-        info["bias"] = bias
-        info["secondary_loss"] = self.terms.update()[0]
-        return obs, reward, terminated, truncated, info
+        return self.bias.step(self.env.step, action)
 
 
 class BatchedRedundantActionBias(VectorWrapper):
@@ -132,21 +139,14 @@ class BatchedRedundantActionBias(VectorWrapper):
         max_damping: float = MAX_DAMPING,
     ):
         super().__init__(env)
-        self.terms = _BiasTerms(env, objective, step_size, threshold=threshold, max_damping=max_damping)
+        self.bias = _Bias(env, objective, step_size, True, threshold=threshold, max_damping=max_damping)
 
     @property
     def objective(self) -> SecondaryObjective:
-        return self.terms.objective
+        return self.bias.objective
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        obs, info = self.env.reset(**kwargs)
-        info["secondary_loss"] = self.terms.update()
-        return obs, info
+        return self.bias.reset(self.env.reset(**kwargs))
 
     def step(self, actions: np.ndarray) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
-        actions = check_actions(actions, (self.num_envs,))
-        bias = self.terms.bias()
-        obs, rewards, terminated, truncated, infos = self.env.step(actions + bias)
-        infos["bias"] = bias
-        infos["secondary_loss"] = self.terms.update()
-        return obs, rewards, terminated, truncated, infos
+        return self.bias.step(self.env.step, actions)

@@ -119,7 +119,7 @@ QUICK_CHANGES: dict[str, tuple[Any, str]] = {
     "total_episodes": (None, "a few CPU minutes instead of days"),
     "validation.interval_episodes": (None, "a curve of ~10 points over the short run"),
     "validation.episodes": (100, "1000 greedy episodes would cost more than the training"),
-    "td3.hidden_sizes": ((256, 256), "cheaper updates on 2 cores; learns reach as well"),
+    "td3.hidden_sizes": ((256, 256), "cheaper updates on 2 cores"),
     "td3.buffer_capacity": (200_000, "holds the whole quick run"),
     "td3.warmup_steps": (4_000, "half the buffer (1e6 / 2) would exceed the whole quick run"),
     "td3.tau": (0.005, "Fujimoto's default: targets follow faster in a short run"),
