@@ -1,0 +1,108 @@
+"""Experiment specs and reports: end to end on a tiny spec, resumption, malformed specs refused."""
+
+from __future__ import annotations
+
+import csv
+import json
+import textwrap
+
+import numpy as np
+import pytest
+
+from psrab.report.report import write_report
+from psrab.run.experiment import load_spec, run_experiment, run_status
+
+TINY_SPEC = """
+name = "tiny"
+description = "two short ES runs"
+final_episodes = 6
+[grid]
+algorithm = ["es"]
+task = ["reach"]
+bias = ["none", "reference"]
+seed = [0]
+[budgets.quick]
+total_episodes = 32
+num_envs = 4
+nthread = 0
+validation = { interval_episodes = 16, episodes = 4 }
+es = { population_size = 4, episodes_per_offspring = 2, hidden_sizes = [8, 8] }
+"""
+
+
+@pytest.fixture()
+def spec_file(tmp_path):
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY_SPEC)
+    return path
+
+
+def test_tiny_spec_runs_end_to_end_and_the_report_matches_the_runs(tmp_path, spec_file):
+    spec = load_spec(spec_file)
+    run_dirs = run_experiment(spec, "quick", tmp_path / "experiments", show_progress=False)
+    assert [d.name for d in run_dirs] == ["es-reach-none-pen0-seed0", "es-reach-reference-pen0-seed0"]
+    report = write_report([tmp_path / "experiments" / "tiny"], tmp_path / "report", filmstrip_episodes=False)
+    text = report.read_text()
+    summary = json.loads((tmp_path / "report" / "report.json").read_text())["es/reach"]
+    for run_dir in run_dirs:
+        with (run_dir / "metrics.csv").open() as file:
+            last = list(csv.DictReader(file))[-1]
+        label = "bias=none" if "-none-" in run_dir.name else "bias=reference"
+        assert summary[label]["last_validation_success"] == pytest.approx(float(last["val_success_rate"]))
+        assert summary[label]["last_validation_l1"] == pytest.approx(float(last["val_l1"]))
+        assert f"{float(last['val_l1']):.3f} |" in text
+        with np.load(run_dir / "final_episodes.npz") as final:
+            assert final["returns"].shape == (6,)
+            assert summary[label]["L1"]["mean"] == pytest.approx(final["final_l1"].mean())
+    assert summary["bias=reference"]["vs_none"]["L1"]["ratio"] < 1  # the bias lowers L1 even untrained
+    assert (tmp_path / "report" / "curves-es-reach.png").stat().st_size > 10_000
+
+
+def test_an_interrupted_experiment_resumes_without_redoing_finished_runs(tmp_path, spec_file):
+    spec = load_spec(spec_file)
+    first, second = spec.runs("quick", tmp_path)
+    from psrab.run.experiment import finish_run
+    from psrab.run.train import train
+
+    train(first, show_progress=False)
+    finish_run(first, spec.final_episodes)
+    train(second, show_progress=False, stop_after=1)  # interrupted after its first validation
+    assert [run_status(c) for c in (first, second)] == ["finished", "interrupted"]
+    finished_metrics = (tmp_path / "tiny" / first.name / "metrics.csv").stat().st_mtime_ns
+    run_experiment(spec, "quick", tmp_path, show_progress=False)
+    assert (tmp_path / "tiny" / first.name / "metrics.csv").stat().st_mtime_ns == finished_metrics
+    assert run_status(second) == "finished"
+    with (tmp_path / "tiny" / second.name / "metrics.csv").open() as file:
+        episodes = [float(row["episodes"]) for row in csv.DictReader(file)]
+    assert episodes == [0, 16, 32]  # resumed, each validation once
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ('colour = "red"\n', "unknown key 'colour'"),
+        ("[grid.extra]\n", "unknown key 'grid.extra'"),
+        ("[budgets.fast]\n", "unknown key 'budgets.fast'"),
+        ("[budgets.paper]\nlearning_rate = 3\n", "unknown key 'budgets.paper.learning_rate'"),
+        ("[budgets.paper.td3]\nsigma = 3\n", "unknown key 'budgets.paper.td3.sigma'"),
+    ],
+)
+def test_malformed_specs_are_refused_naming_the_key(tmp_path, change, message):
+    path = tmp_path / "bad.toml"
+    head, _, tail = TINY_SPEC.partition("[grid]")
+    path.write_text(
+        textwrap.dedent(head + change + "[grid]" + tail) if not change.startswith("[") else TINY_SPEC + change
+    )
+    with pytest.raises(ValueError, match=message.replace("[", r"\[").replace(".", r"\.")):
+        load_spec(path)
+
+
+def test_every_shipped_spec_parses_for_both_budgets():
+    from pathlib import Path
+
+    specs = sorted((Path(__file__).parents[1] / "configs").glob("*.toml"))
+    assert len(specs) >= 6
+    for path in specs:
+        spec = load_spec(path)
+        for budget in ("quick", "paper"):
+            assert spec.runs(budget, "experiments")
