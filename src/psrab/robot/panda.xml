@@ -6,12 +6,23 @@
   - collision geometry: the franka_ros capsules (also drawn) and the rubber finger pads as boxes; the
     capsule that franka_ros puts around the closed fingers for planning is left out, since here the
     pads themselves collide (and it would block a grasped cube);
-  - control: joint-velocity servos (force = kv (qd_des - qd), limited to tau_max) with gravity
-    compensation, as the real Panda compensates gravity in firmware; the gripper's fingers are
-    velocity servos limited to 20 N, commanded at +-0.2 m/s.
-  The robot base stands at the world origin on a table whose top is z = 0.
-  Contact bits: robot geoms are contype 2 / conaffinity 1, scene geoms contype 1 / conaffinity 3, so the
-  robot touches the scene but not itself (self-collision is out of scope, as in the paper's simulator).
+  - control: joint-velocity servos (force = kv (qd_des - qd)) with gravity compensation, as the real
+    Panda compensates gravity in firmware; the gripper's fingers are velocity servos limited to 20 N,
+    commanded at +-0.2 m/s. The arm servos are NOT limited to tau_max: a forcerange makes the
+    saturated, implicitly integrated servos chatter between +-limit every substep (joints 1 and 3,
+    whose axes are nearly parallel, fight each other and stop tracking).
+    Servo gains: kv_i = M_ii / 8 ms, M_ii joint i's inertia (armature included) at RLBench's start
+    pose, so the joints' velocities settle with about the same time constant and timestep * kv_i /
+    M_ii stays about 0.2-3 (median 0.5-1) over the workspace. The earlier kv 1000/600/200
+    (timestep * kv / M_ii up to ~20) broke grasping: MuJoCo solves contact forces against the
+    explicit dynamics (unmodified M) before the implicit damping update, so each change of commanded
+    velocity hit a grasped object with the impulse of a hand acceleration far above the executed one
+    (8 times, measured at a lift) and flung the cube out of the fingers: a lifted cube was lost within
+    20 steps of N(0, 0.3) joint-velocity actions in 48 of 48 trials, now in 0 of 48. Equal time
+    constants keep the lag from pushing a nullspace bias off the nullspace: its one-step tip drift
+    is <= 1.8 mm (1.0 mm with the stiff servos, 2.1 mm with all of them scaled by 0.2). A joint
+    reaches 90% of a 1 rad/s step in 20-35 ms (median), still faster than the real Panda's
+    acceleration limits allow.
 -->
 <mujoco model="psrab_panda">
   <compiler angle="radian" autolimits="true"/>
@@ -46,8 +57,8 @@
 
   <worldbody>
     <light pos="0.4 -0.6 2.0" dir="0 0.3 -1" directional="true"/>
-    <camera name="front" pos="1.75 0 0.85" xyaxes="0 1 0 -0.42 0 0.91"/>
-    <camera name="side" pos="0.45 -1.6 0.7" xyaxes="1 0 0 0 0.34 0.94"/>
+    <camera name="front" pos="1.7 -1.0 1.15" xyaxes="0.595 0.804 0 -0.345 0.256 0.903" fovy="50"/>
+    <camera name="side" pos="0.4 -1.7 0.6" xyaxes="1 0 0 0 0.145 0.989" fovy="50"/>
     <body name="table" childclass="scene">
       <geom name="table" type="box" pos="0.4 0 -0.025" size="0.8 0.8 0.025" material="table"/>
     </body>
@@ -129,13 +140,13 @@
   </contact>
 
   <actuator>
-    <velocity name="joint1" joint="joint1" kv="1000"/>
-    <velocity name="joint2" joint="joint2" kv="1000"/>
-    <velocity name="joint3" joint="joint3" kv="600"/>
-    <velocity name="joint4" joint="joint4" kv="600"/>
-    <velocity name="joint5" joint="joint5" kv="200"/>
-    <velocity name="joint6" joint="joint6" kv="200"/>
-    <velocity name="joint7" joint="joint7" kv="200"/>
+    <velocity name="joint1" joint="joint1" kv="160"/>
+    <velocity name="joint2" joint="joint2" kv="425"/>
+    <velocity name="joint3" joint="joint3" kv="100"/>
+    <velocity name="joint4" joint="joint4" kv="125"/>
+    <velocity name="joint5" joint="joint5" kv="19"/>
+    <velocity name="joint6" joint="joint6" kv="19"/>
+    <velocity name="joint7" joint="joint7" kv="13"/>
     <velocity name="finger1" joint="finger_joint1" kv="100" forcerange="-20 20"/>
     <velocity name="finger2" joint="finger_joint2" kv="100" forcerange="-20 20"/>
   </actuator>
