@@ -268,7 +268,7 @@ def train(config: TrainConfig, resume: bool = False, show_progress: bool = True,
     env = make_env(config, config.num_envs)
     validation_env = make_env(config, min(config.num_envs, max(config.validation.episodes, 1)))
     evaluator = None
-    if config.backend == "ray":
+    if config.backend == "ray" and config.algorithm == "es":
         from psrab.scale.ray import make_evaluator
 
         evaluator = make_evaluator(config)
