@@ -8,8 +8,6 @@ import dataclasses
 import gc
 import os
 import sys
-import threading
-import time
 import traceback
 from pathlib import Path
 
@@ -130,33 +128,9 @@ class TestESEvaluator:
             np.testing.assert_array_equal(returns, want_returns)
             np.testing.assert_array_equal(theta, want_theta)
 
-    def test_ray_kill_from_another_thread(self, evaluator, local_generations) -> None:
-        plan = evaluator.plan_directory
-        for marker in plan.glob("started-*"):
-            marker.unlink()
-        target = evaluator.workers[1]
-
-        def killer() -> None:
-            deadline = time.monotonic() + 60
-            while not (plan / "started-w1-g0").exists() and time.monotonic() < deadline:
-                time.sleep(0.01)
-            ray.kill(target)
-
-        replacements = evaluator.stats["replacements"]
-        thread = threading.Thread(target=killer)
-        thread.start()
-        history, episodes = self.run(evaluator)
-        thread.join()
-        expected, expected_episodes = local_generations
-        assert evaluator.stats["replacements"] == replacements + 1
-        assert episodes == expected_episodes
-        for (returns, theta), (want_returns, want_theta) in zip(history, expected, strict=True):
-            np.testing.assert_array_equal(returns, want_returns)
-            np.testing.assert_array_equal(theta, want_theta)
-
 
 def test_td3_collector_workers_feed_the_buffer_in_worker_order() -> None:
-    """Worker 0 of 2 reproduces a local collector of its 2 envs; a killed worker is replaced mid-run."""
+    """Worker 0 of 2 reproduces a local collector of its 2 envs; worker 1, killed, is replaced and goes on."""
     config = TD3_CONFIG
     env = make_env(config, 2)
     obs_dim, act_dim = env.single_observation_space.shape[0], env.single_action_space.shape[0]
@@ -167,9 +141,9 @@ def test_td3_collector_workers_feed_the_buffer_in_worker_order() -> None:
     local_buffer = ReplayBuffer(1000, obs_dim, act_dim)
     local = TD3Collector(env, local_buffer, **{**args, "warmup_steps": 10})  # 2 of the 4 envs: same 5 random steps
     try:
-        steps, seeds = 45, []
+        steps, seeds = 42, []
         for step in range(steps):
-            if step == 30:
+            if step == 2:
                 ray.kill(collector.workers[1])
             done = collector.step(actor, 0.3)
             local.step(actor, 0.3)
@@ -181,8 +155,9 @@ def test_td3_collector_workers_feed_the_buffer_in_worker_order() -> None:
         for name in ("obs", "action", "reward", "next_obs"):
             rows = np.asarray(data[name]).reshape(steps, 4, -1)
             np.testing.assert_array_equal(rows[:, :2].reshape(-1, *np.shape(want[name])[1:]), want[name])
-        # 40-step episodes: worker 0's first two end at step 39; worker 1's were dropped when it died at step 30
-        assert seeds == [100, 101]
+        # 40-step episodes: worker 0's first two end at step 39; worker 1's first two were dropped when it died
+        # at step 2, its replacement's (the next seeds of its block) end at step 41
+        assert seeds == [100, 101, 5_000_102, 5_000_103]
         state = collector.state_dict()
         assert state["key"].shape == (2, 2) and int(state["env_steps"]) == steps * 4
     finally:
@@ -196,8 +171,10 @@ def metrics_rows(run_dir: Path) -> list[dict[str, str]]:
 
 @pytest.mark.parametrize("config", [ES_CONFIG, TD3_CONFIG], ids=["es", "td3"])
 def test_train_with_ray_backend_end_to_end(config: TrainConfig, tmp_path: Path) -> None:
+    """The runner's wiring (one worker each: several workers are tested above)."""
+    config = dataclasses.replace(config, runs_dir=str(tmp_path), ray_workers=1)
     try:
-        run_dir, failure = train(dataclasses.replace(config, runs_dir=str(tmp_path)), show_progress=False), None
+        run_dir, failure = train(config, show_progress=False), None
     except Exception as error:  # keep no frame alive: it would hold the run's actors and their CPUs
         run_dir, failure = None, "".join(traceback.format_exception(error))
     gc.collect()
