@@ -7,7 +7,6 @@ import math
 from collections.abc import Mapping
 from pathlib import Path
 
-from tensorboardX import SummaryWriter
 from tqdm import tqdm
 
 
@@ -35,6 +34,8 @@ class MetricsLog:
                     if float(row[step_key]) <= keep_until
                 ]
         self._rewrite()
+        from tensorboardX import SummaryWriter  # here, not at import: it loads torch when torch is installed
+
         self._writer = SummaryWriter(str(Path(run_dir) / "tensorboard"))
 
     def _rewrite(self) -> None:
