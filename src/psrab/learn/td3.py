@@ -332,9 +332,16 @@ def td3_update(state: TD3State, batch: Batch, config: TD3Config) -> tuple[TD3Sta
     return _update(state, batch, config)
 
 
-@functools.partial(jax.jit, static_argnames=("config",))
+@functools.partial(jax.jit, static_argnames=("config",), donate_argnames=("state",))
 def td3_update_steps(state: TD3State, batches: Batch, config: TD3Config) -> tuple[TD3State, dict[str, jax.Array]]:
     """Several :func:`td3_update` steps in one jitted call (``lax.scan`` over the leading axis).
+
+    ``state`` is DONATED: the new state is written into its buffers instead of a freshly allocated
+    ~6 MB one (paper sizes), whose first-touch page faults cost ~30% of a one-update call on CPU (less
+    when many updates share a call). Use only the returned state afterwards,
+    ``state, metrics = td3_update_steps(state, ...)``; JAX raises on any use of the old one. A leaf still
+    viewed by a numpy array (``np.asarray``) is copied instead of reused, so such views stay valid.
+    Results are bit-identical to the undonated call. :func:`td3_update` does not donate.
 
     Args:
         batches: a :class:`~psrab.learn.replay.Batch` with leading shape ``(num_updates, batch_size)``,
