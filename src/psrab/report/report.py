@@ -153,6 +153,17 @@ def write_report(experiment_dirs: list[Path], out_dir: Path, filmstrip_episodes:
                 + " | ".join(_format(row[name]) for name, _ in FINAL_COLUMNS)
                 + f" | {row['last_validation_success']:.3f} | {row['last_validation_l1']:.3f} |"
             )
+        lines += ["", "Per run (last validation): success / L1 / table contact.", ""]
+        lines += ["| condition | " + " | ".join(f"seed {seed}" for seed in _seeds(members)) + " |"]
+        lines += ["|---|" + "---|" * len(_seeds(members))]
+        for label in entry:
+            cells = {
+                run.config.seed: f"{run.curves['val_success_rate'][-1]:.2f} / {run.curves['val_l1'][-1]:.2f} / "
+                f"{run.curves['val_table_contact_rate'][-1]:.2f}"
+                for run in members
+                if run.condition == label
+            }
+            lines.append(f"| {label} | " + " | ".join(cells.get(seed, "") for seed in _seeds(members)) + " |")
         comparisons = [(label, row["vs_none"]) for label, row in entry.items() if "vs_none" in row]
         if comparisons:
             lines += ["", "Against the plain agent (bias=none): ratio of means, Welch p-value over episodes.", ""]
@@ -186,6 +197,10 @@ def write_report(experiment_dirs: list[Path], out_dir: Path, filmstrip_episodes:
     path = out_dir / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _seeds(members: list[Run]) -> list[int]:
+    return sorted({run.config.seed for run in members})
 
 
 def _filmstrip(members: list[Run], out: Path, title: str) -> Path:
