@@ -4,7 +4,8 @@
 the smallest singular value of J stays above ``threshold`` (so J+ is then exactly the Moore-Penrose
 pseudo-inverse) and rises smoothly to ``max_damping^2`` at a singular pose (so J+ stays finite):
 the adaptive damping of Maciejewski & Klein (1988). Everything is batched over leading axes, with
-products written as elementwise sums so that each matrix's result is the same in any batch.
+products written as elementwise products summed over short axes (not BLAS matmul, not einsum, whose
+SIMD kernels round differently with memory alignment), so each matrix's result is the same in any batch.
 """
 
 from __future__ import annotations
@@ -17,9 +18,9 @@ MAX_DAMPING = 0.02
 """Damping lambda (m/rad) at an exactly singular pose."""
 
 
-def batch_matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a @ b over leading axes, rounded the same for every batch size (unlike BLAS-backed matmul)."""
-    return np.sum(a[..., :, :, None] * b[..., None, :, :], axis=-2)
+def _gram(J: np.ndarray) -> np.ndarray:
+    """J J^T, shape (..., m, m)."""
+    return np.sum(J[..., :, None, :] * J[..., None, :, :], axis=-1)
 
 
 def _check_jacobian(J: np.ndarray) -> np.ndarray:
@@ -31,21 +32,29 @@ def _check_jacobian(J: np.ndarray) -> np.ndarray:
     return J
 
 
+def _damping_squared(gram: np.ndarray, threshold: float, max_damping: float) -> np.ndarray:
+    """lambda^2 (...) from the Gram matrices J J^T (..., m, m): 0 above ``threshold``, rising to max_damping^2."""
+    sigma_min_squared = np.linalg.eigvalsh(gram)[..., 0]
+    closeness = np.clip(1.0 - sigma_min_squared / threshold**2, 0.0, 1.0)
+    return closeness * max_damping**2
+
+
+def _damped_gram(J: np.ndarray, threshold: float, max_damping: float) -> np.ndarray:
+    """J J^T + lambda^2 I, shape (..., m, m)."""
+    gram = _gram(J)
+    return gram + _damping_squared(gram, threshold, max_damping)[..., None, None] * np.eye(J.shape[-2])
+
+
 def damping(J: np.ndarray, threshold: float = SINGULAR_THRESHOLD, max_damping: float = MAX_DAMPING) -> np.ndarray:
     """The squared damping lambda^2 for each Jacobian: shape (...) for J of shape (..., m, n)."""
     J = _check_jacobian(J)
-    sigma_min_squared = np.linalg.eigvalsh(batch_matmul(J, np.swapaxes(J, -1, -2)))[..., 0]
-    closeness = np.clip(1.0 - sigma_min_squared / threshold**2, 0.0, 1.0)
-    return closeness * max_damping**2
+    return _damping_squared(_gram(J), threshold, max_damping)
 
 
 def damped_pinv(J: np.ndarray, threshold: float = SINGULAR_THRESHOLD, max_damping: float = MAX_DAMPING) -> np.ndarray:
     """Damped pseudo-inverse of J (..., m, n): shape (..., n, m); the plain one away from singularities."""
     J = _check_jacobian(J)
-    Jt = np.swapaxes(J, -1, -2)
-    lambda_squared = damping(J, threshold, max_damping)
-    JJt = batch_matmul(J, Jt) + lambda_squared[..., None, None] * np.eye(J.shape[-2])
-    return np.swapaxes(np.linalg.solve(JJt, J), -1, -2)
+    return np.swapaxes(np.linalg.solve(_damped_gram(J, threshold, max_damping), J), -1, -2)
 
 
 def nullspace_projector(
@@ -57,4 +66,16 @@ def nullspace_projector(
     its eigenvalues lie in [0, 1] and ``|J N| <= max_damping / 2``.
     """
     J = _check_jacobian(J)
-    return np.eye(J.shape[-1]) - batch_matmul(damped_pinv(J, threshold, max_damping), J)
+    solved = np.linalg.solve(_damped_gram(J, threshold, max_damping), J)  # (J J^T + lambda^2 I)^-1 J
+    return np.eye(J.shape[-1]) - np.sum(J[..., :, :, None] * solved[..., :, None, :], axis=-3)
+
+
+def project_onto_nullspace(
+    J: np.ndarray, v: np.ndarray, threshold: float = SINGULAR_THRESHOLD, max_damping: float = MAX_DAMPING
+) -> np.ndarray:
+    """N v for J (..., m, n) and vectors v (..., n), without forming N: v - J^T (J J^T + lambda^2 I)^-1 J v."""
+    J = _check_jacobian(J)
+    v = np.asarray(v, dtype=float)
+    Jv = np.sum(J * v[..., None, :], axis=-1)
+    solved = np.linalg.solve(_damped_gram(J, threshold, max_damping), Jv[..., None])[..., 0]
+    return v - np.sum(J * solved[..., :, None], axis=-2)

@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 from gymnasium.vector import VectorWrapper
 
-from psrab.bias.nullspace import MAX_DAMPING, SINGULAR_THRESHOLD, nullspace_projector
+from psrab.bias.nullspace import MAX_DAMPING, SINGULAR_THRESHOLD, project_onto_nullspace
 from psrab.bias.objectives import JointLimitAvoidance, ObstacleClearance, ReferencePose, SecondaryObjective
 from psrab.robot.panda import ACTION_SCALE, ACTION_SIZE, ARM_DOF, check_actions
 
@@ -43,8 +43,7 @@ def bias_action(
     max_damping: float = MAX_DAMPING,
 ) -> np.ndarray:
     """The bias b = (-alpha N grad L / 1 rad/s, 0) for J_v (..., 3, 7) and grad L (..., 7): shape (..., 8)."""
-    N = nullspace_projector(jacobian, threshold, max_damping)
-    joint_velocity = -step_size * np.sum(N * gradient[..., None, :], axis=-1)
+    joint_velocity = -step_size * project_onto_nullspace(jacobian, gradient, threshold, max_damping)
     gripper = np.zeros((*joint_velocity.shape[:-1], ACTION_SIZE - ARM_DOF))
     return np.concatenate([joint_velocity / ACTION_SCALE, gripper], axis=-1)
 
