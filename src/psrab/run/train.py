@@ -24,6 +24,10 @@ from psrab.envs import BatchedPandaEnv
 from psrab.envs.reward_shaping import L1RewardPenalty
 from psrab.learn.networks import flatten_mlp
 from psrab.learn.openai_es import (
+    ESConfig,
+    ESState,
+    OffspringSpecs,
+    PopulationEvaluation,
     ask,
     es_init,
     es_state_from_arrays,
@@ -145,6 +149,22 @@ class TD3Learner:
         self.episodes = int(header["episodes"])
 
 
+def evaluate_offspring(
+    env: Any, state: ESState, specs: OffspringSpecs, task_seeds: list[int], es: ESConfig
+) -> PopulationEvaluation:
+    """Run the offspring ``specs`` of ``state`` on the N ``task_seeds`` over the batched ``env``."""
+    obs_dim, act_dim = int(env.single_observation_space.shape[0]), int(env.single_action_space.shape[0])
+    return evaluate_population(
+        env,
+        offspring_params(state, specs, es),
+        task_seeds,
+        policy_layer_sizes(obs_dim, act_dim, es),
+        hidden_activation=es.hidden_activation,
+        final_info_keys=FINAL_KEYS,
+        any_info_keys=ANY_KEYS,
+    )
+
+
 class ESLearner:
     """OpenAI-ES; one ``advance`` = one generation (population x N episodes on N shared task seeds)."""
 
@@ -170,15 +190,7 @@ class ESLearner:
         specs = ask(self.state, es)
         seeds = self.task_seeds(self.state.generation)
         if self.evaluator is None:
-            evaluation = evaluate_population(
-                self.env,
-                offspring_params(self.state, specs, es),
-                seeds,
-                self.layer_sizes,
-                hidden_activation=es.hidden_activation,
-                final_info_keys=FINAL_KEYS,
-                any_info_keys=ANY_KEYS,
-            )
+            evaluation = evaluate_offspring(self.env, self.state, specs, seeds, es)
         else:
             evaluation = self.evaluator.evaluate(self.state, specs, seeds)
         self.state = tell(self.state, specs, evaluation.fitness, es)

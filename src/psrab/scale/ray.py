@@ -50,15 +50,12 @@ from psrab.learn.openai_es import (
     PopulationEvaluation,
     es_state_from_arrays,
     es_state_to_arrays,
-    evaluate_population,
-    offspring_params,
-    policy_layer_sizes,
     tell,
 )
 from psrab.learn.replay import ReplayBuffer
 from psrab.learn.td3_collect import CompletedEpisodes, TD3Collector
 from psrab.run.config import TrainConfig
-from psrab.run.train import TRAINING_SEED_STRIDE, make_env
+from psrab.run.train import TRAINING_SEED_STRIDE, evaluate_offspring, make_env
 from psrab.run.validation import ANY_KEYS, FINAL_KEYS
 
 MAX_REPLACEMENTS = 3
@@ -157,9 +154,6 @@ class ESWorker:
     ) -> None:
         self.config, self.index, self.hook = config, index, hook
         self.env = make_env(config, num_envs)
-        obs_dim = int(self.env.single_observation_space.shape[0])
-        act_dim = int(self.env.single_action_space.shape[0])
-        self.layer_sizes = policy_layer_sizes(obs_dim, act_dim, config.es)
         self.state: ESState | None = None if state_arrays is None else es_state_from_arrays(state_arrays)
 
     def ready(self) -> bool:
@@ -188,15 +182,7 @@ class ESWorker:
             return None
         if self.hook is not None:
             self.hook(self.index, specs.generation)
-        return evaluate_population(
-            self.env,
-            offspring_params(self.state, specs, self.config.es),
-            task_seeds,
-            self.layer_sizes,
-            hidden_activation=self.config.es.hidden_activation,
-            final_info_keys=FINAL_KEYS,
-            any_info_keys=ANY_KEYS,
-        )
+        return evaluate_offspring(self.env, self.state, specs, task_seeds, self.config.es)
 
 
 def concatenate_evaluations(parts: Sequence[PopulationEvaluation]) -> PopulationEvaluation:
