@@ -47,7 +47,7 @@ def episode_env(config: TrainConfig, **make_kwargs: Any) -> gym.Env:
 
 
 def record_episode(
-    config: TrainConfig, policy: Policy, seed: int = VALIDATION_SEED, width: int = 480, height: int = 360
+    config: TrainConfig, policy: Policy, seed: int = VALIDATION_SEED, width: int = 640, height: int = 480
 ) -> tuple[list[np.ndarray], list[dict[str, Any]]]:
     """Frames (H, W, 3) uint8 and the step infos of one greedy episode."""
     env = episode_env(config, render_mode="rgb_array", width=width, height=height)
