@@ -32,6 +32,7 @@ FINAL_COLUMNS = (
     ("return", "returns"),
     ("L1", "final_l1"),
     ("table contact", "any_table_contact"),
+    ("obstacle contact", "any_obstacle_contact"),
 )
 
 
@@ -144,8 +145,8 @@ def write_report(experiment_dirs: list[Path], out_dir: Path, filmstrip_episodes:
             "(mean over seeds).",
             "",
             "| condition | seeds | episodes | wall time (s) | success | final-step success | return | L1 "
-            "| table contact | last val. success | last val. L1 |",
-            "|---|---|---|---|---|---|---|---|---|---|---|",
+            "| table contact | obstacle contact | last val. success | last val. L1 |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for label, row in entry.items():
             lines.append(
