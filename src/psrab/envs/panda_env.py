@@ -69,7 +69,7 @@ class PandaEnv(gym.Env):
         return self.sim.observe(outcome.observation)[0], {"tip_position": self.sim.tip[0].copy()}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
-        outcome, readings = self.sim.step(check_actions(action)[None])
+        outcome, readings = self.sim.step_checked(check_actions(action)[None])
         self._steps += 1
         info = step_info(outcome, readings)
         truncated = bool(self._steps >= self.task.episode_steps or info["sim_unstable"])

@@ -41,6 +41,13 @@ MAX_JOINT_SPEED = 50.0
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
 
+def _as_slice(indices: list[int]) -> slice | np.ndarray:
+    """Consecutive indices as a slice (cheap to index with on every step), others as an index array."""
+    if indices == list(range(indices[0], indices[0] + len(indices))):
+        return slice(indices[0], indices[0] + len(indices))
+    return np.array(indices)
+
+
 def build_model(task: Task) -> mujoco.MjModel:
     """Compile our Panda scene with the task's objects added."""
     spec = load_spec()
@@ -94,8 +101,8 @@ class PandaSimulation:
         self.finger_qpos_adr = model.jnt_qposadr[fingers]
         self._tau = model.sensor("tau1").adr[0] + np.arange(ARM_DOF)
         self._table_contact = model.sensor("table_contact").adr[0]
-        self._arm_actuators = np.array([model.actuator(n).id for n in ARM_JOINTS])
-        self._finger_actuators = np.array([model.actuator(n).id for n in ("finger1", "finger2")])
+        self._arm_actuators = _as_slice([model.actuator(n).id for n in ARM_JOINTS])
+        self._finger_actuators = _as_slice([model.actuator(n).id for n in ("finger1", "finger2")])
         self._models = [model] * self.num_envs
         B = self.num_envs
         self.state = np.zeros((B, self._state_size))
@@ -163,7 +170,10 @@ class PandaSimulation:
             ``table_contact`` (B,), ``secondary_loss`` and ``l1`` (B,), both the L1 to the reference pose
             (a bias wrapper replaces ``secondary_loss`` with its own objective's), ``sim_unstable`` (B,).
         """
-        actions = check_actions(actions, (self.num_envs,))
+        return self.step_checked(check_actions(actions, (self.num_envs,)))
+
+    def step_checked(self, actions: np.ndarray) -> tuple[TaskOutcome, dict[str, np.ndarray]]:
+        """:meth:`step` for ``actions`` already checked by :func:`psrab.robot.panda.check_actions`."""
         joint_velocity = np.clip(actions[:, :ARM_DOF] * ACTION_SCALE, -QD_MAX, QD_MAX)
         closing = actions[:, ARM_DOF] > 0
         self._control[:, :, self._arm_actuators] = joint_velocity[:, None, :]
@@ -188,10 +198,13 @@ class PandaSimulation:
             | (np.abs(elapsed - CONTROL_DT) > 1e-9)  # MuJoCo resets a diverged state to time 0
             | (np.abs(final[:, self._qvel]) > MAX_JOINT_SPEED).any(axis=1)
         )
-        # A diverged env keeps its last good state, so observations stay finite.
-        stable = ~unstable
-        self.state[stable] = final[stable]
-        self.sensors[stable] = self._sensors_out[stable, -1]
+        if unstable.any():  # a diverged env keeps its last good state, so observations stay finite
+            stable = ~unstable
+            self.state[stable] = final[stable]
+            self.sensors[stable] = self._sensors_out[stable, -1]
+        else:
+            self.state[:] = final
+            self.sensors[:] = self._sensors_out[:, -1]
         self.gripper_open = ~closing
         table_contact = np.any(self._sensors_out[:, :, self._table_contact] > 0, axis=1)
         self._update_kinematics()
