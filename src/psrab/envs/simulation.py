@@ -63,7 +63,6 @@ class PandaSimulation:
         num_envs: batch size B.
         nthread: threads of the physics pool; 0 steps on the calling thread.
         reference_pose: q_ref of the L1 that every step reports (rad, shape (7,)).
-        model: a model compiled by ``build_model(task)`` to share (default: compile a new one).
     """
 
     def __init__(
@@ -72,7 +71,6 @@ class PandaSimulation:
         num_envs: int = 1,
         nthread: int = 0,
         reference_pose: np.ndarray = UPRIGHT_POSE,
-        model: mujoco.MjModel | None = None,
     ):
         if int(num_envs) != num_envs or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
@@ -80,9 +78,8 @@ class PandaSimulation:
             raise ValueError(f"nthread must be a non-negative integer, got {nthread!r}")
         self.task = task
         self.num_envs = int(num_envs)
-        self.model = build_model(task) if model is None else model
-        task.bind(self.model)
-        model = self.model
+        self.model = model = build_model(task)
+        task.bind(model)
         self.substeps = round(CONTROL_DT / model.opt.timestep)
         if not np.isclose(self.substeps * model.opt.timestep, CONTROL_DT):
             raise ValueError(f"timestep {model.opt.timestep} s does not divide the control step {CONTROL_DT} s")
