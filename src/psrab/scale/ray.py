@@ -32,10 +32,11 @@ its state after its last completed step and that step is redone (its episodes in
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import hashlib
 import os
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, TypeVar
 
 import jax
 import numpy as np
@@ -57,6 +58,8 @@ from psrab.learn.td3_collect import CompletedEpisodes, TD3Collector
 from psrab.run.config import TrainConfig
 from psrab.run.train import TRAINING_SEED_STRIDE, evaluate_offspring, make_env
 from psrab.run.validation import ANY_KEYS, FINAL_KEYS
+
+ResultT = TypeVar("ResultT", PopulationEvaluation, CompletedEpisodes)
 
 MAX_REPLACEMENTS = 3
 """How often one worker's share of one generation (or one TD3 step) may be retried on a new actor."""
@@ -185,21 +188,21 @@ class ESWorker:
         return evaluate_offspring(self.env, self.state, specs, task_seeds, self.config.es)
 
 
-def concatenate_evaluations(parts: Sequence[PopulationEvaluation]) -> PopulationEvaluation:
-    """Stack the evaluations of consecutive sub-populations along the offspring axis (axis 0).
+def concatenate_results(parts: Sequence[ResultT]) -> ResultT:
+    """Join results of consecutive workers (a :class:`PopulationEvaluation` or :class:`CompletedEpisodes`
+    each, in the given order) along their first axis.
 
     An info key missing from a part (its env never reported it) is NaN there (final) or 0.0 (any).
     """
-
     shapes = [p.returns.shape for p in parts]
-
-    return PopulationEvaluation(
-        fitness=np.concatenate([p.fitness for p in parts]),
-        returns=np.concatenate([p.returns for p in parts]),
-        lengths=np.concatenate([p.lengths for p in parts]),
-        final_info=_stack_info([p.final_info for p in parts], shapes, np.nan),
-        any_info=_stack_info([p.any_info for p in parts], shapes, 0.0),
-    )
+    fills = {"final_info": np.nan, "any_info": 0.0}
+    joined = {
+        field.name: _stack_info([getattr(p, field.name) for p in parts], shapes, fills[field.name])
+        if field.name in fills
+        else np.concatenate([getattr(p, field.name) for p in parts])
+        for field in dataclasses.fields(parts[0])
+    }
+    return type(parts[0])(**joined)
 
 
 class RayESEvaluator:
@@ -299,7 +302,7 @@ class RayESEvaluator:
                 submit(w)
                 continue
             results[w] = result
-        evaluation = concatenate_evaluations([results[w] for w in sorted(results)])
+        evaluation = concatenate_results([results[w] for w in sorted(results)])
         self._last = (specs, evaluation.fitness)
         return evaluation
 
@@ -397,20 +400,6 @@ class TD3Worker:
         self.collector.load_state_dict(state)
 
 
-def concatenate_episodes(parts: Sequence[CompletedEpisodes]) -> CompletedEpisodes:
-    """Join the ended episodes of several workers (in the given order); missing info keys: NaN / 0.0."""
-
-    shapes = [p.returns.shape for p in parts]
-
-    return CompletedEpisodes(
-        returns=np.concatenate([p.returns for p in parts]),
-        lengths=np.concatenate([p.lengths for p in parts]),
-        seeds=np.concatenate([p.seeds for p in parts]),
-        final_info=_stack_info([p.final_info for p in parts], shapes, np.nan),
-        any_info=_stack_info([p.any_info for p in parts], shapes, 0.0),
-    )
-
-
 class RayTD3Collector:
     """TD3 experience from Ray actors, with the interface of :class:`TD3Collector`.
 
@@ -500,7 +489,7 @@ class RayTD3Collector:
         self.buffer.add_batch(*(np.concatenate(field) for field in zip(*transitions, strict=True)))
         self._states = [results[w][2] for w in range(self.num_workers)]
         self.env_steps += self.num_envs
-        return concatenate_episodes([results[w][1] for w in range(self.num_workers)])
+        return concatenate_results([results[w][1] for w in range(self.num_workers)])
 
     def state_dict(self) -> dict[str, np.ndarray | int]:
         """Every worker's collector state stacked: ``key`` ``(W, 2)`` uint32, ``next_episode_seed`` ``(W,)``,
