@@ -163,23 +163,14 @@ def preset(name: str, algorithm: str, task: str) -> TrainConfig:
         preset="quick",
         total_episodes=total,
         validation=ValidationConfig(interval_episodes=interval, episodes=QUICK_CHANGES["validation.episodes"][0]),
-        td3=dataclasses.replace(
-            paper.td3,
-            hidden_sizes=QUICK_CHANGES["td3.hidden_sizes"][0],
-            buffer_capacity=QUICK_CHANGES["td3.buffer_capacity"][0],
-            warmup_steps=QUICK_CHANGES["td3.warmup_steps"][0],
-            tau=QUICK_CHANGES["td3.tau"][0],
-            epsilon_start=QUICK_CHANGES["td3.epsilon_start"][0],
-            epsilon_end=QUICK_CHANGES["td3.epsilon_end"][0],
-        ),
-        es=dataclasses.replace(
-            paper.es,
-            population_size=QUICK_CHANGES["es.population_size"][0],
-            episodes_per_offspring=QUICK_CHANGES["es.episodes_per_offspring"][0],
-            hidden_sizes=QUICK_CHANGES["es.hidden_sizes"][0],
-            learning_rate=QUICK_CHANGES["es.learning_rate"][0],
-        ),
+        td3=dataclasses.replace(paper.td3, **_quick_changes("td3.")),
+        es=dataclasses.replace(paper.es, **_quick_changes("es.")),
     )
+
+
+def _quick_changes(prefix: str) -> dict[str, Any]:
+    """The ``QUICK_CHANGES`` values of the fields under ``prefix`` (e.g. ``td3.``), by field name."""
+    return {key[len(prefix) :]: value for key, (value, _) in QUICK_CHANGES.items() if key.startswith(prefix)}
 
 
 def replace(config: TrainConfig, **changes: Any) -> TrainConfig:
