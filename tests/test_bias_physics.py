@@ -5,8 +5,10 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from psrab.bias import RedundantActionBias, bias_action
+from psrab.bias import RedundantActionBias, ReferencePose, bias_action
 from psrab.robot import PANDA
 
 QD_MAX = PANDA.qd_max
@@ -154,3 +156,43 @@ def test_obstacle_bias_at_alpha_1_stays_in_the_nullspace_when_velocity_limits_bi
     assert np.mean(scales < 1) > 0.5  # the limits really bind in this test
     assert np.all(ratios < TIP_DRIFT_PER_BIAS_RAD)
     assert np.mean(clipped_ratios > TIP_DRIFT_PER_BIAS_RAD) > 0.2  # what the scale prevents
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.floats(1e-3, 1e3))
+def test_the_log_loss_bias_is_the_same_for_the_loss_scaled_by_any_constant(factor):
+    """Descending log L: W = factor * I scales L1 by ``factor`` and leaves the executed step unchanged, and the
+    step is the plain bias with alpha / L."""
+    infos = {}
+    for name, weights, log_loss in [("log", 1.0, True), ("log, scaled", factor, True), ("plain", 1.0, False)]:
+        env = RedundantActionBias(gym.make("psrab/PandaReach-v0"), ReferencePose(weights=weights), log_loss=log_loss)
+        start_loss = env.reset(seed=3)[1]["secondary_loss"]
+        if not log_loss:
+            env.bias.step_size = 1.0 / start_loss
+        infos[name] = env.step(np.full(8, 0.1))[4]
+    np.testing.assert_allclose(infos["log, scaled"]["bias"], infos["log"]["bias"], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(infos["plain"]["bias"], infos["log"]["bias"], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(infos["log, scaled"]["secondary_loss"], factor * infos["log"]["secondary_loss"])
+
+
+def test_the_log_loss_obstacle_bias_at_alpha_1_clears_the_obstacle_without_binding_a_limit():
+    """L2's gradient is of order 1/d^2 (bias at the velocity limits at alpha = 1); descending log L2 at the same alpha
+    gives a step of L1's order, that still increases clearance while the tip stays put."""
+    env = RedundantActionBias(gym.make("psrab/PandaReachObstacle-v0"), "obstacle", step_size=1.0, log_loss=True)
+    _, info = env.reset(seed=0)
+    start_tip, start_loss = info["tip_position"], info["secondary_loss"]
+    clearance = env.objective.distances(env.unwrapped.sim.arm_q[0]).min()
+    drift, scales = 0.0, []
+    for _ in range(40):
+        _, _, _, _, info = env.step(np.zeros(8))
+        drift = max(drift, np.linalg.norm(info["tip_position"] - start_tip))
+        scales.append(info["bias_scale"])
+    new_clearance = env.objective.distances(env.unwrapped.sim.arm_q[0]).min()
+    print(
+        f"log L2: L2 {start_loss:.2f} -> {info['secondary_loss']:.2f}, "
+        f"clearance {clearance:.3f} -> {new_clearance:.3f} m"
+    )
+    assert info["secondary_loss"] < start_loss
+    assert new_clearance > clearance
+    assert drift < TIP_DRIFT_EPISODE
+    assert min(scales) == 1.0

@@ -120,3 +120,19 @@ def test_shards_split_an_experiment_between_processes(tmp_path, spec_file):
     for text in ("2/2", "1", "a/b", "-1/2"):
         with pytest.raises(ValueError, match=f"shard must be K/N with integers 0 <= K < N, got '{text}'"):
             parse_shard(text)
+
+
+def test_conditions_set_the_bias_step_size_and_log_loss_and_name_their_runs(tmp_path):
+    path = tmp_path / "sweep.toml"
+    head, _, _ = TINY_SPEC.partition("bias = ")
+    path.write_text(
+        head.replace('"reach"', '"reach-obstacle"')
+        + 'seed = [0]\n[[conditions]]\nbias = "obstacle"\n[[conditions]]\nbias = "obstacle"\nstep_size = 0.1\n'
+        + '[[conditions]]\nbias = "obstacle"\nlog_loss = true\n[budgets.quick]\n'
+    )
+    runs = load_spec(path).runs("quick", tmp_path)
+    assert [(c.name, c.bias.step_size, c.bias.log_loss) for c in runs] == [
+        ("es-reach-obstacle-obstacle-pen0-seed0", 1.0, False),
+        ("es-reach-obstacle-obstacle-pen0-seed0-alpha0.1", 0.1, False),
+        ("es-reach-obstacle-obstacle-pen0-seed0-log", 1.0, True),
+    ]

@@ -7,6 +7,11 @@ robot has one, is never biased; ``action_scale`` is the robot's, 1 rad/s for the
 environment executes ``a + s b``; the learner keeps its own, unbiased ``a``: the wrapper's step takes
 ``a`` and nothing of ``b`` flows back except through ``info["bias"]``.
 
+With ``log_loss`` the bias descends log L instead of L: ``qd_0 = -alpha N grad L / L``. That step does not
+change when L is multiplied by any constant, so one alpha means the same for losses of any unit and size
+(ours, beyond the paper: L2 = sum 1/d has gradients of order 1/d^2, tens to thousands near an obstacle,
+while L1's are of order 1). A loss of exactly 0 gets no bias.
+
 The environment clips each executed joint velocity to the robot's limit qd_max on its own, which would bend
 ``a + b`` out of the nullspace whenever a limit binds. So only the bias is shortened: ``s`` in [0, 1] is
 the largest factor that keeps every joint of ``clip(a) + s b`` within its limit, so ``J_v (s b) = 0``
@@ -86,7 +91,15 @@ class _Bias:
     """What both wrappers do: the objective, its step size, the loss and gradient at the current q, and
     the biased step. ``index`` picks env 0 of a single env's batch of one, or the whole batch."""
 
-    def __init__(self, env: Any, objective: str | SecondaryObjective, step_size: float, batched: bool, **projector):
+    def __init__(
+        self,
+        env: Any,
+        objective: str | SecondaryObjective,
+        step_size: float,
+        log_loss: bool,
+        batched: bool,
+        **projector,
+    ):
         sim = getattr(env.unwrapped, "sim", None)
         if not all(hasattr(sim, name) for name in ("arm_q", "jacobian", "model", "num_envs", "robot")):
             raise TypeError(f"the redundant action bias needs a psrab env (PandaEnv or BatchedPandaEnv), got {sim!r}")
@@ -95,6 +108,7 @@ class _Bias:
         self.sim = sim
         self.objective = make_objective(objective, sim.model, sim.robot) if isinstance(objective, str) else objective
         self.step_size = float(step_size)
+        self.log_loss = bool(log_loss)
         self.projector = projector
         self.batch_shape = (sim.num_envs,) if batched else ()
         self.index: int | slice = slice(None) if batched else 0
@@ -102,7 +116,11 @@ class _Bias:
 
     def _update(self) -> np.ndarray:
         """Evaluate the objective at the current q; return its loss for ``info``."""
-        loss, self.gradient = self.objective(self.sim.arm_q)
+        loss, gradient = self.objective(self.sim.arm_q)
+        if self.log_loss:
+            loss_column = np.asarray(loss, dtype=float)[..., None]
+            gradient = np.divide(gradient, loss_column, out=np.zeros_like(gradient), where=loss_column > 0)
+        self.gradient = gradient
         return loss[self.index]
 
     def reset(self, result: tuple[Any, dict[str, Any]]) -> tuple[Any, dict[str, Any]]:
@@ -135,6 +153,7 @@ class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
         env: a psrab environment (``gymnasium.make("psrab/PandaReach-v0")``, ``"psrab/IiwaReach-v0"``, ...).
         objective: ``"reference"`` (L1), ``"obstacle"`` (L2), ``"joint-limits"``, or an objective object.
         step_size: alpha, the gradient step (rad/s per unit gradient).
+        log_loss: descend log L (gradient grad L / L, the same for L scaled by any constant) instead of L.
         threshold, max_damping: of the damped pseudo-inverse (see ``psrab.bias.nullspace``).
     """
 
@@ -143,14 +162,20 @@ class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
         env: gym.Env,
         objective: str | SecondaryObjective = "reference",
         step_size: float = 1.0,
+        log_loss: bool = False,
         threshold: float = SINGULAR_THRESHOLD,
         max_damping: float = MAX_DAMPING,
     ):
         gym.utils.RecordConstructorArgs.__init__(
-            self, objective=objective, step_size=step_size, threshold=threshold, max_damping=max_damping
+            self,
+            objective=objective,
+            step_size=step_size,
+            log_loss=log_loss,
+            threshold=threshold,
+            max_damping=max_damping,
         )
         gym.Wrapper.__init__(self, env)
-        self.bias = _Bias(env, objective, step_size, False, threshold=threshold, max_damping=max_damping)
+        self.bias = _Bias(env, objective, step_size, log_loss, False, threshold=threshold, max_damping=max_damping)
 
     @property
     def objective(self) -> SecondaryObjective:
@@ -175,11 +200,12 @@ class BatchedRedundantActionBias(VectorWrapper):
         env: Any,
         objective: str | SecondaryObjective = "reference",
         step_size: float = 1.0,
+        log_loss: bool = False,
         threshold: float = SINGULAR_THRESHOLD,
         max_damping: float = MAX_DAMPING,
     ):
         super().__init__(env)
-        self.bias = _Bias(env, objective, step_size, True, threshold=threshold, max_damping=max_damping)
+        self.bias = _Bias(env, objective, step_size, log_loss, True, threshold=threshold, max_damping=max_damping)
 
     @property
     def objective(self) -> SecondaryObjective:

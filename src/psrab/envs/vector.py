@@ -32,6 +32,7 @@ def make_batched_env(
     reference_pose: np.ndarray | None = None,
     bias: str | SecondaryObjective | None = None,
     bias_step_size: float = 1.0,
+    bias_log_loss: bool = False,
     robot: str | Robot = "panda",
     **task_options: Any,
 ) -> VectorEnv:
@@ -46,6 +47,7 @@ def make_batched_env(
         bias: ``None`` or ``"none"`` (no bias), ``"reference"``, ``"obstacle"``, ``"joint-limits"``, or an
             objective object.
         bias_step_size: alpha of the bias (rad/s per unit gradient).
+        bias_log_loss: the bias descends log L instead of L (see ``psrab.bias.wrapper``).
         robot: the arm (a name in ``psrab.robot.ROBOTS`` or a ``Robot``; the registered id passes its own).
         task_options: the task's own options, as for ``gymnasium.make`` (pick-and-lift's ``grasp``).
 
@@ -65,7 +67,7 @@ def make_batched_env(
             objective = make_objective(bias, env.sim.model, robot)
         else:
             objective = bias
-        return BatchedRedundantActionBias(env, objective, step_size=bias_step_size)
+        return BatchedRedundantActionBias(env, objective, step_size=bias_step_size, log_loss=bias_log_loss)
     except (TypeError, ValueError):
         env.close()  # stop its physics threads before the error leaves
         raise

@@ -54,6 +54,10 @@ class Run:
         upright = self.config.robot_description.upright_pose
         if self.config.bias.objective == "reference" and not np.array_equal(self.config.reference_pose, upright):
             label += f", q_ref of {self.path.parent.name}"  # e.g. Fig. 5's inclined reference pose
+        if self.config.bias.objective != "none" and self.config.bias.step_size != 1.0:
+            label += f", alpha {self.config.bias.step_size:g}"
+        if self.config.bias.objective != "none" and self.config.bias.log_loss:
+            label += ", log L"
         return label + (f", L1 penalty {self.config.l1_penalty:g}" if self.config.l1_penalty else "")
 
 

@@ -38,6 +38,8 @@ class BiasConfig:
     """Secondary objective the bias descends: none (plain agent), reference (L1), obstacle (L2), joint-limits."""
     step_size: float = 1.0
     """alpha, the gradient step of the bias (authors: 1.0)."""
+    log_loss: bool = False
+    """Descend log L instead of L (ours): the bias -alpha N grad L / L is the same for L scaled by any constant."""
     reference_pose: tuple[float, ...] = ()
     """q_ref of L1 (rad), for the bias and for the L1 every run reports; empty: the robot's upright pose
     (Panda: the authors')."""

@@ -19,6 +19,11 @@ def run_objective(config: TrainConfig, model: Any) -> SecondaryObjective:
     return make_objective(config.bias.objective, model, config.robot_description)
 
 
+def bias_options(config: TrainConfig) -> dict[str, Any]:
+    """The bias wrapper's keyword arguments of a run: its step size and whether it descends log L."""
+    return {"step_size": config.bias.step_size, "log_loss": config.bias.log_loss}
+
+
 def task_options(config: TrainConfig) -> dict[str, Any]:
     """The task's own options of a run (pick-and-lift's ``grasp``), as keyword arguments."""
     return {"grasp": config.grasp} if config.task == "pick-and-lift" else {}
@@ -37,7 +42,7 @@ def make_env(config: TrainConfig, num_envs: int, shaped: bool = True) -> Any:
         reference_pose=config.reference_pose,
     )
     if config.bias.objective != "none":
-        env = BatchedRedundantActionBias(env, run_objective(config, env.sim.model), step_size=config.bias.step_size)
+        env = BatchedRedundantActionBias(env, run_objective(config, env.sim.model), **bias_options(config))
     if shaped and config.l1_penalty > 0:
         env = L1RewardPenalty(env, config.l1_penalty)
     return env

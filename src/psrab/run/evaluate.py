@@ -12,7 +12,7 @@ import numpy as np
 from psrab.bias import RedundantActionBias
 from psrab.envs.registration import env_id
 from psrab.run.config import TrainConfig, read_run_config
-from psrab.run.environment import make_env, run_objective, task_options
+from psrab.run.environment import bias_options, make_env, run_objective, task_options
 from psrab.run.policy import Policy
 from psrab.run.validation import VALIDATION_SEED, validate
 
@@ -42,7 +42,7 @@ def episode_env(config: TrainConfig, **make_kwargs: Any) -> gym.Env:
         env_id(config.task, config.robot), reference_pose=config.reference_pose, **task_options(config), **make_kwargs
     )
     if config.bias.objective != "none":
-        env = RedundantActionBias(env, run_objective(config, env.unwrapped.model), step_size=config.bias.step_size)
+        env = RedundantActionBias(env, run_objective(config, env.unwrapped.model), **bias_options(config))
     return env
 
 

@@ -15,8 +15,10 @@ A spec names the runs of one paper figure (or of our reward-shaping baseline)::
     [budgets.paper]                     # ... over the `paper` preset
 
 Instead of spanning ``bias`` and ``l1_penalty`` in the grid, a spec may list ``[[conditions]]`` (tables
-of ``bias`` and ``l1_penalty``), each combined with every grid point: the reward-shaping baseline's
-"no bias, penalty w" conditions beside "bias, no penalty".
+of ``bias``, ``l1_penalty``, ``step_size`` and ``log_loss``), each combined with every grid point: the
+reward-shaping baseline's "no bias, penalty w" conditions beside "bias, no penalty", or an alpha sweep.
+A run's name is ``<algorithm>-<task>-<bias>-pen<penalty>-seed<seed>``, with ``-alpha<step size>`` and
+``-log`` added where the point sets them.
 
 ``run_experiment`` runs every run of a spec; finished runs are skipped and interrupted ones resumed, so
 the same command continues an experiment after any interruption. Each finished run also gets
@@ -53,8 +55,8 @@ SPEC_KEYS = {
     "reference_pose",
     "filmstrip",
 }
-CONDITION_KEYS = {"bias", "l1_penalty"}
-GRID_KEYS = {"algorithm", "task", "bias", "seed", "l1_penalty"}
+CONDITION_KEYS = {"bias", "l1_penalty", "step_size", "log_loss"}
+GRID_KEYS = {"algorithm", "task", "bias", "seed", "l1_penalty", "step_size"}
 FIGURES = {"learning-curves", "behaviour", "shaping"}
 BUDGETS = {"quick", "paper"}
 FINAL_EPISODES_FILE = "final_episodes.npz"
@@ -84,11 +86,18 @@ class ExperimentSpec:
             point = {**dict(zip(keys, values, strict=True)), **condition}
             config = preset(budget, point["algorithm"], point["task"])
             config = _apply(config, self.budgets[budget], f"budgets.{budget}")
-            bias = dataclasses.replace(config.bias, objective=point.get("bias", "none"))
+            bias = dataclasses.replace(
+                config.bias,
+                objective=point.get("bias", "none"),
+                step_size=float(point.get("step_size", config.bias.step_size)),
+                log_loss=bool(point.get("log_loss", config.bias.log_loss)),
+            )
             if self.reference_pose is not None:
                 bias = dataclasses.replace(bias, reference_pose=tuple(self.reference_pose))
             penalty = float(point.get("l1_penalty", 0.0))
             name = f"{point['algorithm']}-{point['task']}-{bias.objective}-pen{penalty:g}-seed{point.get('seed', 0)}"
+            name += f"-alpha{bias.step_size:g}" if "step_size" in point else ""
+            name += "-log" if point.get("log_loss") else ""
             configs.append(
                 replace(
                     config,

@@ -20,7 +20,7 @@ from psrab.bias import RedundantActionBias
 from psrab.envs.live_viewer import LiveViewer
 from psrab.envs.registration import env_id
 from psrab.run.config import TrainConfig, replace
-from psrab.run.environment import run_objective, task_options
+from psrab.run.environment import bias_options, run_objective, task_options
 from psrab.run.evaluate import load_run
 from psrab.run.validation import VALIDATION_SEED
 
@@ -63,7 +63,7 @@ def switchable_bias_env(config: TrainConfig) -> tuple[RedundantActionBias, float
     if config.bias.objective == "none":
         config = replace(config, bias=dataclasses.replace(config.bias, objective="reference"))
     objective = run_objective(config, env.unwrapped.model)
-    return RedundantActionBias(env, objective, step_size=config.bias.step_size), config.bias.step_size
+    return RedundantActionBias(env, objective, **bias_options(config)), config.bias.step_size
 
 
 def overlay(
