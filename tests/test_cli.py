@@ -18,9 +18,8 @@ def fails(capsys, argv: list[str]) -> str:
     assert stop.value.code not in (0, None)
     err = capsys.readouterr().err.strip()
     assert "Traceback" not in err
-    lines = [line for line in err.splitlines() if "error" in line]
-    assert len(lines) == 1, err
-    return lines[0]
+    assert len(err.splitlines()) == 1 and err.startswith("psrab: error: "), err
+    return err
 
 
 @pytest.fixture(scope="module")
@@ -94,3 +93,24 @@ def test_resume_takes_no_other_options_and_extends_a_run(capsys, tmp_path, inter
     shutil.copytree(interrupted_run, run)
     main(["train", "--resume", str(run), "--total-episodes", "32", "--no-progress"])
     assert capsys.readouterr().out.splitlines()[-1].startswith("last validation after 32 episodes")
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["train", "td3", "reach", "--td3.gamma", "2"], "td3: gamma must be in [0, 1], got 2.0"),
+        (["train", "td3", "reach", "--td3.gamma", "abc"], "--td3.gamma: could not convert string to float: 'abc'"),
+        (["train", "td3", "reach", "--td3.gama", "0.9"], "Unrecognized options: --td3.gama, 0.9"),
+        (["train", "td3", "reach", "--bias", "reference", "--bias.reference-pose", *["9"] * 7], "joint1 = 9.0000"),
+        (["train", "td3", "reachx"], "argument task: invalid choice: 'reachx'"),
+        (["train", "td3", "reach", "--bias", "bogus"], "argument --bias: invalid choice: 'bogus'"),
+        (["train"], "give ALGORITHM (td3, es) and TASK"),
+        (["evaluate"], "the following arguments are required: run"),
+        (["trian"], "unknown command 'trian'; choose one of train, evaluate"),
+    ],
+)
+def test_bad_options_and_values_end_in_one_line(capsys, tmp_path, monkeypatch, argv, message):
+    monkeypatch.chdir(tmp_path)
+    line = fails(capsys, argv)
+    assert message in line
+    assert list(tmp_path.iterdir()) == []  # nothing was written

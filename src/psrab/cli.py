@@ -11,19 +11,29 @@ psrab view RUN [--episodes N] [--seed S] [--steps N]
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import dataclasses
+import io
 import json
 import sys
 from pathlib import Path
+from typing import NoReturn
 
 import tyro
 
 from psrab.run.config import TrainConfig, preset, read_run_config, replace
 
 
+class CommandParser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose errors raise ``ValueError`` (so they end in one ``psrab: error:`` line)."""
+
+    def error(self, message: str) -> NoReturn:
+        raise ValueError(f"{message} (see {self.prog} --help)")
+
+
 def _train(argv: list[str]) -> None:
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog="psrab train",
         description="Train TD3 or OpenAI-ES on a psrab task; every other TrainConfig field is an option "
         "(see `psrab train td3 reach --help`).",
@@ -52,16 +62,45 @@ def _train(argv: list[str]) -> None:
         )
     else:
         if known.algorithm is None or known.task is None:
-            parser.print_usage()
-            raise SystemExit("psrab train: give ALGORITHM (td3, es) and TASK (reach, pick-and-lift, reach-obstacle)")
+            parser.error("give ALGORITHM (td3, es) and TASK (reach, pick-and-lift, reach-obstacle)")
         defaults = preset(known.preset, known.algorithm, known.task)
         defaults = replace(defaults, bias=dataclasses.replace(defaults.bias, objective=known.bias))
         if known.total_episodes is not None:
             rest = [*rest, "--total-episodes", str(known.total_episodes)]
-        config = tyro.cli(TrainConfig, default=defaults, args=rest, prog=f"psrab train {known.algorithm} {known.task}")
+        config = parse_config(defaults, rest, prog=f"psrab train {known.algorithm} {known.task}")
         run_dir = train(config, show_progress=not known.no_progress)
     print(f"run written to {run_dir}")
     print(run_summary(run_dir))
+
+
+def parse_config(defaults: TrainConfig, args: list[str], prog: str) -> TrainConfig:
+    """``args`` (``--td3.gamma 0.9 ...``) over ``defaults``; a bad option or value raises ``ValueError`` with tyro's
+    message as one line (``--help`` prints the help and exits as usual)."""
+    captured = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(captured):
+            return tyro.cli(TrainConfig, default=defaults, args=args, prog=prog)
+    except SystemExit as exit_:
+        if not exit_.code:
+            raise
+        raise ValueError(f"{tyro_message(captured.getvalue())} (see {prog} --help)") from None
+
+
+def tyro_message(text: str) -> str:
+    """The first section of a tyro error box as one line, without the box and the ``Error parsing`` prefix
+    (the whole text on one line if it holds no box)."""
+    lines = []
+    for line in text.splitlines():
+        content = line.strip().strip("│").strip()
+        if not line.strip().startswith("│"):
+            continue
+        if content and set(content) == {"─"}:
+            break
+        lines.append(content)
+    message = " ".join(filter(None, lines)) or " ".join(text.split())
+    for prefix in ("Error parsing TrainConfig: ", "Error parsing "):
+        message = message.removeprefix(prefix)
+    return message
 
 
 def run_summary(run_dir: Path) -> str:
@@ -77,7 +116,7 @@ def run_summary(run_dir: Path) -> str:
 
 
 def _evaluate(argv: list[str]) -> None:
-    parser = argparse.ArgumentParser(prog="psrab evaluate", description="Greedy episodes of a finished run.")
+    parser = CommandParser(prog="psrab evaluate", description="Greedy episodes of a finished run.")
     parser.add_argument("run", type=Path)
     parser.add_argument("--episodes", type=int, default=100)
     args = parser.parse_args(argv)
@@ -88,7 +127,7 @@ def _evaluate(argv: list[str]) -> None:
 
 
 def _render(argv: list[str]) -> None:
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog="psrab render",
         description="Record greedy episodes of a run, or of two runs of one task side by side on the same task "
         "seeds, with L1 and success drawn on the frames.",
@@ -106,7 +145,7 @@ def _render(argv: list[str]) -> None:
 
 
 def _view(argv: list[str]) -> None:
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog="psrab view",
         description="Watch greedy episodes of a run live in a MuJoCo window (needs a display). Keys: space "
         "pause/resume, right arrow one step while paused, B bias on/off; close the window to quit.",
@@ -122,7 +161,7 @@ def _view(argv: list[str]) -> None:
 
 
 def _experiment(argv: list[str]) -> None:
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog="psrab experiment", description="Run every run of a spec; finished runs are skipped, interrupted resumed."
     )
     parser.add_argument("spec", type=Path, help="configs/<spec>.toml")
@@ -141,7 +180,7 @@ def _experiment(argv: list[str]) -> None:
 
 
 def _report(argv: list[str]) -> None:
-    parser = argparse.ArgumentParser(prog="psrab report", description="report.md with figures from experiments.")
+    parser = CommandParser(prog="psrab report", description="report.md with figures from experiments.")
     parser.add_argument("experiments", type=Path, nargs="+", help="experiment folders (written by psrab experiment)")
     parser.add_argument("--out", type=Path, default=Path("report"))
     parser.add_argument("--no-filmstrips", action="store_true", help="skip rendering final episodes")
@@ -168,9 +207,12 @@ COMMANDS = {
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the ``psrab`` command."""
     argv = sys.argv[1:] if argv is None else argv
-    if not argv or argv[0] not in COMMANDS:
+    if not argv or argv[0] in ("-h", "--help"):
         print(__doc__)
-        raise SystemExit(0 if argv and argv[0] in ("-h", "--help") else 2)
+        raise SystemExit(0 if argv else 2)
+    if argv[0] not in COMMANDS:
+        print(f"psrab: error: unknown command {argv[0]!r}; choose one of {', '.join(COMMANDS)}", file=sys.stderr)
+        raise SystemExit(2)
     try:
         COMMANDS[argv[0]](argv[1:])
     except USER_ERRORS as error:  # a mistake of the user's (a path, a value, a file): one line, no traceback
