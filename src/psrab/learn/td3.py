@@ -27,6 +27,7 @@ import numpy.typing as npt
 import optax
 
 from psrab.learn.networks import (
+    Activation,
     MLPParams,
     actor_apply,
     mlp_apply,
@@ -37,6 +38,9 @@ from psrab.learn.networks import (
 from psrab.learn.replay import Batch
 
 Critics = tuple[MLPParams, MLPParams]
+
+HIDDEN_ACTIVATION: Activation = "relu"
+"""Hidden activation of the actor and the critics (Fujimoto et al. 2018, the paper)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -147,13 +151,13 @@ def td3_init(key: jax.Array, obs_dim: int, act_dim: int, config: TD3Config) -> T
 
 def critic_apply(params: MLPParams, obs: jax.Array, action: jax.Array) -> jax.Array:
     """Q(s, a): obs ``(..., obs_dim)``, action ``(..., act_dim)`` -> ``(...)``."""
-    return mlp_apply(params, jnp.concatenate([obs, action], axis=-1), "relu")[..., 0]
+    return mlp_apply(params, jnp.concatenate([obs, action], axis=-1), HIDDEN_ACTIVATION)[..., 0]
 
 
 @jax.jit
 def act(actor_params: MLPParams, obs: jax.Array) -> jax.Array:
     """Greedy action pi(s): obs ``(..., obs_dim)`` -> action ``(..., act_dim)`` in [-1, 1]."""
-    return actor_apply(actor_params, obs, "relu")
+    return actor_apply(actor_params, obs, HIDDEN_ACTIVATION)
 
 
 def random_action(key: jax.Array, shape: tuple[int, ...]) -> jax.Array:
@@ -231,7 +235,7 @@ def td3_target(
         ``(B,)`` targets (no gradient flows through them).
     """
     smoothing = jnp.clip(target_noise * noise, -target_noise_clip, target_noise_clip)
-    next_action = jnp.clip(actor_apply(actor_target, next_obs, "relu") + smoothing, -1.0, 1.0)
+    next_action = jnp.clip(actor_apply(actor_target, next_obs, HIDDEN_ACTIVATION) + smoothing, -1.0, 1.0)
     q1 = critic_apply(critics_target[0], next_obs, next_action)
     q2 = critic_apply(critics_target[1], next_obs, next_action)
     target = reward + gamma * (1.0 - terminated) * jnp.minimum(q1, q2)
@@ -267,46 +271,31 @@ def _update(state: TD3State, batch: Batch, config: TD3Config) -> tuple[TD3State,
     (c_loss, q1), c_grads = jax.value_and_grad(critic_loss, has_aux=True)(state.critics)
     c_updates, critic_opt_state = _critic_optimizer(config).update(c_grads, state.critic_opt_state, state.critics)
     critics = optax.apply_updates(state.critics, c_updates)
-    step = state.step + 1
+    critics_updated = state._replace(critics=critics, critic_opt_state=critic_opt_state, step=state.step + 1, key=key)
 
-    def actor_and_targets(_: None) -> tuple:
+    def update_actor_and_targets(state: TD3State) -> tuple[TD3State, jax.Array]:
+        """The delayed step: the actor ascends Q1, both targets follow by Polyak averaging."""
+
         def actor_loss(actor: MLPParams) -> jax.Array:
-            return -jnp.mean(critic_apply(critics[0], obs, actor_apply(actor, obs, "relu")))
+            return -jnp.mean(critic_apply(state.critics[0], obs, actor_apply(actor, obs, HIDDEN_ACTIVATION)))
 
         a_loss, a_grads = jax.value_and_grad(actor_loss)(state.actor)
         a_updates, actor_opt_state = _actor_optimizer(config).update(a_grads, state.actor_opt_state, state.actor)
         actor = optax.apply_updates(state.actor, a_updates)
-        return (
-            actor,
-            actor_opt_state,
-            _polyak(actor, state.actor_target, config.tau),
-            _polyak(critics, state.critics_target, config.tau),
-            a_loss,
+        updated = state._replace(
+            actor=actor,
+            actor_opt_state=actor_opt_state,
+            actor_target=_polyak(actor, state.actor_target, config.tau),
+            critics_target=_polyak(state.critics, state.critics_target, config.tau),
         )
+        return updated, a_loss
 
-    def keep(_: None) -> tuple:
-        return (
-            state.actor,
-            state.actor_opt_state,
-            state.actor_target,
-            state.critics_target,
-            jnp.float32(jnp.nan),
-        )
+    def keep_actor_and_targets(state: TD3State) -> tuple[TD3State, jax.Array]:
+        """Between delayed steps: actor and targets unchanged, no actor loss."""
+        return state, jnp.float32(jnp.nan)
 
-    actor_updated = step % config.policy_delay == 0
-    actor, actor_opt_state, actor_target, critics_target, a_loss = jax.lax.cond(
-        actor_updated, actor_and_targets, keep, None
-    )
-    new_state = TD3State(
-        actor=actor,
-        critics=critics,
-        actor_target=actor_target,
-        critics_target=critics_target,
-        actor_opt_state=actor_opt_state,
-        critic_opt_state=critic_opt_state,
-        step=step,
-        key=key,
-    )
+    actor_updated = critics_updated.step % config.policy_delay == 0
+    new_state, a_loss = jax.lax.cond(actor_updated, update_actor_and_targets, keep_actor_and_targets, critics_updated)
     metrics = {
         "critic_loss": c_loss,
         "actor_loss": a_loss,

@@ -37,6 +37,7 @@ from psrab.learn.openai_es import (
 )
 from psrab.learn.replay import ReplayBuffer
 from psrab.learn.td3 import (
+    HIDDEN_ACTIVATION,
     epsilon_schedule,
     td3_init,
     td3_state_from_arrays,
@@ -125,7 +126,7 @@ class TD3Learner:
 
     def policy(self) -> Policy:
         sizes = (self.obs_dim, *self.config.td3.hidden_sizes, self.act_dim)
-        return Policy(np.asarray(flatten_mlp(self.state.actor)), sizes, "relu")
+        return Policy(np.asarray(flatten_mlp(self.state.actor)), sizes, HIDDEN_ACTIVATION)
 
     def arrays(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         arrays = {f"td3.{k}": v for k, v in td3_state_to_arrays(self.state).items()}
