@@ -30,7 +30,7 @@ import numpy.typing as npt
 
 from psrab.learn.fitness import centered_ranks
 from psrab.learn.networks import Activation, MLPParams, actor_apply, flatten_mlp, mlp_init, unflatten_mlp
-from psrab.learn.vector_env import EpisodeInfoTracker, reset_ended
+from psrab.learn.vector_env import ANY_INFO_KEYS, FINAL_INFO_KEYS, EpisodeInfoTracker, reset_ended
 
 
 @dataclasses.dataclass(frozen=True)
@@ -299,8 +299,8 @@ def evaluate_population(
     *,
     hidden_activation: Activation = "tanh",
     max_steps: int = 100_000,
-    final_info_keys: Sequence[str] = ("is_success", "secondary_loss", "table_contact"),
-    any_info_keys: Sequence[str] = ("is_success", "table_contact"),
+    final_info_keys: Sequence[str] = FINAL_INFO_KEYS,
+    any_info_keys: Sequence[str] = ANY_INFO_KEYS,
 ) -> PopulationEvaluation:
     """Run every offspring on the same N task seeds over a batched lockstep env.
 

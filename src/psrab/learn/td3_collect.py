@@ -23,7 +23,7 @@ import numpy.typing as npt
 from psrab.learn.networks import MLPParams
 from psrab.learn.replay import ReplayBuffer
 from psrab.learn.td3 import exploration_action, random_action
-from psrab.learn.vector_env import EpisodeInfoTracker, reset_ended
+from psrab.learn.vector_env import ANY_INFO_KEYS, FINAL_INFO_KEYS, EpisodeInfoTracker, reset_ended
 
 
 @dataclasses.dataclass
@@ -66,8 +66,8 @@ class TD3Collector:
         warmup_steps: int,
         exploration_noise: float,
         first_episode_seed: int = 0,
-        final_info_keys: Sequence[str] = ("is_success", "secondary_loss", "table_contact"),
-        any_info_keys: Sequence[str] = ("is_success", "table_contact"),
+        final_info_keys: Sequence[str] = FINAL_INFO_KEYS,
+        any_info_keys: Sequence[str] = ANY_INFO_KEYS,
     ) -> None:
         self.env = env
         self.buffer = buffer

@@ -17,6 +17,11 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+FINAL_INFO_KEYS = ("is_success", "l1", "secondary_loss")
+"""Info keys whose value at an episode's last step the learners and validations record (when the env has them)."""
+ANY_INFO_KEYS = ("is_success", "grasped", "table_contact", "arm_table_contact", "obstacle_contact")
+"""Info keys recorded as "truthy at any step of the episode" (when the env has them)."""
+
 
 def info_column(info: Mapping[str, Any], key: str, num_envs: int) -> npt.NDArray[np.float64] | None:
     """``info[key]`` as a float ``(num_envs,)`` array with NaN where Gymnasium's ``"_key"`` mask is False.
@@ -62,8 +67,8 @@ class EpisodeInfoTracker:
 
     Args:
         num_envs: B.
-        final_keys: e.g. ``("is_success", "secondary_loss", "table_contact")``.
-        any_keys: e.g. ``("is_success", "table_contact")``.
+        final_keys: e.g. :data:`FINAL_INFO_KEYS`.
+        any_keys: e.g. :data:`ANY_INFO_KEYS`.
     """
 
     def __init__(self, num_envs: int, final_keys: Sequence[str], any_keys: Sequence[str]) -> None:

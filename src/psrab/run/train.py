@@ -51,7 +51,7 @@ from psrab.run.demonstrations import add_demonstrations
 from psrab.run.environment import make_env
 from psrab.run.log import MetricsLog, progress_bar
 from psrab.run.policy import Policy
-from psrab.run.validation import ANY_KEYS, FINAL_KEYS, METRICS, validate
+from psrab.run.validation import METRICS, validate
 
 TRAINING_SEED_STRIDE = 10_000_000
 """Training episode seeds of run seed s start at s * TRAINING_SEED_STRIDE (validation seeds lie above 1e9)."""
@@ -78,8 +78,6 @@ class TD3Learner:
             "warmup_steps": self.warmup_size,
             "exploration_noise": td3.exploration_noise,
             "first_episode_seed": config.seed * TRAINING_SEED_STRIDE,
-            "final_info_keys": FINAL_KEYS,
-            "any_info_keys": ANY_KEYS,
         }
         self.collector: Any
         if config.backend == "ray":
@@ -156,8 +154,6 @@ def evaluate_offspring(
         task_seeds,
         policy_layer_sizes(obs_dim, act_dim, es),
         hidden_activation=es.hidden_activation,
-        final_info_keys=FINAL_KEYS,
-        any_info_keys=ANY_KEYS,
     )
 
 

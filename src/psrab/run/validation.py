@@ -12,8 +12,6 @@ from psrab.run.policy import Policy
 
 VALIDATION_SEED = 1_000_000_000
 """Validation episode i uses task seed VALIDATION_SEED + i: never a training seed."""
-FINAL_KEYS = ("is_success", "l1", "secondary_loss")
-ANY_KEYS = ("is_success", "grasped", "table_contact", "arm_table_contact", "obstacle_contact")
 METRICS = (
     "success_rate",
     "final_success_rate",
@@ -61,8 +59,6 @@ def validation_episodes(env, policy: Policy, episodes: int, seeds: Sequence[int]
         seeds,
         policy.layer_sizes,
         hidden_activation=policy.activation,
-        final_info_keys=FINAL_KEYS,
-        any_info_keys=ANY_KEYS,
     )
 
 

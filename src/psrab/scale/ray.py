@@ -55,10 +55,10 @@ from psrab.learn.openai_es import (
 )
 from psrab.learn.replay import ReplayBuffer
 from psrab.learn.td3_collect import CompletedEpisodes, TD3Collector
+from psrab.learn.vector_env import ANY_INFO_KEYS, FINAL_INFO_KEYS
 from psrab.run.config import TrainConfig
 from psrab.run.environment import make_env
 from psrab.run.train import TRAINING_SEED_STRIDE, evaluate_offspring
-from psrab.run.validation import ANY_KEYS, FINAL_KEYS
 
 ResultT = TypeVar("ResultT", PopulationEvaluation, CompletedEpisodes)
 
@@ -421,8 +421,8 @@ class RayTD3Collector:
         warmup_steps: int | None = None,
         exploration_noise: float | None = None,
         first_episode_seed: int = 0,
-        final_info_keys: Sequence[str] = FINAL_KEYS,
-        any_info_keys: Sequence[str] = ANY_KEYS,
+        final_info_keys: Sequence[str] = FINAL_INFO_KEYS,
+        any_info_keys: Sequence[str] = ANY_INFO_KEYS,
     ) -> None:
         self.num_workers = _check_workers(config)
         if self.num_workers > config.num_envs:
