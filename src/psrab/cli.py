@@ -18,11 +18,20 @@ import io
 import json
 import sys
 from pathlib import Path
-from typing import NoReturn
+from typing import NoReturn, get_args
 
 import tyro
 
-from psrab.run.config import TrainConfig, preset, read_run_config, replace
+from psrab.run.config import (
+    Algorithm,
+    BiasName,
+    PresetName,
+    TaskName,
+    TrainConfig,
+    preset,
+    read_run_config,
+    replace,
+)
 
 
 class CommandParser(argparse.ArgumentParser):
@@ -39,10 +48,10 @@ def _train(argv: list[str]) -> None:
         "(see `psrab train td3 reach --help`).",
         add_help=False,
     )
-    parser.add_argument("algorithm", nargs="?", choices=["td3", "es"])
-    parser.add_argument("task", nargs="?", choices=["reach", "pick-and-lift", "reach-obstacle"])
-    parser.add_argument("--bias", default="none", choices=["none", "reference", "obstacle", "joint-limits"])
-    parser.add_argument("--preset", default="quick", choices=["quick", "paper"])
+    parser.add_argument("algorithm", nargs="?", choices=get_args(Algorithm))
+    parser.add_argument("task", nargs="?", choices=get_args(TaskName))
+    parser.add_argument("--bias", default="none", choices=get_args(BiasName))
+    parser.add_argument("--preset", default="quick", choices=get_args(PresetName))
     parser.add_argument("--resume", type=Path, help="continue the run in this folder")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--total-episodes", type=int, help="training episodes in all (with --resume: extends a run)")
@@ -62,7 +71,8 @@ def _train(argv: list[str]) -> None:
         )
     else:
         if known.algorithm is None or known.task is None:
-            parser.error("give ALGORITHM (td3, es) and TASK (reach, pick-and-lift, reach-obstacle)")
+            algorithms, tasks = ", ".join(get_args(Algorithm)), ", ".join(get_args(TaskName))
+            parser.error(f"give ALGORITHM ({algorithms}) and TASK ({tasks})")
         defaults = preset(known.preset, known.algorithm, known.task)
         defaults = replace(defaults, bias=dataclasses.replace(defaults.bias, objective=known.bias))
         if known.total_episodes is not None:
@@ -165,7 +175,7 @@ def _experiment(argv: list[str]) -> None:
         prog="psrab experiment", description="Run every run of a spec; finished runs are skipped, interrupted resumed."
     )
     parser.add_argument("spec", type=Path, help="configs/<spec>.toml")
-    parser.add_argument("--budget", default="quick", choices=["quick", "paper"])
+    parser.add_argument("--budget", default="quick", choices=get_args(PresetName))
     parser.add_argument("--out", type=Path, default=Path("experiments"), help="experiments are written here")
     parser.add_argument("--no-progress", action="store_true")
     parser.add_argument(

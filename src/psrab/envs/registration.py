@@ -8,7 +8,7 @@ robot=my_arm)`` runs reach on a user's arm.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 
@@ -18,20 +18,42 @@ from psrab.envs.reach_obstacle import ReachObstacleTask
 from psrab.envs.task import Task
 from psrab.robot import ROBOTS, Robot, get_robot
 
-TASKS: dict[str, type[Task]] = {task.name: task for task in (ReachTask, PickAndLiftTask, ReachObstacleTask)}
-_TASK_IDS = {"reach": "Reach", "pick-and-lift": "PickAndLift", "reach-obstacle": "ReachObstacle"}
+
+class _TaskEntry(NamedTuple):
+    """How one task is registered with Gymnasium."""
+
+    task: type[Task]
+    """The task; its ``name`` (e.g. ``"pick-and-lift"``) is the task's name everywhere in psrab."""
+    id_part: str
+    """The task's part of the Gymnasium id (``psrab/Panda<id_part>-v0``)."""
+    entry_point: str
+    """The single env (``gymnasium.make``)."""
+    vector_entry_point: str
+    """The batched env (``gymnasium.make_vec``)."""
+    needs_gripper: bool = False
+
+
+_TASK_ENTRIES = (
+    _TaskEntry(ReachTask, "Reach", "psrab.envs.reach:PandaReachEnv", "psrab.envs.vector:reach"),
+    _TaskEntry(
+        PickAndLiftTask,
+        "PickAndLift",
+        "psrab.envs.pick_and_lift:PandaPickAndLiftEnv",
+        "psrab.envs.vector:pick_and_lift",
+        needs_gripper=True,
+    ),
+    _TaskEntry(
+        ReachObstacleTask,
+        "ReachObstacle",
+        "psrab.envs.reach_obstacle:PandaReachObstacleEnv",
+        "psrab.envs.vector:reach_obstacle",
+    ),
+)
+_ENTRIES = {entry.task.name: entry for entry in _TASK_ENTRIES}
+TASKS: dict[str, type[Task]] = {name: entry.task for name, entry in _ENTRIES.items()}
+"""Every task by name, in the order of the CLI's choices (``psrab.run.config.TaskName`` is derived from it)."""
 _ROBOT_IDS = {"panda": "Panda", "iiwa14": "Iiwa"}
-_ENTRY_POINTS = {
-    "reach": "psrab.envs.reach:PandaReachEnv",
-    "pick-and-lift": "psrab.envs.pick_and_lift:PandaPickAndLiftEnv",
-    "reach-obstacle": "psrab.envs.reach_obstacle:PandaReachObstacleEnv",
-}
-_VECTOR_ENTRY_POINTS = {
-    "reach": "psrab.envs.vector:reach",
-    "pick-and-lift": "psrab.envs.vector:pick_and_lift",
-    "reach-obstacle": "psrab.envs.vector:reach_obstacle",
-}
-GRIPPER_TASKS = frozenset({"pick-and-lift"})
+GRIPPER_TASKS = frozenset(name for name, entry in _ENTRIES.items() if entry.needs_gripper)
 """Tasks that need a gripper."""
 
 
@@ -47,7 +69,7 @@ def env_id(task: str, robot: str = "panda") -> str:
         raise ValueError(f"unknown task {task!r}; choose one of {sorted(TASKS)}")
     if task not in robot_tasks(robot):
         raise ValueError(f"{robot} cannot do {task!r} (it has no gripper); its tasks are {robot_tasks(robot)}")
-    return f"psrab/{_ROBOT_IDS[robot]}{_TASK_IDS[task]}-v0"
+    return f"psrab/{_ROBOT_IDS[robot]}{_ENTRIES[task].id_part}-v0"
 
 
 ENV_IDS: dict[str, str] = {task: env_id(task) for task in TASKS}
@@ -73,8 +95,8 @@ def register_envs() -> None:
         if id_ not in gym.registry:
             gym.register(
                 id_,
-                entry_point=_ENTRY_POINTS[task],
-                vector_entry_point=_VECTOR_ENTRY_POINTS[task],
+                entry_point=_ENTRIES[task].entry_point,
+                vector_entry_point=_ENTRIES[task].vector_entry_point,
                 max_episode_steps=None,
                 kwargs={"robot": robot},
             )

@@ -11,20 +11,23 @@ import dataclasses
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 import numpy as np
 
-from psrab.envs.registration import robot_tasks
+from psrab.bias.wrapper import OBJECTIVES
+from psrab.envs.registration import TASKS, robot_tasks
 from psrab.learn.openai_es import ESConfig
 from psrab.learn.td3 import TD3Config
-from psrab.robot import Robot, get_robot
+from psrab.robot import ROBOTS, Robot, get_robot
 from psrab.run.demonstrations import check_demonstration_task
 
+# The names of tasks, robots and objectives are defined once, where they live (the registered tasks, the shipped
+# robots, the bias's objectives); these Literals are built from them so that tyro lists them as choices.
 Algorithm = Literal["td3", "es"]
-TaskName = Literal["reach", "pick-and-lift", "reach-obstacle"]
-RobotName = Literal["panda", "iiwa14"]
-BiasName = Literal["none", "reference", "obstacle", "joint-limits"]
+TaskName = Literal[*TASKS]
+RobotName = Literal[*ROBOTS]
+BiasName = Literal["none", *OBJECTIVES]
 PresetName = Literal["paper", "quick"]
 GraspName = Literal["friction", "attach"]
 Backend = Literal["local", "ray"]
@@ -64,7 +67,7 @@ class TrainConfig:
     algorithm: Algorithm = "td3"
     """Learner: td3 or es (OpenAI-ES)."""
     task: TaskName = "reach"
-    """Environment: reach, pick-and-lift or reach-obstacle."""
+    """Environment (the task)."""
     robot: RobotName = "panda"
     """Arm: panda, or iiwa14 (KUKA LBR iiwa 14 R820, no gripper: reach and reach-obstacle)."""
     preset: PresetName = "paper"
@@ -196,12 +199,13 @@ QUICK_PICK_AND_LIFT_CHANGES: dict[str, tuple[Any, str]] = {
 
 def preset(name: str, algorithm: str, task: str) -> TrainConfig:
     """The defaults of preset ``name`` (``paper`` or ``quick``) for an algorithm and task."""
-    if name not in ("paper", "quick"):
-        raise ValueError(f"unknown preset {name!r}; choose paper or quick")
-    if algorithm not in ("td3", "es"):
-        raise ValueError(f"unknown algorithm {algorithm!r}; choose td3 or es")
-    if task not in ("reach", "pick-and-lift", "reach-obstacle"):
-        raise ValueError(f"unknown task {task!r}; choose reach, pick-and-lift or reach-obstacle")
+    for kind, value, names in (
+        ("preset", name, get_args(PresetName)),
+        ("algorithm", algorithm, get_args(Algorithm)),
+        ("task", task, get_args(TaskName)),
+    ):
+        if value not in names:
+            raise ValueError(f"unknown {kind} {value!r}; choose {_phrase(names)}")
     paper = TrainConfig(
         algorithm=algorithm,  # type: ignore[arg-type]
         task=task,  # type: ignore[arg-type]
@@ -225,6 +229,11 @@ def preset(name: str, algorithm: str, task: str) -> TrainConfig:
         es=dataclasses.replace(paper.es, **_quick_changes(changes, "es.")),
         **_quick_changes(changes, ""),
     )
+
+
+def _phrase(names: tuple[str, ...]) -> str:
+    """``names`` as a phrase: ``"a, b or c"``."""
+    return " or ".join(filter(None, [", ".join(names[:-1]), names[-1]]))
 
 
 def _quick_changes(changes: dict[str, tuple[Any, str]], prefix: str) -> dict[str, Any]:
