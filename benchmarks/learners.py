@@ -28,6 +28,7 @@ import numpy as np
 
 import psrab  # noqa: F401  (registers the environments)
 import psrab.learn.openai_es as openai_es
+import psrab.learn.population as population
 import psrab.run.train as train
 from psrab.envs.registration import ENV_IDS
 from psrab.learn.networks import num_mlp_params
@@ -318,10 +319,10 @@ def measure_es(generations: int) -> dict[int, dict[str, float]]:
     """
     clock = Clock()
     patches = {
-        (openai_es, "population_apply"): clock.wrap("inference", openai_es.population_apply, block=True),
-        (openai_es, "unflatten_population"): clock.wrap("unflatten", openai_es.unflatten_population, block=True),
+        (population, "population_apply"): clock.wrap("inference", population.population_apply, block=True),
+        (population, "unflatten_population"): clock.wrap("unflatten", population.unflatten_population, block=True),
         (train, "ask"): clock.wrap("update", train.ask),
-        (train, "offspring_params"): clock.wrap("update", train.offspring_params, block=True),
+        (openai_es, "offspring_params"): clock.wrap("update", openai_es.offspring_params, block=True),
         (train, "tell"): clock.wrap("update", train.tell, block=True),
     }
     originals = {key: getattr(*key) for key in patches}

@@ -19,13 +19,12 @@ from psrab.learn.openai_es import (
     es_init,
     es_state_from_arrays,
     es_state_to_arrays,
-    evaluate_population,
     offspring_params,
     pair_noise,
     policy_layer_sizes,
-    population_act,
     tell,
 )
+from psrab.learn.population import evaluate_population, population_act
 
 TINY = ESConfig(population_size=4, hidden_sizes=(5,))
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 from collections.abc import Sequence
-from typing import Any, NamedTuple
+from typing import NamedTuple, Protocol
 
 import jax
 import jax.numpy as jnp
@@ -29,8 +29,9 @@ import numpy as np
 import numpy.typing as npt
 
 from psrab.learn.fitness import centered_ranks
-from psrab.learn.networks import Activation, MLPParams, actor_apply, flatten_mlp, mlp_init, unflatten_mlp
-from psrab.learn.vector_env import ANY_INFO_KEYS, FINAL_INFO_KEYS, EpisodeInfoTracker, reset_ended
+from psrab.learn.networks import Activation, flatten_mlp, mlp_init
+from psrab.learn.population import PopulationEvaluation, evaluate_population
+from psrab.learn.vector_env import LockstepVectorEnv
 
 
 @dataclasses.dataclass(frozen=True)
@@ -224,159 +225,41 @@ def es_state_from_arrays(arrays: dict[str, npt.ArrayLike]) -> ESState:
     return ESState(theta, velocity, int(np.asarray(arrays["generation"])), int(np.asarray(arrays["base_seed"])))
 
 
-@functools.partial(jax.jit, static_argnames=("layer_sizes",))
-def unflatten_population(flat_params_batch: jax.Array, layer_sizes: tuple[int, ...]) -> MLPParams:
-    """P flat policies as one MLP pytree with a leading population axis (one jitted call).
-
-    Args:
-        flat_params_batch: ``(P, n_params)`` (layout of :func:`psrab.learn.networks.flatten_mlp`).
-        layer_sizes: ``(obs_dim, *hidden, act_dim)`` (static).
-
-    Returns:
-        Layers ``{"W": (P, in, out), "b": (P, out)}``, the input to :func:`population_apply`.
-    """
-    return jax.vmap(lambda p: unflatten_mlp(p, layer_sizes))(flat_params_batch)
-
-
-@functools.partial(jax.jit, static_argnames=("hidden_activation",))
-def population_apply(population: MLPParams, obs: jax.Array, hidden_activation: Activation = "tanh") -> jax.Array:
-    """Actions of P policies (from :func:`unflatten_population`) on P observations ``(P, obs_dim)``.
-
-    Returns:
-        ``(P, act_dim)`` actions in [-1, 1]; row p is policy p on ``obs[p]``.
-    """
-    return jax.vmap(lambda p, o: actor_apply(p, o, hidden_activation))(population, obs)
-
-
-def population_act(
-    flat_params_batch: jax.Array,
-    obs: jax.Array,
-    layer_sizes: tuple[int, ...],
-    hidden_activation: Activation = "tanh",
-) -> jax.Array:
-    """Actions of P different policies on P observations: :func:`unflatten_population`, then
-    :func:`population_apply`.
-
-    Two jitted calls on purpose: fused into one, XLA:CPU slices the layers out of the flat rows inside the
-    matrix products, about 10x slower for [400, 300] policies. To act many steps with the same policies
-    (as :func:`evaluate_population` does), unflatten once and call :func:`population_apply` per step.
-
-    Args:
-        flat_params_batch: ``(P, n_params)``, row p the flat parameters of policy p (layout of
-            :func:`psrab.learn.networks.flatten_mlp` for ``layer_sizes``).
-        obs: ``(P, obs_dim)``, row p observed by policy p.
-        layer_sizes: ``(obs_dim, *hidden, act_dim)``.
-        hidden_activation: ``"tanh"`` (paper) or ``"relu"``.
-
-    Returns:
-        ``(P, act_dim)`` actions in [-1, 1].
-    """
-    population = unflatten_population(flat_params_batch, tuple(int(n) for n in layer_sizes))
-    return population_apply(population, obs, hidden_activation)
-
-
-@dataclasses.dataclass
-class PopulationEvaluation:
-    """Results of :func:`evaluate_population`; P offspring, N episodes each."""
-
-    fitness: npt.NDArray[np.float64]
-    """``(P,)`` mean undiscounted return over the N episodes."""
-    returns: npt.NDArray[np.float64]
-    """``(P, N)`` undiscounted return of each episode."""
-    lengths: npt.NDArray[np.int64]
-    """``(P, N)`` steps of each episode."""
-    final_info: dict[str, npt.NDArray[np.float64]]
-    """``(P, N)`` per present key: value at the episode's last step (NaN where unset)."""
-    any_info: dict[str, npt.NDArray[np.float64]]
-    """``(P, N)`` per present key: 1.0 where it was truthy at any step of the episode."""
-
-
-def evaluate_population(
-    env: Any,
-    population_params: jax.Array,
-    task_seeds: Sequence[int],
-    layer_sizes: tuple[int, ...],
-    *,
-    hidden_activation: Activation = "tanh",
-    max_steps: int = 100_000,
-    final_info_keys: Sequence[str] = FINAL_INFO_KEYS,
-    any_info_keys: Sequence[str] = ANY_INFO_KEYS,
+def evaluate_offspring(
+    env: LockstepVectorEnv, state: ESState, specs: OffspringSpecs, task_seeds: Sequence[int], config: ESConfig
 ) -> PopulationEvaluation:
-    """Run every offspring on the same N task seeds over a batched lockstep env.
-
-    The P * N episodes (row ``r`` = offspring ``r // N`` on ``task_seeds[r % N]``) run in chunks of
-    ``B = env.num_envs``; the last chunk is padded (padding results are dropped). Within a chunk all
-    B episodes start together and the chunk ends when every env has terminated or been truncated;
-    rewards after an env's own end are masked out (an env that ended early is reset and its further
-    steps ignored, so stepping it stays legal).
-
-    Args:
-        env: ``VectorEnv`` with autoreset disabled and Box(-1, 1) actions of size ``layer_sizes[-1]``.
-        population_params: ``(P, n_params)`` flat policies (e.g. :func:`offspring_params`).
-        task_seeds: N reset seeds, shared by all offspring.
-        layer_sizes: policy layout, ``(obs_dim, *hidden, act_dim)``.
-        hidden_activation: policy hidden activation.
-        max_steps: guard against an env that never ends (ValueError beyond it).
-        final_info_keys, any_info_keys: info keys to aggregate when the env provides them.
-
-    Returns:
-        :class:`PopulationEvaluation`; ``fitness`` is what :func:`tell` wants.
-    """
-    population_params = jnp.asarray(population_params, jnp.float32)
-    seeds = np.asarray(task_seeds, dtype=np.int64)
-    if population_params.ndim != 2 or seeds.ndim != 1 or seeds.size == 0:
-        raise ValueError(
-            f"need population_params (P, n_params) and task_seeds (N,), got {population_params.shape}, {seeds.shape}"
-        )
-    layer_sizes = tuple(int(n) for n in layer_sizes)
-    num_pop, num_episodes = population_params.shape[0], seeds.size
-    rows = num_pop * num_episodes
-    num_envs = int(env.num_envs)
-    returns = np.zeros(rows)
-    lengths = np.zeros(rows, np.int64)
-    final_info: dict[str, np.ndarray] = {}
-    any_info: dict[str, np.ndarray] = {}
-
-    population = unflatten_population(population_params, layer_sizes)  # once, not per step (population_act)
-    for start in range(0, rows, num_envs):
-        row = np.minimum(np.arange(start, start + num_envs), rows - 1)  # pad with the last row
-        valid = np.arange(start, start + num_envs) < rows
-        row_seeds = seeds[row % num_episodes]
-        offspring = jnp.asarray(row // num_episodes)
-        params = jax.tree_util.tree_map(lambda leaf, idx=offspring: leaf[idx], population)
-        obs = reset_ended(env, np.ones(num_envs, bool), row_seeds)
-        active = np.ones(num_envs, bool)
-        chunk_return = np.zeros(num_envs)
-        chunk_length = np.zeros(num_envs, np.int64)
-        tracker = EpisodeInfoTracker(num_envs, final_info_keys, any_info_keys)
-        for _ in range(max_steps):
-            action = np.asarray(population_apply(params, jnp.asarray(obs, jnp.float32), hidden_activation))
-            obs, reward, terminated, truncated, info = env.step(action)
-            ended = np.asarray(terminated, bool) | np.asarray(truncated, bool)
-            chunk_return += np.where(active, np.asarray(reward, np.float64), 0.0)
-            chunk_length += active
-            tracker.update(info, active, active & ended)
-            active &= ~ended
-            if not active.any():
-                break
-            if ended.any():  # keep finished envs steppable; their results are masked
-                obs = reset_ended(env, ended, row_seeds[ended])
-        else:
-            raise ValueError(f"episodes did not end within max_steps={max_steps}")
-        out = row[valid]
-        returns[out] = chunk_return[valid]
-        lengths[out] = chunk_length[valid]
-        chunk_final, chunk_any = tracker.take(valid)
-        for key, values in chunk_final.items():
-            final_info.setdefault(key, np.full(rows, np.nan))[out] = values
-        for key, values in chunk_any.items():
-            any_info.setdefault(key, np.zeros(rows))[out] = values
-
-    shape = (num_pop, num_episodes)
-    return PopulationEvaluation(
-        fitness=returns.reshape(shape).mean(axis=1),
-        returns=returns.reshape(shape),
-        lengths=lengths.reshape(shape),
-        final_info={key: v.reshape(shape) for key, v in final_info.items()},
-        any_info={key: v.reshape(shape) for key, v in any_info.items()},
+    """Run the offspring ``specs`` of ``state`` on the N ``task_seeds`` over the batched ``env``."""
+    obs_dim, act_dim = int(env.single_observation_space.shape[0]), int(env.single_action_space.shape[0])
+    return evaluate_population(
+        env,
+        offspring_params(state, specs, config),
+        task_seeds,
+        policy_layer_sizes(obs_dim, act_dim, config),
+        hidden_activation=config.hidden_activation,
     )
+
+
+class OffspringEvaluator(Protocol):
+    """Where a generation's offspring are evaluated: :class:`LocalEvaluator` (this process) or
+    ``psrab.scale.ray.RayESEvaluator`` (Ray actors, each holding a replica of the state)."""
+
+    def evaluate(self, state: ESState, specs: OffspringSpecs, task_seeds: list[int]) -> PopulationEvaluation:
+        """The offspring ``specs`` of ``state``, each on the N ``task_seeds``."""
+        ...
+
+    def sync(self, state: ESState) -> None:
+        """``state`` is the learner's state from now on (after :func:`tell`, or restored from a checkpoint)."""
+        ...
+
+
+class LocalEvaluator:
+    """Evaluates offspring in this process over one batched env (:func:`evaluate_offspring`)."""
+
+    def __init__(self, env: LockstepVectorEnv, config: ESConfig) -> None:
+        self.env, self.config = env, config
+
+    def evaluate(self, state: ESState, specs: OffspringSpecs, task_seeds: list[int]) -> PopulationEvaluation:
+        return evaluate_offspring(self.env, state, specs, task_seeds, self.config)
+
+    def sync(self, state: ESState) -> None:
+        """Nothing to do: the state is passed to every :meth:`evaluate`."""

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, Protocol
 
 import jax
 import numpy as np
@@ -23,7 +23,7 @@ import numpy.typing as npt
 from psrab.learn.networks import MLPParams
 from psrab.learn.replay import ReplayBuffer
 from psrab.learn.td3 import exploration_action, random_action
-from psrab.learn.vector_env import ANY_INFO_KEYS, FINAL_INFO_KEYS, EpisodeInfoTracker, reset_ended
+from psrab.learn.vector_env import ANY_INFO_KEYS, FINAL_INFO_KEYS, EpisodeInfoTracker, LockstepVectorEnv, reset_ended
 
 
 @dataclasses.dataclass
@@ -40,6 +40,28 @@ class CompletedEpisodes:
     """Last-step value of each present info key (e.g. ``is_success``, ``secondary_loss``); NaN if unset."""
     any_info: dict[str, npt.NDArray[np.float64]]
     """1.0 where the key (e.g. ``is_success``) was truthy at any step of the episode."""
+
+
+class ExperienceCollector(Protocol):
+    """What TD3's training loop uses of a collector: :class:`TD3Collector` (this process) or
+    ``psrab.scale.ray.RayTD3Collector`` (Ray actors)."""
+
+    num_envs: int
+    """B, the transitions each :meth:`step` adds to the replay buffer."""
+    env_steps: int
+    """Transitions collected so far."""
+
+    def step(self, actor_params: MLPParams, epsilon: float) -> CompletedEpisodes:
+        """One env step of every worker; the episodes that ended at it."""
+        ...
+
+    def state_dict(self) -> dict[str, Any]:
+        """What a checkpoint needs to resume the collection."""
+        ...
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`state_dict` output; the next :meth:`step` starts new episodes."""
+        ...
 
 
 class TD3Collector:
@@ -59,7 +81,7 @@ class TD3Collector:
 
     def __init__(
         self,
-        env: Any,
+        env: LockstepVectorEnv,
         buffer: ReplayBuffer,
         *,
         seed: int,

@@ -12,7 +12,7 @@ Sub-environments that ended are reset with ``options={"reset_mask": mask}`` (Gym
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -21,6 +21,28 @@ FINAL_INFO_KEYS = ("is_success", "l1", "secondary_loss")
 """Info keys whose value at an episode's last step the learners and validations record (when the env has them)."""
 ANY_INFO_KEYS = ("is_success", "grasped", "table_contact", "arm_table_contact", "obstacle_contact")
 """Info keys recorded as "truthy at any step of the episode" (when the env has them)."""
+
+
+class LockstepVectorEnv(Protocol):
+    """What the learners use of a batched env: a ``gymnasium.vector.VectorEnv`` with autoreset disabled
+    (see the module docstring), e.g. ``psrab.envs.BatchedPandaEnv`` in its wrappers."""
+
+    num_envs: int
+    """B, the episodes stepped together."""
+    single_observation_space: Any
+    """Box of one observation, shape ``(obs_dim,)``."""
+    single_action_space: Any
+    """Box(-1, 1) of one action, shape ``(act_dim,)``."""
+
+    def reset(
+        self, *, seed: int | list[int] | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        """``(obs (B, obs_dim), info)``; ``options={"reset_mask": mask}`` resets only the masked envs."""
+        ...
+
+    def step(self, actions: Any) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
+        """``(obs, reward (B,), terminated (B,), truncated (B,), info)`` for actions ``(B, act_dim)``."""
+        ...
 
 
 def info_column(info: Mapping[str, Any], key: str, num_envs: int) -> npt.NDArray[np.float64] | None:
@@ -37,7 +59,7 @@ def info_column(info: Mapping[str, Any], key: str, num_envs: int) -> npt.NDArray
     return values
 
 
-def reset_ended(env: Any, ended: npt.NDArray[np.bool_], seeds: Sequence[int]) -> npt.NDArray[np.float32]:
+def reset_ended(env: LockstepVectorEnv, ended: npt.NDArray[np.bool_], seeds: Sequence[int]) -> npt.NDArray[np.float32]:
     """Reset the sub-environments where ``ended`` is True, with ``seeds`` (one per ended env, in order).
 
     Resets all with ``reset(seed=[B ints])`` when all ended, otherwise with Gymnasium's

@@ -19,19 +19,16 @@ from typing import Any
 
 import jax
 import numpy as np
+from gymnasium.vector import VectorEnv
 
 from psrab.learn.networks import flatten_mlp
 from psrab.learn.openai_es import (
-    ESConfig,
-    ESState,
-    OffspringSpecs,
-    PopulationEvaluation,
+    LocalEvaluator,
+    OffspringEvaluator,
     ask,
     es_init,
     es_state_from_arrays,
     es_state_to_arrays,
-    evaluate_population,
-    offspring_params,
     policy_layer_sizes,
     tell,
 )
@@ -44,7 +41,7 @@ from psrab.learn.td3 import (
     td3_state_to_arrays,
     td3_update_steps,
 )
-from psrab.learn.td3_collect import TD3Collector
+from psrab.learn.td3_collect import ExperienceCollector, TD3Collector
 from psrab.run.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from psrab.run.config import TrainConfig, read_run_config, replace, to_dict
 from psrab.run.demonstrations import add_demonstrations
@@ -62,7 +59,7 @@ DEMONSTRATION_SEED_OFFSET = TRAINING_SEED_STRIDE // 2
 class TD3Learner:
     """TD3 with ``num_envs`` workers feeding one replay buffer; one ``advance`` = one step of every worker."""
 
-    def __init__(self, config: TrainConfig, env: Any):
+    def __init__(self, config: TrainConfig, env: VectorEnv):
         self.config, self.env = config, env
         td3 = config.td3
         self.obs_dim = int(env.single_observation_space.shape[0])
@@ -79,7 +76,7 @@ class TD3Learner:
             "exploration_noise": td3.exploration_noise,
             "first_episode_seed": config.seed * TRAINING_SEED_STRIDE,
         }
-        self.collector: Any
+        self.collector: ExperienceCollector
         if config.backend == "ray":
             from psrab.scale.ray import make_td3_collector
 
@@ -143,30 +140,19 @@ class TD3Learner:
         self.episodes = int(header["episodes"])
 
 
-def evaluate_offspring(
-    env: Any, state: ESState, specs: OffspringSpecs, task_seeds: list[int], es: ESConfig
-) -> PopulationEvaluation:
-    """Run the offspring ``specs`` of ``state`` on the N ``task_seeds`` over the batched ``env``."""
-    obs_dim, act_dim = int(env.single_observation_space.shape[0]), int(env.single_action_space.shape[0])
-    return evaluate_population(
-        env,
-        offspring_params(state, specs, es),
-        task_seeds,
-        policy_layer_sizes(obs_dim, act_dim, es),
-        hidden_activation=es.hidden_activation,
-    )
-
-
 class ESLearner:
-    """OpenAI-ES; one ``advance`` = one generation (population x N episodes on N shared task seeds)."""
+    """OpenAI-ES; one ``advance`` = one generation (population x N episodes on N shared task seeds).
 
-    def __init__(self, config: TrainConfig, env: Any, evaluator: Any = None):
+    The offspring are evaluated by ``evaluator`` (default: a :class:`LocalEvaluator` over ``env``).
+    """
+
+    def __init__(self, config: TrainConfig, env: VectorEnv, evaluator: OffspringEvaluator | None = None):
         self.config, self.env = config, env
         self.obs_dim = int(env.single_observation_space.shape[0])
         self.act_dim = int(env.single_action_space.shape[0])
         self.layer_sizes = policy_layer_sizes(self.obs_dim, self.act_dim, config.es)
         self.state = es_init(jax.random.PRNGKey(config.seed), self.obs_dim, self.act_dim, config.es, config.seed)
-        self.evaluator = evaluator
+        self.evaluator = LocalEvaluator(env, config.es) if evaluator is None else evaluator
         self.episodes = 0
         self.env_steps = 0
 
@@ -181,13 +167,9 @@ class ESLearner:
         es = self.config.es
         specs = ask(self.state, es)
         seeds = self.task_seeds(self.state.generation)
-        if self.evaluator is None:
-            evaluation = evaluate_offspring(self.env, self.state, specs, seeds, es)
-        else:
-            evaluation = self.evaluator.evaluate(self.state, specs, seeds)
+        evaluation = self.evaluator.evaluate(self.state, specs, seeds)
         self.state = tell(self.state, specs, evaluation.fitness, es)
-        if self.evaluator is not None:
-            self.evaluator.sync(self.state)
+        self.evaluator.sync(self.state)
         self.episodes += evaluation.returns.size
         self.env_steps += int(evaluation.lengths.sum())
         return [
@@ -213,8 +195,7 @@ class ESLearner:
             )
         self.state = state
         self.episodes, self.env_steps = int(header["episodes"]), int(header["env_steps"])
-        if self.evaluator is not None:
-            self.evaluator.sync(self.state)
+        self.evaluator.sync(self.state)
 
 
 def _training_summary(results: list[dict[str, np.ndarray]]) -> dict[str, float]:

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import jax.numpy as jnp
 import numpy as np
 
-from psrab.learn.openai_es import PopulationEvaluation, evaluate_population
+from psrab.learn.population import PopulationEvaluation, evaluate_population
 from psrab.run.policy import Policy
 
 VALIDATION_SEED = 1_000_000_000

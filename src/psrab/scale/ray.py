@@ -48,17 +48,18 @@ from psrab.learn.networks import MLPParams
 from psrab.learn.openai_es import (
     ESState,
     OffspringSpecs,
-    PopulationEvaluation,
     es_state_from_arrays,
     es_state_to_arrays,
+    evaluate_offspring,
     tell,
 )
+from psrab.learn.population import PopulationEvaluation
 from psrab.learn.replay import ReplayBuffer
 from psrab.learn.td3_collect import CompletedEpisodes, TD3Collector
 from psrab.learn.vector_env import ANY_INFO_KEYS, FINAL_INFO_KEYS
 from psrab.run.config import TrainConfig
 from psrab.run.environment import make_env
-from psrab.run.train import TRAINING_SEED_STRIDE, evaluate_offspring
+from psrab.run.train import TRAINING_SEED_STRIDE
 
 ResultT = TypeVar("ResultT", PopulationEvaluation, CompletedEpisodes)
 
