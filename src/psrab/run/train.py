@@ -6,16 +6,23 @@ continue: parameters, optimiser states, replay buffer, RNG states, counters) and
 final greedy policy). A validation (and a checkpoint) falls every ``validation.interval_episodes``
 training episodes, always between whole rounds of episodes, so a run resumed from its last checkpoint
 repeats exactly what the interrupted run did and ends with bit-identical parameters.
+
+:func:`train` reads top to bottom in its phases: resolve the run folder, build the learner (restored from
+the checkpoint when resuming), then collect and update until a validation is due, validate, checkpoint,
+and at the end save the greedy policy. A learner is anything with the :class:`Learner` interface:
+:class:`TD3Learner` and :class:`ESLearner` here, their experience or fitness from this process or from
+Ray actors (``backend = "ray"``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import jax
 import numpy as np
@@ -50,10 +57,44 @@ from psrab.run.log import MetricsLog, progress_bar
 from psrab.run.policy import Policy
 from psrab.run.validation import METRICS, validate
 
+CHECKPOINT_FILE = "checkpoint.npz"
+EpisodeResults = list[dict[str, np.ndarray]]
+"""Training episodes that ended, as tables of ``(E,)`` arrays: ``returns``, final info keys, ``any_<key>``."""
+
 TRAINING_SEED_STRIDE = 10_000_000
 """Training episode seeds of run seed s start at s * TRAINING_SEED_STRIDE (validation seeds lie above 1e9)."""
 DEMONSTRATION_SEED_OFFSET = TRAINING_SEED_STRIDE // 2
 """Scripted demonstrations of run seed s start at seed s * TRAINING_SEED_STRIDE + this offset."""
+
+
+class Learner(Protocol):
+    """What :func:`train` uses of a learner (:class:`TD3Learner`, :class:`ESLearner`)."""
+
+    obs_dim: int
+    act_dim: int
+    episodes: int
+    """Training episodes finished so far."""
+
+    @property
+    def env_steps(self) -> int:
+        """Environment steps taken so far."""
+        ...
+
+    def advance(self) -> EpisodeResults:
+        """One round of collection and update; the training episodes that ended in it."""
+        ...
+
+    def policy(self) -> Policy:
+        """The current greedy policy."""
+        ...
+
+    def arrays(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """The checkpoint's arrays and header entries of the learner."""
+        ...
+
+    def restore(self, arrays: dict[str, np.ndarray], header: dict[str, Any]) -> None:
+        """Continue from :meth:`arrays` output."""
+        ...
 
 
 class TD3Learner:
@@ -99,7 +140,7 @@ class TD3Learner:
         seed = self.config.seed * TRAINING_SEED_STRIDE + DEMONSTRATION_SEED_OFFSET
         return add_demonstrations(self.env, self.buffer, self.config.task, self.config.td3.demo_episodes, seed)
 
-    def advance(self) -> list[dict[str, np.ndarray]]:
+    def advance(self) -> EpisodeResults:
         """Step all workers once, update the critics once per transition; return the episodes that ended."""
         td3 = self.config.td3
         exploring = max(self.collector.env_steps - td3.warmup_steps, 0)
@@ -162,7 +203,7 @@ class ESLearner:
         first = self.config.seed * TRAINING_SEED_STRIDE + generation * n
         return list(range(first, first + n))
 
-    def advance(self) -> list[dict[str, np.ndarray]]:
+    def advance(self) -> EpisodeResults:
         """Evaluate one generation and update the search distribution; return its episodes' results."""
         es = self.config.es
         specs = ask(self.state, es)
@@ -198,7 +239,7 @@ class ESLearner:
         self.evaluator.sync(self.state)
 
 
-def _training_summary(results: list[dict[str, np.ndarray]]) -> dict[str, float]:
+def _training_summary(results: EpisodeResults) -> dict[str, float]:
     """Training-episode means since the last validation (exploring policy / offspring)."""
 
     def mean(key: str) -> float:
@@ -213,7 +254,7 @@ def _training_summary(results: list[dict[str, np.ndarray]]) -> dict[str, float]:
     }
 
 
-def checkpoint_expectation(config: TrainConfig, learner: Any) -> dict[str, Any]:
+def checkpoint_expectation(config: TrainConfig, learner: Learner) -> dict[str, Any]:
     """Header entries a checkpoint must match to continue this run."""
     hidden = config.td3.hidden_sizes if config.algorithm == "td3" else config.es.hidden_sizes
     return {
@@ -246,6 +287,55 @@ def train(
         FileExistsError: a new run would overwrite an existing one.
         CheckpointError: the checkpoint is corrupt or belongs to another kind of run.
     """
+    config, run_dir = _resolve_run_folder(config, resume, extend_to)
+    env = make_env(config, config.num_envs)
+    validation_env = make_env(config, min(config.num_envs, max(config.validation.episodes, 1)), shaped=False)
+    learner = _build_learner(config, env)
+    wall_time = _restore_checkpoint(config, run_dir, learner) if resume else 0.0
+    log = MetricsLog(run_dir, "episodes", keep_until=learner.episodes if resume else None)
+    run = _Run(config, run_dir, learner, validation_env, log, wall_time)
+    if not log.rows:
+        run.start()
+
+    interval = config.validation.interval_episodes
+    bar = progress_bar(
+        show_progress,
+        config.total_episodes,
+        learner.episodes,
+        "episodes",
+        f"{config.algorithm} {config.task} bias={config.bias.objective}",
+    )
+    results: EpisodeResults = []
+    validations = 0
+    next_validation = (learner.episodes // interval + 1) * interval
+    try:
+        while learner.episodes < config.total_episodes:
+            before = learner.episodes
+            results += run.collect_and_update()
+            if learner.episodes > before:
+                _show_progress(bar, learner, log.rows[-1], learner.episodes - before)
+            if learner.episodes >= min(next_validation, config.total_episodes):
+                run.validate(results)
+                run.checkpoint()
+                results, validations = [], validations + 1
+                next_validation += interval * max(1, (learner.episodes - next_validation) // interval + 1)
+                if stop_after is not None and validations >= stop_after:
+                    return run_dir
+    finally:
+        bar.close()
+        log.close()
+    learner.policy().save(
+        run_dir / "policy.npz", {"algorithm": config.algorithm, "task": config.task, "bias": config.bias.objective}
+    )
+    return run_dir
+
+
+def _resolve_run_folder(config: TrainConfig, resume: bool, extend_to: int | None) -> tuple[TrainConfig, Path]:
+    """The run's configuration and folder, the folder created with its ``config.json``.
+
+    A resumed run takes the configuration saved in its folder (its total raised to ``extend_to``, if given); a new
+    unnamed run whose folder exists takes the next free suffix (``-2``, ``-3``, ...) instead of overwriting it.
+    """
     run_dir = Path(config.runs_dir) / config.name
     if resume:
         config = replace(read_run_config(run_dir), runs_dir=config.runs_dir)
@@ -265,89 +355,91 @@ def train(
             path for n in itertools.count(2) if not (path := Path(f"{run_dir}-{n}")).exists()
         )
         config = replace(config, run_name=run_dir.name)  # so that --resume finds this folder
-    checkpoint_path = run_dir / "checkpoint.npz"
     run_dir.mkdir(parents=True, exist_ok=True)
     if not resume:
         (run_dir / "config.json").write_text(json.dumps(to_dict(config), indent=2))
+    return config, run_dir
 
-    env = make_env(config, config.num_envs)
-    validation_env = make_env(config, min(config.num_envs, max(config.validation.episodes, 1)), shaped=False)
-    evaluator = None
-    if config.backend == "ray" and config.algorithm == "es":
+
+def _build_learner(config: TrainConfig, env: VectorEnv) -> TD3Learner | ESLearner:
+    """The run's learner over the training ``env``; with ``backend = "ray"``, its collector or evaluator on Ray."""
+    if config.algorithm == "td3":
+        return TD3Learner(config, env)  # picks its own collector (local or Ray)
+    evaluator: OffspringEvaluator | None = None
+    if config.backend == "ray":
         from psrab.scale.ray import make_evaluator
 
         evaluator = make_evaluator(config)
-    learner: TD3Learner | ESLearner = (
-        TD3Learner(config, env) if config.algorithm == "td3" else ESLearner(config, env, evaluator)
-    )
-    wall_time = 0.0
-    if resume and checkpoint_path.exists():
-        arrays, header = load_checkpoint(checkpoint_path, checkpoint_expectation(config, learner))
-        learner.restore(arrays, header)
-        wall_time = float(header["wall_time_s"])
-    log = MetricsLog(run_dir, "episodes", keep_until=learner.episodes if resume else None)
-    interval = config.validation.interval_episodes
+    return ESLearner(config, env, evaluator)
 
-    def validation_row(results: list[dict[str, np.ndarray]]) -> dict[str, float]:
-        metrics = validate(validation_env, learner.policy(), config.validation.episodes)
-        row = {"episodes": learner.episodes, "env_steps": learner.env_steps, "wall_time_s": wall_time}
-        row.update({f"val_{key}": metrics[key] for key in METRICS})
-        row.update(_training_summary(results))
-        return row
 
-    def save() -> None:
-        arrays, header = learner.arrays()
-        header.update(checkpoint_expectation(config, learner), wall_time_s=wall_time)
-        save_checkpoint(checkpoint_path, arrays, header)
+def _restore_checkpoint(config: TrainConfig, run_dir: Path, learner: Learner) -> float:
+    """Continue ``learner`` from the run's checkpoint, if it has one (a run killed before its first has none);
+    return the training wall time (s) it recorded (0 without one)."""
+    path = run_dir / CHECKPOINT_FILE
+    if not path.exists():
+        return 0.0
+    arrays, header = load_checkpoint(path, checkpoint_expectation(config, learner))
+    learner.restore(arrays, header)
+    return float(header["wall_time_s"])
 
-    if not log.rows:
-        if isinstance(learner, TD3Learner) and config.td3.demo_episodes:
+
+@dataclasses.dataclass
+class _Run:
+    """A run in progress: its learner, its training clock, its metrics log and its checkpoint."""
+
+    config: TrainConfig
+    run_dir: Path
+    learner: Learner
+    validation_env: VectorEnv
+    log: MetricsLog
+    wall_time: float
+    """Training wall time (s) over every call that ran this run: collection, updates, demonstrations."""
+
+    def start(self) -> None:
+        """A fresh run's first steps: the scripted demonstrations (if any), the validation at 0 episodes, the first
+        checkpoint."""
+        if isinstance(self.learner, TD3Learner) and self.config.td3.demo_episodes:
             started = time.perf_counter()
-            attempts = learner.add_demonstrations()
-            wall_time += time.perf_counter() - started
+            attempts = self.learner.add_demonstrations()
+            self.wall_time += time.perf_counter() - started
             print(
-                f"{learner.demo_transitions} transitions of {config.td3.demo_episodes} successful scripted "
+                f"{self.learner.demo_transitions} transitions of {self.config.td3.demo_episodes} successful scripted "
                 f"episodes (of {attempts} run) put in the replay buffer",
                 file=sys.stderr,
             )
-        log.log(validation_row([]))
-        save()
-    bar = progress_bar(
-        show_progress,
-        config.total_episodes,
-        learner.episodes,
-        "episodes",
-        f"{config.algorithm} {config.task} bias={config.bias.objective}",
+        self.validate([])
+        self.checkpoint()
+
+    def collect_and_update(self) -> EpisodeResults:
+        """One :meth:`Learner.advance`, timed into the training clock."""
+        started = time.perf_counter()
+        results = self.learner.advance()
+        self.wall_time += time.perf_counter() - started
+        return results
+
+    def validate(self, results: EpisodeResults) -> None:
+        """Log a row: the greedy policy's validation metrics and the training episodes' means since the last row."""
+        learner = self.learner
+        metrics = validate(self.validation_env, learner.policy(), self.config.validation.episodes)
+        row = {"episodes": learner.episodes, "env_steps": learner.env_steps, "wall_time_s": self.wall_time}
+        row.update({f"val_{key}": metrics[key] for key in METRICS})
+        row.update(_training_summary(results))
+        self.log.log(row)
+
+    def checkpoint(self) -> None:
+        """Write everything needed to continue the run from here."""
+        arrays, header = self.learner.arrays()
+        header.update(checkpoint_expectation(self.config, self.learner), wall_time_s=self.wall_time)
+        save_checkpoint(self.run_dir / CHECKPOINT_FILE, arrays, header)
+
+
+def _show_progress(bar: Any, learner: Learner, last_row: dict[str, float], new_episodes: int) -> None:
+    """Advance the progress bar by ``new_episodes``, showing the steps and the last validation."""
+    bar.set_postfix(
+        steps=learner.env_steps,
+        val_success=f"{last_row['val_success_rate']:.2f}",
+        val_L1=f"{last_row['val_l1']:.3f}",
+        refresh=False,
     )
-    results: list[dict[str, np.ndarray]] = []
-    validations = 0
-    next_validation = (learner.episodes // interval + 1) * interval
-    try:
-        while learner.episodes < config.total_episodes:
-            started, before = time.perf_counter(), learner.episodes
-            results += learner.advance()
-            wall_time += time.perf_counter() - started
-            if learner.episodes > before:
-                last = log.rows[-1]
-                bar.set_postfix(
-                    steps=learner.env_steps,
-                    val_success=f"{last['val_success_rate']:.2f}",
-                    val_L1=f"{last['val_l1']:.3f}",
-                    refresh=False,
-                )
-                bar.update(learner.episodes - before)
-            if learner.episodes >= min(next_validation, config.total_episodes):
-                row = validation_row(results)
-                log.log(row)
-                save()
-                results, validations = [], validations + 1
-                next_validation += interval * max(1, (learner.episodes - next_validation) // interval + 1)
-                if stop_after is not None and validations >= stop_after:
-                    return run_dir
-    finally:
-        bar.close()
-        log.close()
-    learner.policy().save(
-        run_dir / "policy.npz", {"algorithm": config.algorithm, "task": config.task, "bias": config.bias.objective}
-    )
-    return run_dir
+    bar.update(new_episodes)
