@@ -287,6 +287,7 @@ def train(
         FileExistsError: a new run would overwrite an existing one.
         CheckpointError: the checkpoint is corrupt or belongs to another kind of run.
     """
+    # The run folder, the envs and the learner (restored when resuming); a fresh run validates at 0 episodes.
     config, run_dir = _resolve_run_folder(config, resume, extend_to)
     env = make_env(config, config.num_envs)
     validation_env = make_env(config, min(config.num_envs, max(config.validation.episodes, 1)), shaped=False)
@@ -297,6 +298,7 @@ def train(
     if not log.rows:
         run.start()
 
+    # Collect and update until a validation is due; validate and checkpoint; until the total is reached.
     interval = config.validation.interval_episodes
     bar = progress_bar(
         show_progress,
@@ -324,6 +326,7 @@ def train(
     finally:
         bar.close()
         log.close()
+    # The final greedy policy.
     learner.policy().save(
         run_dir / "policy.npz", {"algorithm": config.algorithm, "task": config.task, "bias": config.bias.objective}
     )
