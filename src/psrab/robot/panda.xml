@@ -3,28 +3,12 @@
   - kinematics: the modified-DH table of the Franka FCI documentation; each link body sits at
     RotX(alpha) TransX(a) TransZ(d) of its parent and turns about its own z axis;
   - inertials: Gaz et al., RA-L 2019 (centre of mass in the link frame, inertia about it);
-  - collision geometry: the franka_ros capsules (also drawn) and the rubber finger pads as boxes; the
-    capsule that franka_ros puts around the closed fingers for planning is left out, since here the
-    pads themselves collide (and it would block a grasped cube);
-  - control: joint-velocity servos (force = kv (qd_des - qd)) with gravity compensation, as the real
-    Panda compensates gravity in firmware; the compensation is applied through the joints' actuators
-    (actuatorgravcomp), so the observed joint torques tau (jointactuatorfrc: servo + compensation) carry
-    the gravity load of the links and of a held object, as the real Panda's joint torque sensors do; the gripper's fingers are velocity servos limited to 20 N,
-    commanded at +-0.2 m/s. The arm servos are NOT limited to tau_max: a forcerange makes the
-    saturated, implicitly integrated servos chatter between +-limit every substep (joints 1 and 3,
-    whose axes are nearly parallel, fight each other and stop tracking).
-    Servo gains: kv_i = M_ii / 8 ms, M_ii joint i's inertia (armature included) at RLBench's start
-    pose, so the joints' velocities settle with about the same time constant and timestep * kv_i /
-    M_ii stays about 0.2-3 (median 0.5-1) over the workspace. The earlier kv 1000/600/200
-    (timestep * kv / M_ii up to ~20) broke grasping: MuJoCo solves contact forces against the
-    explicit dynamics (unmodified M) before the implicit damping update, so each change of commanded
-    velocity hit a grasped object with the impulse of a hand acceleration far above the executed one
-    (8 times, measured at a lift) and flung the cube out of the fingers: a lifted cube was lost within
-    20 steps of N(0, 0.3) joint-velocity actions in 48 of 48 trials, now in 0 of 48. Equal time
-    constants keep the lag from pushing a nullspace bias off the nullspace: its one-step tip drift
-    is <= 1.8 mm (1.0 mm with the stiff servos, 2.1 mm with all of them scaled by 0.2). A joint
-    reaches 90% of a 1 rad/s step in 20-35 ms (median), still faster than the real Panda's
-    acceleration limits allow.
+  - collision geometry: the franka_ros capsules (also drawn) and the rubber finger pads as boxes;
+  - control: joint-velocity servos (force = kv (qd_des - qd)), no force limit on the arm, gravity compensated
+    through the joints' actuators (actuatorgravcomp), so the joint torque sensors tau carry the gravity load;
+    gains kv_i = M_ii / 8 ms (M_ii: joint i's inertia, armature included, at RLBench's start pose); the
+    fingers are velocity servos limited to 20 N.
+  Why these choices, and what was measured on the way: docs/robots/panda.md.
 -->
 <mujoco model="psrab_panda">
   <compiler angle="radian" autolimits="true"/>
