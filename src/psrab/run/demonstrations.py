@@ -10,9 +10,8 @@ same task layouts. Failed scripted episodes are dropped.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
+from gymnasium.vector import VectorEnv
 
 from psrab.envs.scripted import JacobianReacher, ScriptedPickAndLift
 from psrab.learn.replay import ReplayBuffer
@@ -36,7 +35,7 @@ def check_demonstration_task(task: str) -> None:
         )
 
 
-def add_demonstrations(env: Any, buffer: ReplayBuffer, task: str, episodes: int, first_seed: int) -> int:
+def add_demonstrations(env: VectorEnv, buffer: ReplayBuffer, task: str, episodes: int, first_seed: int) -> int:
     """Add the transitions of ``episodes`` successful scripted episodes of ``task`` to ``buffer``.
 
     Args:

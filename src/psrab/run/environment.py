@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from typing import Any
 
+import mujoco
 import numpy as np
+from gymnasium.vector import VectorEnv
 
 from psrab.bias import BatchedRedundantActionBias, ReferencePose, SecondaryObjective, make_objective
 from psrab.envs import BatchedPandaEnv, make_task
@@ -12,7 +14,7 @@ from psrab.envs.reward_shaping import L1RewardPenalty
 from psrab.run.config import TrainConfig
 
 
-def run_objective(config: TrainConfig, model: Any) -> SecondaryObjective:
+def run_objective(config: TrainConfig, model: mujoco.MjModel) -> SecondaryObjective:
     """The secondary objective of a biased run (``config.bias.objective`` != "none") for the scene ``model``."""
     if config.bias.objective == "reference":
         return ReferencePose(config.reference_pose, np.array(config.bias.weights), robot=config.robot_description)
@@ -29,7 +31,7 @@ def task_options(config: TrainConfig) -> dict[str, Any]:
     return {"grasp": config.grasp} if config.task == "pick-and-lift" else {}
 
 
-def make_env(config: TrainConfig, num_envs: int, shaped: bool = True) -> Any:
+def make_env(config: TrainConfig, num_envs: int, shaped: bool = True) -> VectorEnv:
     """The batched environment of a run: the task, the bias (if any) and, if ``shaped``, the L1 penalty (if any).
 
     Training uses the shaped env; validation and final evaluations use ``shaped=False``, so that every run's

@@ -6,6 +6,7 @@ from collections.abc import Sequence
 
 import jax.numpy as jnp
 import numpy as np
+from gymnasium.vector import VectorEnv
 
 from psrab.learn.population import PopulationEvaluation, evaluate_population
 from psrab.run.policy import Policy
@@ -50,7 +51,9 @@ def episode_metrics(evaluation: PopulationEvaluation) -> dict[str, float]:
     }
 
 
-def validation_episodes(env, policy: Policy, episodes: int, seeds: Sequence[int] | None = None) -> PopulationEvaluation:
+def validation_episodes(
+    env: VectorEnv, policy: Policy, episodes: int, seeds: Sequence[int] | None = None
+) -> PopulationEvaluation:
     """Run ``episodes`` greedy episodes of ``policy`` on the batched ``env`` (default seeds: the validation set)."""
     seeds = list(range(VALIDATION_SEED, VALIDATION_SEED + episodes)) if seeds is None else list(seeds)
     return evaluate_population(
@@ -62,6 +65,6 @@ def validation_episodes(env, policy: Policy, episodes: int, seeds: Sequence[int]
     )
 
 
-def validate(env, policy: Policy, episodes: int, seeds: Sequence[int] | None = None) -> dict[str, float]:
+def validate(env: VectorEnv, policy: Policy, episodes: int, seeds: Sequence[int] | None = None) -> dict[str, float]:
     """Run ``episodes`` greedy episodes of ``policy`` on the batched ``env``; return :data:`METRICS`."""
     return episode_metrics(validation_episodes(env, policy, episodes, seeds))
