@@ -6,14 +6,13 @@ from collections.abc import Sequence
 
 import jax.numpy as jnp
 import numpy as np
+from gymnasium.vector import VectorEnv
 
-from psrab.learn.openai_es import PopulationEvaluation, evaluate_population
+from psrab.learn.population import PopulationEvaluation, evaluate_population
 from psrab.run.policy import Policy
 
 VALIDATION_SEED = 1_000_000_000
 """Validation episode i uses task seed VALIDATION_SEED + i: never a training seed."""
-FINAL_KEYS = ("is_success", "l1", "secondary_loss")
-ANY_KEYS = ("is_success", "grasped", "table_contact", "arm_table_contact", "obstacle_contact")
 METRICS = (
     "success_rate",
     "final_success_rate",
@@ -52,7 +51,9 @@ def episode_metrics(evaluation: PopulationEvaluation) -> dict[str, float]:
     }
 
 
-def validation_episodes(env, policy: Policy, episodes: int, seeds: Sequence[int] | None = None) -> PopulationEvaluation:
+def validation_episodes(
+    env: VectorEnv, policy: Policy, episodes: int, seeds: Sequence[int] | None = None
+) -> PopulationEvaluation:
     """Run ``episodes`` greedy episodes of ``policy`` on the batched ``env`` (default seeds: the validation set)."""
     seeds = list(range(VALIDATION_SEED, VALIDATION_SEED + episodes)) if seeds is None else list(seeds)
     return evaluate_population(
@@ -61,11 +62,9 @@ def validation_episodes(env, policy: Policy, episodes: int, seeds: Sequence[int]
         seeds,
         policy.layer_sizes,
         hidden_activation=policy.activation,
-        final_info_keys=FINAL_KEYS,
-        any_info_keys=ANY_KEYS,
     )
 
 
-def validate(env, policy: Policy, episodes: int, seeds: Sequence[int] | None = None) -> dict[str, float]:
+def validate(env: VectorEnv, policy: Policy, episodes: int, seeds: Sequence[int] | None = None) -> dict[str, float]:
     """Run ``episodes`` greedy episodes of ``policy`` on the batched ``env``; return :data:`METRICS`."""
     return episode_metrics(validation_episodes(env, policy, episodes, seeds))
