@@ -14,7 +14,8 @@ from psrab.envs.registration import env_id
 from psrab.run.config import TrainConfig, read_run_config
 from psrab.run.environment import bias_options, make_env, run_objective, task_options
 from psrab.run.policy import Policy
-from psrab.run.validation import VALIDATION_SEED, validate
+from psrab.run.seeds import VALIDATION_SEED
+from psrab.run.validation import validate
 
 
 def load_run(run_dir: str | Path) -> tuple[TrainConfig, Policy]:

@@ -55,16 +55,12 @@ from psrab.run.demonstrations import add_demonstrations
 from psrab.run.environment import make_env
 from psrab.run.log import MetricsLog, progress_bar
 from psrab.run.policy import Policy
+from psrab.run.seeds import DEMONSTRATION_SEED_OFFSET, TRAINING_SEED_STRIDE
 from psrab.run.validation import METRICS, validate
 
 CHECKPOINT_FILE = "checkpoint.npz"
 EpisodeResults = list[dict[str, np.ndarray]]
 """Training episodes that ended, as tables of ``(E,)`` arrays: ``returns``, final info keys, ``any_<key>``."""
-
-TRAINING_SEED_STRIDE = 10_000_000
-"""Training episode seeds of run seed s start at s * TRAINING_SEED_STRIDE (validation seeds lie above 1e9)."""
-DEMONSTRATION_SEED_OFFSET = TRAINING_SEED_STRIDE // 2
-"""Scripted demonstrations of run seed s start at seed s * TRAINING_SEED_STRIDE + this offset."""
 
 
 class Learner(Protocol):

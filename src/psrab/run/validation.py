@@ -10,9 +10,8 @@ from gymnasium.vector import VectorEnv
 
 from psrab.learn.population import PopulationEvaluation, evaluate_population
 from psrab.run.policy import Policy
+from psrab.run.seeds import VALIDATION_SEED
 
-VALIDATION_SEED = 1_000_000_000
-"""Validation episode i uses task seed VALIDATION_SEED + i: never a training seed."""
 METRICS = (
     "success_rate",
     "final_success_rate",

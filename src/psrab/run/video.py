@@ -16,7 +16,7 @@ from PIL import Image, ImageDraw, ImageFont
 from psrab.run.config import TrainConfig
 from psrab.run.evaluate import load_run, record_episode
 from psrab.run.policy import Policy
-from psrab.run.validation import VALIDATION_SEED
+from psrab.run.seeds import VALIDATION_SEED
 
 PANEL_GAP = 8
 """Width (px) of the dark strip between two panels."""

@@ -22,7 +22,7 @@ from psrab.envs.registration import env_id
 from psrab.run.config import TrainConfig, replace
 from psrab.run.environment import bias_options, run_objective, task_options
 from psrab.run.evaluate import load_run
-from psrab.run.validation import VALIDATION_SEED
+from psrab.run.seeds import VALIDATION_SEED
 
 KEY_SPACE, KEY_RIGHT, KEY_B = 32, 262, 66
 """GLFW key codes of the viewer's keys: pause/resume, one step while paused, bias on/off."""

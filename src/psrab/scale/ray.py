@@ -59,7 +59,7 @@ from psrab.learn.td3_collect import CompletedEpisodes, TD3Collector
 from psrab.learn.vector_env import ANY_INFO_KEYS, FINAL_INFO_KEYS
 from psrab.run.config import TrainConfig
 from psrab.run.environment import make_env
-from psrab.run.train import TRAINING_SEED_STRIDE
+from psrab.run.seeds import TRAINING_SEED_STRIDE
 
 ResultT = TypeVar("ResultT", PopulationEvaluation, CompletedEpisodes)
 
