@@ -35,9 +35,10 @@ def test_spaces_and_info_keys(task):
     expected_size = {"reach": 27, "reach-obstacle": 27, "pick-and-lift": 35}[task]
     assert env.observation_space.shape == (expected_size,) and obs.shape == (expected_size,)
     assert env.action_space.shape == (8,)
-    np.testing.assert_allclose(obs[:7] * OBSERVATION_Q_SCALE, env.unwrapped.task.initial_arm_pose({}), rtol=1e-6)
-    np.testing.assert_allclose(obs[21:23], 1.0, atol=1e-3)  # fingers open, scaled by 0.04 m
-    assert obs[23] == 1.0  # gripper-open flag
+    part = env.unwrapped.sim.observation_layout
+    np.testing.assert_allclose(obs[part["q"]] * OBSERVATION_Q_SCALE, env.unwrapped.task.initial_arm_pose({}), rtol=1e-6)
+    np.testing.assert_allclose(obs[part["fingers"]], 1.0, atol=1e-3)  # fingers open, scaled by 0.04 m
+    assert obs[part["gripper_open"]] == 1.0  # gripper-open flag
     _, _, terminated, truncated, info = env.step(env.action_space.sample())
     for key in ("is_success", "tip_position", "secondary_loss", "l1", "table_contact", "sim_unstable"):
         assert key in info
@@ -45,13 +46,30 @@ def test_spaces_and_info_keys(task):
     assert not terminated and not truncated
 
 
+@pytest.mark.parametrize(("robot", "task"), sorted(ROBOT_ENV_IDS))
+def test_observation_layout_names_every_entry_once(robot, task):
+    env = BatchedPandaEnv(task, num_envs=2, robot=robot)
+    env.reset(seed=0)
+    sim, layout = env.sim, env.sim.observation_layout
+    starts = [where.start for where in layout.values()]
+    stops = [where.stop for where in layout.values()]
+    assert starts == [0, *stops[:-1]] and stops[-1] == sim.observation_size  # contiguous, in order, complete
+    outcome = sim.initial_outcome()
+    parts = sim.observation_parts(outcome.observation)
+    assert [name for name, _ in parts] == list(layout)
+    obs = sim.observe(outcome.observation)
+    for name, part in parts:
+        np.testing.assert_array_equal(obs[:, layout[name]], part.astype(np.float32))
+
+
 def test_reach_observation_scaling_and_reward_by_hand():
     env = gym.make("psrab/PandaReach-v0")
     obs, _ = env.reset(seed=3)
     sim = env.unwrapped.sim
-    np.testing.assert_allclose(obs[:7], START_POSE / OBSERVATION_Q_SCALE, rtol=1e-6)
-    np.testing.assert_allclose(obs[21:23], sim.qpos[0, sim.finger_qpos_adr] / FINGER_OPEN, rtol=1e-6)
-    target = obs[24:27].astype(float)
+    part = sim.observation_layout
+    np.testing.assert_allclose(obs[part["q"]], START_POSE / OBSERVATION_Q_SCALE, rtol=1e-6)
+    np.testing.assert_allclose(obs[part["fingers"]], sim.qpos[0, sim.finger_qpos_adr] / FINGER_OPEN, rtol=1e-6)
+    target = obs[part["target"]].astype(float)
     np.testing.assert_allclose(target, sim.layout["target"][0], rtol=1e-6)
     _, reward, _, _, info = env.step(np.zeros(8))
     distance = np.linalg.norm(info["tip_position"] - sim.layout["target"][0])
@@ -85,7 +103,7 @@ def test_reach_success_cylinder():
 def test_pick_and_lift_reward_by_hand():
     env = gym.make("psrab/PandaPickAndLift-v0")
     obs, _ = env.reset(seed=5)
-    cube = obs[24:27].astype(float)
+    cube = obs[env.unwrapped.sim.observation_layout["cube_pose"]][:3].astype(float)
     _, reward, _, _, info = env.step(np.zeros(8))
     assert not info["grasped"]
     expected = 0.1 / np.linalg.norm(info["tip_position"] - info["cube_position"])

@@ -24,7 +24,7 @@ class ReachTask(Task):
 
     name = "reach"
     episode_steps = 40
-    observation_size = 3
+    observation_parts = (("target", 3),)
 
     def build_scene(self, spec: mujoco.MjSpec) -> None:
         add_marker(spec, "target", 0.025)

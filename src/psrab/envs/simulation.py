@@ -11,6 +11,7 @@ A single environment is the batch of one, so single and batched runs share every
 from __future__ import annotations
 
 import copy
+import functools
 
 import mujoco
 import numpy as np
@@ -274,24 +275,43 @@ class PandaSimulation:
         """Length of an observation: the robot's part and the task's."""
         return self.robot.observation_size + self.task.observation_size
 
-    def observe(self, task_observation: np.ndarray) -> np.ndarray:
-        """Observations (B, robot + task size), float32: scaled robot terms and the task part (paper eq. 7).
+    @functools.cached_property
+    def observation_layout(self) -> dict[str, slice]:
+        """Where each named part lies in an observation: the robot's parts (``robot.observation_parts``), then the
+        task's (``task.observation_parts``), e.g. ``obs[..., sim.observation_layout["target"]]``."""
+        layout, start = {}, 0
+        for name, size in (*self.robot.observation_parts, *self.task.observation_parts):
+            if name in layout:
+                raise ValueError(f"observation part {name!r} is named twice (robot and task parts must differ)")
+            layout[name], start = slice(start, start + size), start + size
+        return layout
+
+    def observation_parts(self, task_observation: np.ndarray) -> list[tuple[str, np.ndarray]]:
+        """The parts of the observations, (name, (B, size)) in the order of ``observation_layout`` (paper eq. 7).
 
         Robot terms, n = ``robot.dof``: q / max(|q_min|, |q_max|), qd / qd_max, tau / tau_max (n each), then
-        with a gripper the finger positions / open width and the gripper-open flag (Panda: 24 in all).
+        with a gripper the finger positions / open width and the gripper-open flag (Panda: 24 in all); then the
+        task's parts (``task.observation_parts``), cut from ``task_observation`` (B, task size).
         """
-        robot, n = self.robot, self.robot.dof
+        robot = self.robot
         qpos, qvel = self.state[:, self._qpos], self.state[:, self._qvel]
-        observation = np.empty((self.num_envs, self.observation_size), np.float32)
-        observation[:, :n] = qpos[:, self.arm_qpos_adr] / robot.observation_q_scale
-        observation[:, n : 2 * n] = qvel[:, self.arm_dof_adr] / robot.qd_max
-        observation[:, 2 * n : 3 * n] = self.sensors[:, self._tau] / robot.tau_max
+        parts = [
+            ("q", qpos[:, self.arm_qpos_adr] / robot.observation_q_scale),
+            ("qd", qvel[:, self.arm_dof_adr] / robot.qd_max),
+            ("tau", self.sensors[:, self._tau] / robot.tau_max),
+        ]
         if robot.gripper is not None:
-            fingers = len(self.finger_qpos_adr)
-            observation[:, 3 * n : 3 * n + fingers] = qpos[:, self.finger_qpos_adr] / robot.gripper.open_width
-            observation[:, 3 * n + fingers] = self.gripper_open
-        observation[:, robot.observation_size :] = task_observation
-        return observation
+            parts.append(("fingers", qpos[:, self.finger_qpos_adr] / robot.gripper.open_width))
+            parts.append(("gripper_open", self.gripper_open[:, None]))
+        start = robot.observation_size
+        for name, _ in self.task.observation_parts:
+            where = self.observation_layout[name]
+            parts.append((name, task_observation[:, where.start - start : where.stop - start]))
+        return parts
+
+    def observe(self, task_observation: np.ndarray) -> np.ndarray:
+        """Observations (B, robot + task size), float32: the ``observation_parts`` concatenated."""
+        return np.concatenate([part for _, part in self.observation_parts(task_observation)], axis=1, dtype=np.float32)
 
     def sync_data(self, index: int = 0) -> mujoco.MjData:
         """Load env ``index``'s state into ``datas[0]`` and run ``mj_forward`` (for rendering)."""

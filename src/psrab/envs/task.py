@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
@@ -94,11 +94,18 @@ class Task(ABC):
     name: ClassVar[str]
     episode_steps: ClassVar[int]
     """Control steps per episode; episodes always run full length (PSRAB authors)."""
+    observation_parts: ClassVar[tuple[tuple[str, int], ...]]
+    """The task part xi of the observation, as (name, size) in the order of ``TaskOutcome.observation``."""
     observation_size: ClassVar[int]
-    """Length of the task part xi of the observation."""
+    """Length of the task part xi of the observation (the sizes of ``observation_parts``)."""
     attachment: str | None = None
     """Name of a weld equality (hand to object) that the simulation switches on while the task's outcome
     reports ``extra["grasped"]``, with the relative pose of the moment it switched on; None: no attachment."""
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "observation_parts" in cls.__dict__:
+            cls.observation_size = sum(size for _, size in cls.observation_parts)
 
     def __init__(self, robot: Robot = PANDA):
         self.robot = robot

@@ -133,10 +133,18 @@ class Robot:
         return self.dof + self.gripper_size
 
     @property
+    def observation_parts(self) -> tuple[tuple[str, int], ...]:
+        """The robot part of an observation, as (name, size) in order: ``q``, ``qd``, ``tau`` (n each), then with a
+        gripper ``fingers`` (finger positions) and ``gripper_open`` (the open flag)."""
+        parts = (("q", self.dof), ("qd", self.dof), ("tau", self.dof))
+        if self.gripper is not None:
+            parts += (("fingers", len(self.gripper.finger_joints)), ("gripper_open", 1))
+        return parts
+
+    @property
     def observation_size(self) -> int:
-        """The robot part of an observation: q, qd, tau (n each), finger positions and the open flag if any."""
-        fingers = 0 if self.gripper is None else len(self.gripper.finger_joints) + 1
-        return 3 * self.dof + fingers
+        """Length of the robot part of an observation (the sizes of ``observation_parts``)."""
+        return sum(size for _, size in self.observation_parts)
 
     def describe_action(self) -> str:
         """What an action holds, for error messages."""
