@@ -49,6 +49,7 @@ class PickAndLiftTask(Task):
     name = "pick-and-lift"
     episode_steps = 100
     observation_parts = (("cube_pose", 7), ("target", 3), ("grasped", 1))
+    needs_gripper = True
 
     def __init__(self, robot: Robot = PANDA, grasp: str = "friction"):
         if robot.gripper is None:

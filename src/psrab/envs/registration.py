@@ -20,40 +20,28 @@ from psrab.robot import ROBOTS, Robot, get_robot
 
 
 class _TaskEntry(NamedTuple):
-    """How one task is registered with Gymnasium."""
+    """How one task is registered with Gymnasium: its ids are ``psrab/<Robot.id_name><TaskId>-v0``, the task's
+    name in CamelCase (``pick-and-lift``: ``PickAndLift``)."""
 
     task: type[Task]
     """The task; its ``name`` (e.g. ``"pick-and-lift"``) is the task's name everywhere in psrab."""
-    id_part: str
-    """The task's part of the Gymnasium id (``psrab/Panda<id_part>-v0``)."""
     entry_point: str
     """The single env (``gymnasium.make``)."""
     vector_entry_point: str
     """The batched env (``gymnasium.make_vec``)."""
-    needs_gripper: bool = False
 
 
 _TASK_ENTRIES = (
-    _TaskEntry(ReachTask, "Reach", "psrab.envs.reach:PandaReachEnv", "psrab.envs.vector:reach"),
+    _TaskEntry(ReachTask, "psrab.envs.reach:PandaReachEnv", "psrab.envs.vector:reach"),
+    _TaskEntry(PickAndLiftTask, "psrab.envs.pick_and_lift:PandaPickAndLiftEnv", "psrab.envs.vector:pick_and_lift"),
     _TaskEntry(
-        PickAndLiftTask,
-        "PickAndLift",
-        "psrab.envs.pick_and_lift:PandaPickAndLiftEnv",
-        "psrab.envs.vector:pick_and_lift",
-        needs_gripper=True,
-    ),
-    _TaskEntry(
-        ReachObstacleTask,
-        "ReachObstacle",
-        "psrab.envs.reach_obstacle:PandaReachObstacleEnv",
-        "psrab.envs.vector:reach_obstacle",
+        ReachObstacleTask, "psrab.envs.reach_obstacle:PandaReachObstacleEnv", "psrab.envs.vector:reach_obstacle"
     ),
 )
 _ENTRIES = {entry.task.name: entry for entry in _TASK_ENTRIES}
 TASKS: dict[str, type[Task]] = {name: entry.task for name, entry in _ENTRIES.items()}
 """Every task by name, in the order of the CLI's choices (``psrab.run.config.TaskName`` is derived from it)."""
-_ROBOT_IDS = {"panda": "Panda", "iiwa14": "Iiwa"}
-GRIPPER_TASKS = frozenset(name for name, entry in _ENTRIES.items() if entry.needs_gripper)
+GRIPPER_TASKS = frozenset(name for name, task in TASKS.items() if task.needs_gripper)
 """Tasks that need a gripper."""
 
 
@@ -69,7 +57,8 @@ def env_id(task: str, robot: str = "panda") -> str:
         raise ValueError(f"unknown task {task!r}; choose one of {sorted(TASKS)}")
     if task not in robot_tasks(robot):
         raise ValueError(f"{robot} cannot do {task!r} (it has no gripper); its tasks are {robot_tasks(robot)}")
-    return f"psrab/{_ROBOT_IDS[robot]}{_ENTRIES[task].id_part}-v0"
+    task_id = "".join(word.capitalize() for word in task.split("-"))
+    return f"psrab/{get_robot(robot).id_name}{task_id}-v0"
 
 
 ENV_IDS: dict[str, str] = {task: env_id(task) for task in TASKS}

@@ -98,6 +98,8 @@ class Task(ABC):
     """The task part xi of the observation, as (name, size) in the order of ``TaskOutcome.observation``."""
     observation_size: ClassVar[int]
     """Length of the task part xi of the observation (the sizes of ``observation_parts``)."""
+    needs_gripper: ClassVar[bool] = False
+    """Whether the task needs a robot with a gripper (robots without one are not registered for it)."""
     attachment: str | None = None
     """Name of a weld equality (hand to object) that the simulation switches on while the task's outcome
     reports ``extra["grasped"]``, with the relative pose of the moment it switched on; None: no attachment."""

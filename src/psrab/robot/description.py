@@ -92,6 +92,7 @@ class Robot:
             finger pads, which may brush the table in a normal grasp).
         gripper: the gripper, or None for an arm without one (reach tasks only).
         action_scale: joint velocity of a unit action (rad/s).
+        id_name: the robot's part of its Gymnasium ids, ``psrab/<id_name><Task>-v0`` (``Panda``, ``Iiwa``).
     """
 
     name: str
@@ -109,6 +110,7 @@ class Robot:
     arm_contact_bodies: tuple[str, ...]
     gripper: Gripper | None = None
     action_scale: float = 1.0
+    id_name: str = ""
     observation_q_scale: np.ndarray = field(init=False)
     """Joint positions are observed as q / max(|q_min|, |q_max|) (PSRAB authors)."""
 
@@ -219,6 +221,7 @@ class Robot:
         arm_contact_bodies: Sequence[str] | None = None,
         gripper: Gripper | None = None,
         action_scale: float = 1.0,
+        id_name: str | None = None,
     ) -> Robot:
         """Describe the arm in the MJCF at ``path``, checking every value against the model.
 
@@ -239,6 +242,7 @@ class Robot:
                 the base with a colliding geom in the base body's subtree, gripper pads excluded).
             gripper: the gripper, or None.
             action_scale: joint velocity of a unit action (rad/s), > 0.
+            id_name: its part of the Gymnasium ids of a shipped robot (default: the name, capitalised).
         Raises:
             FileNotFoundError: no file at ``path``.
             ValueError: naming the bad value: an unknown joint, site, body, geom or actuator (with the names the
@@ -288,8 +292,9 @@ class Robot:
             _find(model, "body", body, model.nbody)
         if not (np.isfinite(action_scale) and action_scale > 0):
             raise ValueError(f"action_scale must be finite and > 0, got {action_scale}")
+        name = name or path.stem
         robot = cls(
-            name=name or path.stem,
+            name=name,
             mjcf=path,
             arm_joints=arm_joints,
             tip_site=tip_site,
@@ -304,6 +309,7 @@ class Robot:
             arm_contact_bodies=tuple(arm_contact_bodies),
             gripper=gripper,
             action_scale=float(action_scale),
+            id_name=id_name or name.capitalize(),
         )
         robot.check_joint_positions(robot.start_pose, "start_pose")
         robot.check_joint_positions(robot.upright_pose, "upright_pose")

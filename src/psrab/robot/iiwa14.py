@@ -17,6 +17,7 @@ IIWA14 = Robot.from_mjcf(
     arm_joints=tuple(f"joint{i}" for i in range(1, 8)),
     tip_site="tip",
     name="iiwa14",
+    id_name="Iiwa",
     # Position limits: the MJCF's joint ranges, +-170, 120, 170, 120, 170, 120, 175 deg (KUKA).
     qd_max=np.deg2rad([85.0, 85.0, 100.0, 75.0, 130.0, 135.0, 135.0]),
     tau_max=[320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0],

@@ -16,6 +16,7 @@ PANDA = Robot.from_mjcf(
     arm_joints=tuple(f"joint{i}" for i in range(1, 8)),
     tip_site="tip",
     name="panda",
+    id_name="Panda",
     q_min=[-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973],
     q_max=[2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973],
     qd_max=[2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61],
