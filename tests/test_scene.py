@@ -11,7 +11,9 @@ import pytest
 from psrab.envs import ENV_IDS
 from psrab.envs.registration import make_task
 from psrab.envs.simulation import build_model
+from psrab.robot import ROBOTS
 from psrab.robot.panda import PANDA
+from psrab.robot.scene import TABLE_GEOM
 from psrab.robot.stage import CAMERAS, look_at
 
 WIDTH, HEIGHT = 160, 120
@@ -88,3 +90,28 @@ def test_the_stage_changes_no_physics():
             mujoco.mj_step(model, data)
         trajectories.append(np.concatenate([data.qpos, data.qvel, data.sensordata]))
     np.testing.assert_array_equal(*trajectories)
+
+
+@pytest.mark.parametrize("robot", sorted(set(ROBOTS) - {"panda"}))
+def test_every_arm_gets_the_pandas_table(robot):
+    """panda.xml includes table.xml; the scene copies it into other arms: the same geom, material and texture."""
+    models = PANDA.load_model(), ROBOTS[robot].load_model()
+    arm_dependent = {"geom_bodyid", "geom_matid", "mat_texid", "tex_adr", "tex_pathadr", "tex_contenttypeadr"}
+    for prefix, kind, name in [
+        ("geom_", "geom", TABLE_GEOM),
+        ("mat_", "material", TABLE_GEOM),
+        ("tex_", "texture", "grid"),
+    ]:
+        rows = [getattr(model, kind)(name).id for model in models]
+        for field in dir(models[0]):
+            if field.startswith(prefix) and field not in arm_dependent | {"tex_data"}:
+                np.testing.assert_array_equal(*(getattr(m, field)[i] for m, i in zip(models, rows, strict=True)), field)
+    texture = [model.texture("grid").id for model in models]
+    texels = [
+        m.tex_data[m.tex_adr[i] :][: m.tex_width[i] * m.tex_height[i] * m.tex_nchannel[i]]
+        for m, i in zip(models, texture, strict=True)
+    ]
+    np.testing.assert_array_equal(*texels)
+    other = models[1]
+    assert other.geom_matid[other.geom(TABLE_GEOM).id] == other.material(TABLE_GEOM).id
+    assert other.mat_texid[other.material(TABLE_GEOM).id, mujoco.mjtTextureRole.mjTEXROLE_RGB] == texture[1]

@@ -2,7 +2,8 @@
 
 All figures are the published ones collected in ``shared/FRANKA.md`` (Franka FCI documentation,
 RLBench, the PSRAB authors' code). Angles in rad, velocities in rad/s, torques in N m, lengths in m.
-``panda.xml`` carries the table scene itself, so ``PANDA.load_spec()`` adds only the stage (``psrab.robot.stage``).
+``panda.xml`` includes the table (``table.xml``) and has the sensors, so ``PANDA.load_spec()`` adds only the stage
+(``psrab.robot.stage``).
 """
 
 from __future__ import annotations

@@ -25,29 +25,18 @@
         <geom type="box" contype="0" conaffinity="0" rgba="0.85 0.85 0.88 1"/>
       </default>
     </default>
-    <default class="scene">
-      <geom contype="1" conaffinity="3"/>
-    </default>
   </default>
 
-  <visual>
-    <global offwidth="640" offheight="480"/>
-  </visual>
+  <!-- the table (its texture and material, then its body), before the Panda's own assets and bodies -->
+  <include file="table.xml"/>
 
   <asset>
-    <texture name="grid" type="2d" builtin="checker" width="256" height="256" rgb1="0.55 0.42 0.3"
-             rgb2="0.5 0.38 0.27"/>
-    <material name="table" texture="grid" texrepeat="8 8"/>
     <!-- Panda colours: white links, dark joint housings, flange and hand (psrab.robot.stage adds the rest) -->
     <material name="panda_white" rgba="0.93 0.93 0.95 1" specular="0.5" shininess="0.4"/>
     <material name="panda_dark" rgba="0.17 0.17 0.19 1" specular="0.3" shininess="0.3"/>
   </asset>
 
   <worldbody>
-    <body name="table" childclass="scene">
-      <geom name="table" type="box" pos="0.4 0 -0.025" size="0.8 0.8 0.025" material="table"/>
-    </body>
-
     <body name="link0" childclass="panda" gravcomp="1">
       <inertial pos="-0.041018 -0.00014 0.049974" mass="0.629769"
                 fullinertia="0.00315 0.00388 0.004285 8.2904e-7 0.00015 8.2299e-6"/>

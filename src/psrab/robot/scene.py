@@ -1,18 +1,21 @@
 """psrab's table scene, added to a robot's MJCF spec: the table and the sensors the simulation reads (joint
 torques, robot-table contact); the stage around it (sky, floor, lights, cameras) is ``psrab.robot.stage``.
 
-The Panda's ``panda.xml`` carries this scene itself (written before robots were described apart);
-``add_table_scene`` leaves what a model already has untouched, so the Panda compiles as before and any
-other arm (``iiwa14.xml``, a user's MJCF) gets the same table: a 1.6 x 1.6 m box whose top is the plane
-z = 0 the robot's base stands on, reaching 1.2 m in front of the base (+x).
+The table has one source, ``table.xml``: a 1.6 x 1.6 m box whose top is the plane z = 0 the robot's base stands
+on, reaching 1.2 m in front of the base (+x). ``panda.xml`` includes it (so the Panda's MJCF loads on its own,
+table and sensors included); ``add_table_scene`` copies it into any other arm (``iiwa14.xml``, a user's MJCF) and
+leaves what a model already has untouched.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 
 import mujoco
 
+TABLE_MJCF = Path(__file__).with_name("table.xml")
+"""The table (its texture, material and body), the one source for every robot: ``panda.xml`` includes it."""
 TABLE_GEOM = "table"
 TABLE_CONTACT_SENSOR = "table_contact"
 TORQUE_SENSOR_PREFIX = "tau"
@@ -75,29 +78,39 @@ def add_table_scene(
 
 
 def _add_table(spec: mujoco.MjSpec, base_body: str) -> None:
-    """The table, as in ``panda.xml``: a checkered top at z = 0 (lights and cameras come from the stage,
-    ``psrab.robot.stage``)."""
-    spec.visual.global_.offwidth, spec.visual.global_.offheight = 640, 480
-    spec.add_texture(
-        name="grid",
-        type=mujoco.mjtTexture.mjTEXTURE_2D,
-        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
-        width=256,
-        height=256,
-        rgb1=[0.55, 0.42, 0.3],
-        rgb2=[0.5, 0.38, 0.27],
-    )
-    material = spec.add_material(name="table", texrepeat=[8, 8])
-    material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
-    world = spec.worldbody
-    table = world.add_body(name=TABLE_GEOM)
-    table.add_geom(
-        name=TABLE_GEOM,
-        type=mujoco.mjtGeom.mjGEOM_BOX,
-        pos=[0.4, 0, -0.025],
-        size=[0.8, 0.8, 0.025],
-        material="table",
-        contype=1,
-        conaffinity=3,
-    )
+    """Copy the table of ``table.xml`` into ``spec`` (its texture, material, body and geom, added last) and keep the
+    base from colliding with it; lights and cameras come from the stage (``psrab.robot.stage``).
+
+    Copied rather than attached: MuJoCo logs a warning (and writes ``MUJOCO_LOG.TXT``) for every spec attached
+    without a name prefix, and a prefix would rename the table on every arm but the Panda. A value that
+    ``table.xml`` sets must be copied here too; ``tests/test_scene.py`` checks that every arm's table is the Panda's.
+    """
+    table = mujoco.MjSpec.from_file(str(TABLE_MJCF))
+    spec.visual.global_.offwidth = table.visual.global_.offwidth
+    spec.visual.global_.offheight = table.visual.global_.offheight
+    for texture in table.textures:
+        spec.add_texture(
+            name=texture.name,
+            type=texture.type,
+            builtin=texture.builtin,
+            width=texture.width,
+            height=texture.height,
+            rgb1=texture.rgb1,
+            rgb2=texture.rgb2,
+        )
+    for material in table.materials:
+        copy = spec.add_material(name=material.name, texrepeat=material.texrepeat)
+        copy.textures = list(material.textures)
+    for body in table.worldbody.bodies:
+        copy = spec.worldbody.add_body(name=body.name, pos=body.pos, quat=body.quat)
+        for geom in body.geoms:
+            copy.add_geom(
+                name=geom.name,
+                type=geom.type,
+                pos=geom.pos,
+                size=geom.size,
+                material=geom.material,
+                contype=geom.contype,
+                conaffinity=geom.conaffinity,
+            )
     spec.add_exclude(bodyname1=base_body, bodyname2=TABLE_GEOM)
