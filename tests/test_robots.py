@@ -119,8 +119,10 @@ def test_iiwa_spaces_and_the_refused_pick_and_lift():
     env = gym.make("psrab/IiwaReach-v0")
     obs, _ = env.reset(seed=0)
     assert env.observation_space.shape == obs.shape == (24,) and env.action_space.shape == (7,)
-    np.testing.assert_allclose(obs[:7] * IIWA14.observation_q_scale, IIWA14.start_pose, atol=1e-6)
-    np.testing.assert_allclose(obs[21:], env.unwrapped.sim.layout["target"][0], rtol=1e-6)
+    part = env.unwrapped.sim.observation_layout
+    assert list(part) == ["q", "qd", "tau", "target"]  # no gripper terms
+    np.testing.assert_allclose(obs[part["q"]] * IIWA14.observation_q_scale, IIWA14.start_pose, atol=1e-6)
+    np.testing.assert_allclose(obs[part["target"]], env.unwrapped.sim.layout["target"][0], rtol=1e-6)
     with pytest.raises(ValueError, match="action must have shape \\(7,\\) \\(7 joint velocities\\)"):
         env.step(np.zeros(8))
     with pytest.raises(ValueError, match="pick-and-lift needs a robot with a gripper; iiwa14 has none"):
