@@ -306,11 +306,14 @@ def _filmstrip(members: list[Run], out: Path, title: str) -> Path:
 
 def _comparison_video(members: list[Run], out: Path) -> tuple[Path, tuple[str, str]] | None:
     """The first validation episode of the lowest-seed run of the plain agent (or the first condition) and of
-    the next condition, side by side; None when there is one condition only."""
+    the next condition (unshaped ones first: the bias against no bias), side by side; None when there is one
+    condition only."""
     from psrab.run.video import render_runs
 
     first: dict[str, Run] = {}
-    for run in sorted(members, key=lambda r: (r.condition != "bias=none", r.condition, r.config.seed)):
+    for run in sorted(
+        members, key=lambda r: (r.condition != "bias=none", r.config.l1_penalty > 0, r.condition, r.config.seed)
+    ):
         first.setdefault(run.condition, run)
     if len(first) < 2:
         return None
