@@ -101,9 +101,9 @@ def tyro_message(text: str) -> str:
     (the whole text on one line if it holds no box)."""
     lines = []
     for line in text.splitlines():
-        content = line.strip().strip("│").strip()
         if not line.strip().startswith("│"):
             continue
+        content = line.strip().strip("│").strip()
         if content and set(content) == {"─"}:
             break
         lines.append(content)

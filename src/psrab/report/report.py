@@ -23,7 +23,7 @@ import numpy as np
 from psrab.report.figures import filmstrip, learning_curves, tilt_histogram, tradeoff
 from psrab.report.grasp import grasp_tilts
 from psrab.report.stats import Estimate, seed_estimate, welch_test
-from psrab.run.config import TrainConfig, read_run_config
+from psrab.run.config import BiasConfig, TrainConfig, read_run_config
 from psrab.run.experiment import FINAL_EPISODES_FILE
 from psrab.run.policy import Policy
 
@@ -54,10 +54,10 @@ class Run:
         upright = self.config.robot_description.upright_pose
         if self.config.bias.objective == "reference" and not np.array_equal(self.config.reference_pose, upright):
             label += f", q_ref of {self.path.parent.name}"  # e.g. Fig. 5's inclined reference pose
-        if self.config.bias.objective != "none" and self.config.bias.step_size != 1.0:
-            label += f", alpha {self.config.bias.step_size:g}"
-        if self.config.bias.objective != "none" and self.config.bias.log_loss:
-            label += ", log L"
+        bias = self.config.bias
+        if bias.objective != "none":
+            label += f", alpha {bias.step_size:g}" if bias.step_size != BiasConfig.step_size else ""
+            label += ", log L" if bias.log_loss else ""
         return label + (f", L1 penalty {self.config.l1_penalty:g}" if self.config.l1_penalty else "")
 
 

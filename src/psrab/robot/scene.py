@@ -77,6 +77,17 @@ def add_table_scene(
             )
 
 
+TEXTURE_FIELDS = ("name", "type", "builtin", "width", "height", "rgb1", "rgb2")
+"""The texture attributes ``table.xml`` sets, copied into other arms' scenes."""
+GEOM_FIELDS = ("name", "type", "pos", "size", "material", "contype", "conaffinity")
+"""The geom attributes ``table.xml`` sets, copied into other arms' scenes."""
+
+
+def _copied(element: object, fields: tuple[str, ...]) -> dict[str, object]:
+    """``fields`` of an MjSpec element, as keyword arguments for adding a copy of it."""
+    return {field: getattr(element, field) for field in fields}
+
+
 def _add_table(spec: mujoco.MjSpec, base_body: str) -> None:
     """Copy the table of ``table.xml`` into ``spec`` (its texture, material, body and geom, added last) and keep the
     base from colliding with it; lights and cameras come from the stage (``psrab.robot.stage``).
@@ -89,28 +100,12 @@ def _add_table(spec: mujoco.MjSpec, base_body: str) -> None:
     spec.visual.global_.offwidth = table.visual.global_.offwidth
     spec.visual.global_.offheight = table.visual.global_.offheight
     for texture in table.textures:
-        spec.add_texture(
-            name=texture.name,
-            type=texture.type,
-            builtin=texture.builtin,
-            width=texture.width,
-            height=texture.height,
-            rgb1=texture.rgb1,
-            rgb2=texture.rgb2,
-        )
+        spec.add_texture(**_copied(texture, TEXTURE_FIELDS))
     for material in table.materials:
         copy = spec.add_material(name=material.name, texrepeat=material.texrepeat)
         copy.textures = list(material.textures)
     for body in table.worldbody.bodies:
         copy = spec.worldbody.add_body(name=body.name, pos=body.pos, quat=body.quat)
         for geom in body.geoms:
-            copy.add_geom(
-                name=geom.name,
-                type=geom.type,
-                pos=geom.pos,
-                size=geom.size,
-                material=geom.material,
-                contype=geom.contype,
-                conaffinity=geom.conaffinity,
-            )
+            copy.add_geom(**_copied(geom, GEOM_FIELDS))
     spec.add_exclude(bodyname1=base_body, bodyname2=TABLE_GEOM)
