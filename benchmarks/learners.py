@@ -2,9 +2,9 @@
 
 Rows: this CPU's float32 matmul rate on the shapes of TD3's widest layer and the TD3 update time
 against the ceiling it implies (the update's FLOPs over that rate); psrab's TD3 training steps/s
-(1 env and 20 workers, one update per transition) against Stable-Baselines3's TD3 with the same
-networks and hyper-parameters on the same env, when ``torch`` and ``stable-baselines3`` are installed
-(``pip install torch==2.13.0 stable-baselines3``; not a psrab dependency); and one OpenAI-ES generation
+(1 env and 20 workers, one update per transition) against the TD3s of Stable-Baselines3 (torch) and
+SBX (Stable-Baselines-Jax) with the same networks, hyper-parameters and envs, when they are installed
+(``pip install -e ".[bench]"``; not psrab dependencies); and one OpenAI-ES generation
 split into simulation, policy inference and update, with 1 and 2 physics workers. Every comparison is
 measured in interleaved rounds and each side keeps its best round, so a load spike on this (shared)
 machine hits both sides alike; ratios matter, not the absolute numbers.
@@ -15,13 +15,13 @@ machine hits both sides alike; ratios matter, not the absolute numbers.
 from __future__ import annotations
 
 import argparse
+import importlib
 import itertools
 import os
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
-import gymnasium as gym
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -48,9 +48,10 @@ ES_CONFIG = ESConfig(population_size=32, episodes_per_offspring=2)
 ES_ENVS = 64
 """ES evaluation batch (paper preset num_envs): P x N = 64 episodes of 40 steps in one chunk."""
 
-TARGET_UPDATE = 1.5
-TARGET_SB3 = 2.0
-TARGET_ES_OVERHEAD = 0.20
+TARGET_UPDATE = 1.2
+TARGET_PEER = {"sb3": 3.0, "sbx": 2.0}
+"""psrab TD3's training steps/s over each peer's, at equal settings (1 env and 20 workers)."""
+TARGET_ES_OVERHEAD = 0.15
 
 
 # ------------------------------------------------------------------------------ matmul ceiling
@@ -183,7 +184,7 @@ def measure_update(config: TD3Config, rounds: int) -> dict[str, float]:
     }
 
 
-# ------------------------------------------------------------------------------ TD3 vs SB3
+# ------------------------------------------------------------------------------ TD3 vs its peers
 
 
 def td3_config() -> TD3Config:
@@ -208,46 +209,57 @@ def psrab_td3(num_envs: int, nthread: int) -> tuple[Callable[[int], int], Callab
     return run, lambda: learner.env.close()
 
 
-def sb3_td3() -> tuple[Callable[[int], int], Callable[[], float], Any] | None:
-    """SB3's TD3 with psrab's TD3 hyper-parameters; None when torch or stable-baselines3 is missing."""
+PEERS = {"sb3": "stable_baselines3", "sbx": "sbx"}
+"""Peer TD3s by their import names."""
+PEER_NAMES = {"sb3": "SB3 (torch)", "sbx": "SBX (JAX)"}
+
+
+def peer_td3(library: str, num_envs: int) -> tuple[Callable[[int], int], Callable[[], float], Any] | None:
+    """A peer's TD3 (``library`` in :data:`PEERS`) with psrab's hyper-parameters on ``num_envs`` envs.
+
+    ``num_envs`` > 1 runs a ``DummyVecEnv`` with ``gradient_steps = num_envs``: one update per transition, as
+    psrab's workers. Returns ``(run(steps), update_seconds(), torch or None)``; None when the library is missing.
+    """
     try:
-        import torch
-        from stable_baselines3 import TD3
+        module = importlib.import_module(PEERS[library])
+        from stable_baselines3.common.env_util import make_vec_env
         from stable_baselines3.common.noise import NormalActionNoise
     except ImportError:
         return None
     config = td3_config()
-    model = TD3(
+    model = module.TD3(
         "MlpPolicy",
-        gym.make(ENV_IDS[TASK]),
-        learning_rate=config.actor_learning_rate,  # SB3: one rate for actor and critics (both 1e-3 here)
+        make_vec_env(ENV_IDS[TASK], n_envs=num_envs, seed=0),
+        learning_rate=config.actor_learning_rate,  # one rate for actor and critics (both 1e-3 here)
         buffer_size=config.buffer_capacity,
         learning_starts=LEARNING_STARTS,
         batch_size=config.batch_size,
         tau=config.tau,
         gamma=config.gamma,
         train_freq=1,
-        gradient_steps=1,
+        gradient_steps=num_envs,
         policy_delay=config.policy_delay,
         target_policy_noise=config.target_noise,
         target_noise_clip=config.target_noise_clip,
         action_noise=NormalActionNoise(np.zeros(ACT_DIM), np.full(ACT_DIM, config.exploration_noise)),
         policy_kwargs={"net_arch": list(config.hidden_sizes)},
-        device="cpu",
         seed=0,
         verbose=0,
+        **({"device": "cpu"} if library == "sb3" else {}),
     )
 
     def run(steps: int) -> int:
+        before = model.num_timesteps
         model.learn(steps, reset_num_timesteps=False)
-        return steps
+        return model.num_timesteps - before
 
     def update_seconds() -> float:
         start = time.perf_counter()
         model.train(gradient_steps=1, batch_size=config.batch_size)
+        jax.block_until_ready(getattr(model.policy, "actor_state", None))
         return time.perf_counter() - start
 
-    return run, update_seconds, torch
+    return run, update_seconds, importlib.import_module("torch") if library == "sb3" else None
 
 
 def best_rates(runs: dict[str, Callable[[int], int]], steps: int, rounds: int) -> dict[str, float]:
@@ -393,34 +405,37 @@ def main() -> None:
     ours_1, close_1 = psrab_td3(1, nthread=1)
     ours_many, close_many = psrab_td3(TD3_WORKERS, nthread=2)
     runs: dict[str, Callable[[int], int]] = {"ours_1": ours_1, "ours_many": ours_many}
-    sb3 = sb3_td3()
-    sb3_threads = ""
-    sb3_update = float("nan")
+    peers = {}
+    for library in PEERS:
+        for num_envs in (1, TD3_WORKERS):
+            peer = peer_td3(library, num_envs)
+            if peer is not None:
+                peers[f"{library}_{num_envs}"] = peer
     for run in runs.values():  # warm-up (random policy) and compilation, untimed
         run(LEARNING_STARTS + 5 * TD3_WORKERS)
-    if sb3 is not None:
-        sb3_run, sb3_update_seconds, torch = sb3
-        sb3_run(LEARNING_STARTS + 100)
-        # torch's OpenMP pool can collapse on a busy 2-core machine: give SB3 the faster thread count.
-        default_threads = torch.get_num_threads()
-        calibration = {}
-        for threads in sorted({1, default_threads}):
+    for name, (peer_run, _, torch) in peers.items():
+        peer_run(LEARNING_STARTS + 5 * TD3_WORKERS)
+        if torch is not None and name == "sb3_1":
+            # torch's OpenMP pool can collapse on a busy 2-core machine: give SB3 the faster thread count.
+            default_threads = torch.get_num_threads()
+            calibration = {}
+            for threads in sorted({1, default_threads}):
+                torch.set_num_threads(threads)
+                start = time.perf_counter()
+                peer_run(100)
+                calibration[threads] = 100 / (time.perf_counter() - start)
+            threads = max(calibration, key=calibration.get)
             torch.set_num_threads(threads)
-            start = time.perf_counter()
-            sb3_run(100)
-            calibration[threads] = 100 / (time.perf_counter() - start)
-        threads = max(calibration, key=calibration.get)
-        torch.set_num_threads(threads)
-        sb3_threads = f"torch {threads} thread(s)"
-        notes.append(
-            "SB3 thread count picked by a 100-step calibration (the faster one is kept): "
-            + ", ".join(f"{t} thread(s) {rate:.0f} steps/s" for t, rate in calibration.items())
-            + f" (torch default {default_threads})."
-        )
-        runs["sb3"] = sb3_run
+            notes.append(
+                f"SB3 runs on torch {threads} thread(s), picked by a 100-step calibration (the faster is kept): "
+                + ", ".join(f"{t} thread(s) {rate:.0f} steps/s" for t, rate in calibration.items())
+                + f" (torch default {default_threads})."
+            )
+        runs[name] = peer_run
     rates = best_rates(runs, args.steps, args.rounds)
-    if sb3 is not None:
-        sb3_update = min(sb3_update_seconds() for _ in range(50))
+    peer_update = {
+        library: min(peers[f"{library}_1"][1]() for _ in range(50)) for library in PEERS if f"{library}_1" in peers
+    }
     close_1()
     close_many()
 
@@ -451,34 +466,36 @@ def main() -> None:
                 verdict(ratio <= TARGET_UPDATE),
             )
         )
-    if sb3 is not None:
-        ratio = sb3_update / ceiling
+    for library, seconds in peer_update.items():
         rows.append(
             (
-                "SB3 TD3 update, model.train(1, 100)",
-                f"{sb3_update * 1e3:.2f} ms",
+                f"{PEER_NAMES[library]} TD3 update, model.train(1, 100)",
+                f"{seconds * 1e3:.2f} ms",
                 "same ceiling",
-                f"{ratio:.2f}x",
+                f"{seconds / ceiling:.2f}x",
                 "",
                 "",
             )
         )
     labels = {"ours_1": "psrab TD3, 1 env", "ours_many": f"psrab TD3, {TD3_WORKERS} workers"}
     for key, label in labels.items():
-        if sb3 is None:
-            rows.append((f"{label} (training steps/s)", f"{rates[key]:.0f}", "SB3 not installed", "", "", ""))
-            continue
-        ratio = rates[key] / rates["sb3"]
-        rows.append(
-            (
-                f"{label} (training steps/s)",
-                f"{rates[key]:.0f}",
-                f"SB3 TD3 {rates['sb3']:.0f} steps/s ({sb3_threads})",
-                f"{ratio:.2f}x",
-                f">= {TARGET_SB3}x",
-                verdict(ratio >= TARGET_SB3),
+        num_envs = 1 if key == "ours_1" else TD3_WORKERS
+        compared = [library for library in PEERS if f"{library}_{num_envs}" in rates]
+        if not compared:
+            rows.append((f"{label} (training steps/s)", f"{rates[key]:.0f}", "no peer installed", "", "", ""))
+        for library in compared:
+            peer_rate = rates[f"{library}_{num_envs}"]
+            ratio = rates[key] / peer_rate
+            rows.append(
+                (
+                    f"{label} (training steps/s)",
+                    f"{rates[key]:.0f}",
+                    f"{PEER_NAMES[library]} TD3, same envs, {peer_rate:.0f} steps/s",
+                    f"{ratio:.2f}x",
+                    f">= {TARGET_PEER[library]}x",
+                    verdict(ratio >= TARGET_PEER[library]),
+                )
             )
-        )
     for nthread, split in es.items():
         total = split["total"]
         overhead = 1.0 - split.get("simulation", 0.0) / total
@@ -513,24 +530,21 @@ def main() -> None:
     notes.append(
         f"Training steps/s: best of {args.rounds} interleaved rounds of {max(1, args.steps // args.rounds)} steps "
         f"per trainer, after {LEARNING_STARTS} random-policy steps and untimed warm-up updates; one transition and "
-        f"one update per step (SB3 train_freq 1, gradient_steps 1; psrab: {TD3_WORKERS} workers = {TD3_WORKERS} "
-        "transitions and 20 scanned updates per call). Same env (psrab/PandaReach-v0, no bias), [400, 300] "
-        "actor and twin critics, Adam 1e-3, batch 100, gamma 0.99, tau 0.001, policy delay 2, target noise "
-        "0.1 clipped 0.5, exploration N(0, 0.4) (psrab adds its epsilon share of uniform actions)."
+        f"one update per transition (peers: train_freq 1, gradient_steps = envs; psrab: {TD3_WORKERS} workers = "
+        f"{TD3_WORKERS} transitions and {TD3_WORKERS} scanned updates per call). Same env (psrab/PandaReach-v0, no "
+        "bias), [400, 300] actor and twin critics, Adam 1e-3, batch 100, gamma 0.99, tau 0.001, policy delay 2, "
+        "target noise 0.1 clipped 0.5, exploration N(0, 0.4) (psrab adds its epsilon share of uniform actions)."
     )
     for key, label in labels.items():
         per_step = update["update_1" if key == "ours_1" else "update_many"]
         notes.append(f"{label}: updates take {rates[key] * per_step:.0%} of its training time.")
-    if sb3 is None:
+    missing = [PEER_NAMES[library] for library in PEERS if f"{library}_1" not in peers]
+    if missing:
+        notes.append(f"{' and '.join(missing)} rows skipped: not importable (pip install -e '.[bench]').")
+    for library, seconds in peer_update.items():
         notes.append(
-            "SB3 rows skipped: torch / stable-baselines3 not importable (pip install torch==2.13.0 stable-baselines3)."
-        )
-    else:
-        notes.append(
-            f"SB3 spends {rates['sb3'] * sb3_update:.0%} of its training time in model.train; both TD3s are bound by "
-            f"the same {flops['update'] / 1e6:.0f} MFLOP of matrix products per step, so psrab's steps/s can exceed "
-            f"SB3's by at most about SB3's step time over psrab's update time "
-            f"({1 / rates['sb3'] / update['update_1']:.2f}x with 1 env)."
+            f"{PEER_NAMES[library]} spends {rates[f'{library}_1'] * seconds:.0%} of its 1-env training time in "
+            f"model.train; both are bound by the same {flops['update'] / 1e6:.0f} MFLOP of matrix products per step."
         )
     notes.append(
         f"ES: P = {ES_CONFIG.population_size} offspring x N = {ES_CONFIG.episodes_per_offspring} episodes of 40 steps "
@@ -561,7 +575,7 @@ def main() -> None:
             )
         if any("training steps/s" in name for name in missed):
             notes.append(
-                "TD3 vs SB3: the ratio is bounded by SB3's step time over psrab's update time (note above); the rest "
+                "TD3 vs its peers: the ratio is bounded by the peer's step time over psrab's update time; the rest "
                 "of a psrab step (env step, exploration action, buffer, dispatch) is not overlapped with the update "
                 "(the next action needs the updated actor); on a loaded machine each handoff to XLA's threads waits."
             )

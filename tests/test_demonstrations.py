@@ -63,3 +63,23 @@ def test_tasks_without_a_scripted_controller_refuse_demonstrations():
         replace(config, td3=dataclasses.replace(config.td3, demo_episodes=5))
     with pytest.raises(ValueError, match="demo_episodes must be >= 0, got -1"):
         dataclasses.replace(config.td3, demo_episodes=-1)
+
+
+def test_behaviour_cloning_keeps_the_demonstrations_through_a_full_buffer():
+    config = preset("quick", "td3", "reach")
+    td3 = dataclasses.replace(
+        config.td3, hidden_sizes=(16, 16), demo_episodes=2, bc_weight=1.0, buffer_capacity=200, warmup_steps=20
+    )
+    config = replace(config, num_envs=2, nthread=0, td3=td3)
+    learner = TD3Learner(config, make_env(config, 2))
+    learner.add_demonstrations()
+    demos = {k: np.asarray(v)[:80].copy() for k, v in learner.buffer.state_dict().items() if np.ndim(v)}
+    actor = np.asarray(learner.state.actor[0]["W"]).copy()
+    for _ in range(150):  # 300 agent transitions through the 120 slots after the demonstrations
+        learner.advance()
+    held = learner.buffer.state_dict()
+    for name, values in demos.items():
+        np.testing.assert_array_equal(np.asarray(held[name])[:80], values)
+    assert not np.array_equal(np.asarray(learner.state.actor[0]["W"]), actor)
+    with pytest.raises(ValueError, match="bc_weight must be >= 0 and needs demonstrations"):
+        dataclasses.replace(td3, demo_episodes=0)

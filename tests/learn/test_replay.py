@@ -96,3 +96,32 @@ def test_state_dict_npz_round_trip(tmp_path: Path, added: int) -> None:
         np.testing.assert_array_equal(a, b)
     with pytest.raises(ValueError, match="capacity"):
         ReplayBuffer(9, 3, 2).load_state_dict(state)
+
+
+def test_protected_head_survives_wrap_around_and_is_sampled_alone() -> None:
+    buffer = ReplayBuffer(10, 3, 2, protected=4)
+    for start in range(0, 31, 3):  # 33 transitions through 10 slots
+        buffer.add_batch(*_transitions(start, 3))
+    held = np.sort(buffer.state_dict()["obs"][:, 0].astype(int))
+    np.testing.assert_array_equal(held, [0, 1, 2, 3, 27, 28, 29, 30, 31, 32])  # the head, then the newest 6
+    demos = buffer.sample(np.random.default_rng(0), 200, num_batches=2, protected_only=True)
+    _assert_consistent(demos)
+    assert set(demos.obs[..., 0].astype(int).ravel()) == {0, 1, 2, 3}
+
+
+def test_protected_head_round_trip_and_checks() -> None:
+    buffer = ReplayBuffer(10, 3, 2, protected=4)
+    buffer.add_batch(*_transitions(0, 13))
+    restored = ReplayBuffer(10, 3, 2, protected=4)
+    restored.load_state_dict(buffer.state_dict())
+    restored.add_batch(*_transitions(13, 1))
+    buffer.add_batch(*_transitions(13, 1))
+    np.testing.assert_array_equal(restored.state_dict()["obs"], buffer.state_dict()["obs"])
+    with pytest.raises(ValueError, match="protected 4"):
+        ReplayBuffer(10, 3, 2).load_state_dict(buffer.state_dict())
+    with pytest.raises(ValueError, match=r"protected must be an integer in \[0, capacity = 10\), got 10"):
+        ReplayBuffer(10, 3, 2, protected=10)
+    with pytest.raises(ValueError, match="protected head holds 2 of 4"):
+        partial = ReplayBuffer(10, 3, 2, protected=4)
+        partial.add_batch(*_transitions(0, 2))
+        partial.sample(np.random.default_rng(0), 5, protected_only=True)

@@ -192,3 +192,29 @@ def test_config_validation() -> None:
     from_list = TD3Config(hidden_sizes=[16, 16])  # e.g. from a CLI: stored as a tuple, hashable for jit
     assert from_list.hidden_sizes == (16, 16)
     assert hash(from_list) == hash(TD3Config(hidden_sizes=(16, 16)))
+
+
+def test_behaviour_cloning_loss_hand_computed() -> None:
+    # Actor pi(s) = tanh(s) (one linear layer); critic Q1(s, a) = relu(c a + 5): it prefers a > 0 for c = 1.
+    from psrab.learn.td3 import _actor_loss
+
+    config = TD3Config(demo_episodes=1, bc_weight=2.0)
+    actor = [_layer([[1.0]], [0.0])]
+    obs = jnp.asarray([[0.5], [-1.0]])
+    demos = Batch(
+        obs=np.asarray([[0.2], [0.4]], np.float32),
+        action=np.asarray([[0.9], [-0.9]], np.float32),
+        reward=np.zeros(2, np.float32),
+        next_obs=np.zeros((2, 1), np.float32),
+        terminated=np.zeros(2, np.float32),
+    )
+    for c in (1.0, -1.0):
+        critic = [_layer([[0.0], [c]], [5.0]), _layer([[1.0]], [0.0])]
+        q = 5.0 + c * np.tanh([0.5, -1.0])
+        # Q-filter: the demonstrated action is copied only where the critic rates it above the actor's.
+        better = 5.0 + c * np.array([0.9, -0.9]) > 5.0 + c * np.tanh([0.2, 0.4])
+        cloning = np.mean(better * (np.tanh([0.2, 0.4]) - [0.9, -0.9]) ** 2)
+        expected = -np.mean(q) / np.mean(np.abs(q)) + 2.0 * cloning
+        assert better.tolist() == ([True, False] if c > 0 else [False, True])
+        np.testing.assert_allclose(_actor_loss(actor, critic, obs, demos, config), expected, rtol=1e-5)
+    np.testing.assert_allclose(_actor_loss(actor, critic, obs, None, config), -np.mean(q), rtol=1e-5)

@@ -43,12 +43,17 @@ class ReplayBuffer:
         capacity: maximum number of transitions held.
         obs_dim: observation size.
         act_dim: action size.
+        protected: the first ``protected`` transitions ever added are never overwritten (e.g. demonstrations a
+            learner keeps sampling on their own, see :meth:`sample`); the ring then cycles over the other slots.
     """
 
-    def __init__(self, capacity: int, obs_dim: int, act_dim: int) -> None:
+    def __init__(self, capacity: int, obs_dim: int, act_dim: int, protected: int = 0) -> None:
         for name, value in (("capacity", capacity), ("obs_dim", obs_dim), ("act_dim", act_dim)):
             if int(value) != value or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        if int(protected) != protected or not 0 <= protected < capacity:
+            raise ValueError(f"protected must be an integer in [0, capacity = {capacity}), got {protected!r}")
+        self.protected = int(protected)
         self.capacity = int(capacity)
         self.obs_dim = int(obs_dim)
         self.act_dim = int(act_dim)
@@ -115,16 +120,25 @@ class ReplayBuffer:
                 raise ValueError(f"{name} must have shape {shape}, got {values[name].shape}")
             if not np.all(np.isfinite(values[name])):
                 raise ValueError(f"{name} contains non-finite values")
-        if batch > self.capacity:  # only the newest `capacity` survive
-            values = {name: v[-self.capacity :] for name, v in values.items()}
-            batch = self.capacity
-        idx = (self._position + np.arange(batch)) % self.capacity
+        writable = self.capacity - self.protected
+        if batch > writable:  # only the newest ones survive
+            values = {name: v[-writable:] for name, v in values.items()}
+            batch = writable
+        idx = self._slots(self._position + np.arange(batch + 1))
         for name in _FIELDS:
-            getattr(self._data, name)[idx] = values[name]
-        self._position = int((self._position + batch) % self.capacity)
+            getattr(self._data, name)[idx[:-1]] = values[name]
+        self._position = int(idx[-1])
         self._size = min(self._size + batch, self.capacity)
 
-    def sample(self, rng: np.random.Generator, batch_size: int, num_batches: int | None = None) -> Batch:
+    def _slots(self, raw: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
+        """Slots of write positions counted on from the current one: past the end, the ring restarts after the
+        protected head."""
+        ring = self.capacity - self.protected
+        return np.where(raw < self.capacity, raw, self.protected + (raw - self.protected) % ring)
+
+    def sample(
+        self, rng: np.random.Generator, batch_size: int, num_batches: int | None = None, protected_only: bool = False
+    ) -> Batch:
         """Sample transitions uniformly with replacement.
 
         Args:
@@ -132,20 +146,23 @@ class ReplayBuffer:
             batch_size: transitions per batch.
             num_batches: if given, return ``num_batches`` independent batches stacked on a leading axis
                 (for several jitted updates in one call).
+            protected_only: sample only the protected head (the demonstrations); it must be full.
 
         Returns:
             A :class:`Batch` with leading shape ``(batch_size,)`` or ``(num_batches, batch_size)``.
         """
         if self._size == 0:
             raise ValueError("cannot sample from an empty replay buffer")
+        if protected_only and not 0 < self.protected <= self._size:
+            raise ValueError(f"the protected head holds {min(self._size, self.protected)} of {self.protected} slots")
         shape = (batch_size,) if num_batches is None else (num_batches, batch_size)
-        idx = rng.integers(0, self._size, size=shape)
+        idx = rng.integers(0, self.protected if protected_only else self._size, size=shape)
         return Batch(*(getattr(self._data, name)[idx] for name in _FIELDS))
 
     def state_dict(self) -> dict[str, np.ndarray | int]:
         """Contents as plain numpy arrays and ints (only the filled part), for ``np.savez``."""
         state: dict[str, np.ndarray | int] = {name: getattr(self._data, name)[: self._size].copy() for name in _FIELDS}
-        state.update(capacity=self.capacity, position=self._position, size=self._size)
+        state.update(capacity=self.capacity, position=self._position, size=self._size, protected=self.protected)
         return state
 
     def load_state_dict(self, state: dict[str, npt.ArrayLike]) -> None:
@@ -155,8 +172,12 @@ class ReplayBuffer:
             ValueError: if capacity or array shapes do not match this buffer.
         """
         capacity, position, size = (int(np.asarray(state[k])) for k in ("capacity", "position", "size"))
-        if capacity != self.capacity:
-            raise ValueError(f"state capacity {capacity} does not match buffer capacity {self.capacity}")
+        protected = int(np.asarray(state.get("protected", 0)))
+        if (capacity, protected) != (self.capacity, self.protected):
+            raise ValueError(
+                f"state capacity {capacity} (protected {protected}) does not match buffer capacity {self.capacity} "
+                f"(protected {self.protected})"
+            )
         if not (0 <= size <= capacity and 0 <= position < capacity):
             raise ValueError(f"inconsistent state: size={size}, position={position}, capacity={capacity}")
         arrays = {name: np.asarray(state[name], np.float32) for name in _FIELDS}

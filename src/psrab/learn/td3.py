@@ -77,6 +77,14 @@ class TD3Config:
     """Transitions collected with a purely random policy before learning starts (authors: half the buffer)."""
     demo_episodes: int = 0
     """Successful scripted episodes put in the buffer before the warm-up (ours; 0: none, as the paper)."""
+    bc_weight: float = 0.0
+    """Weight of behaviour cloning on the demonstrations in the actor loss (ours; 0: none, as the paper).
+
+    When > 0 the demonstrations stay in the buffer for good, and every actor step adds, on a second batch of
+    ``batch_size`` demonstration transitions, ``bc_weight * mean(filter * |pi(s) - a|^2)`` to the actor loss
+    ``-mean Q1(s, pi(s)) / mean|Q1(s, pi(s))|`` (normalised as in TD3+BC, Fujimoto & Gu 2021). ``filter`` is
+    Nair et al.'s (2018) Q-filter: 1 where the critic rates the demonstrated action above the actor's,
+    ``Q1(s, a) > Q1(s, pi(s))``, else 0, so the actor copies a demonstration only where it looks better."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "hidden_sizes", tuple(int(n) for n in self.hidden_sizes))  # hashable
@@ -91,6 +99,11 @@ class TD3Config:
                 raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
         if self.demo_episodes < 0:
             raise ValueError(f"demo_episodes must be >= 0, got {self.demo_episodes}")
+        if self.bc_weight < 0 or (self.bc_weight > 0 and not self.demo_episodes):
+            raise ValueError(
+                f"bc_weight must be >= 0 and needs demonstrations (demo_episodes > 0), got bc_weight {self.bc_weight} "
+                f"with demo_episodes {self.demo_episodes}"
+            )
         if self.batch_size < 1 or self.buffer_capacity < 1 or self.warmup_steps < 0:
             raise ValueError(
                 "batch_size and buffer_capacity must be >= 1 and warmup_steps >= 0, got "
@@ -246,7 +259,24 @@ def _polyak(online: object, target: object, tau: float) -> object:
     return jax.tree_util.tree_map(lambda o, t: tau * o + (1.0 - tau) * t, online, target)
 
 
-def _update(state: TD3State, batch: Batch, config: TD3Config) -> tuple[TD3State, dict[str, jax.Array]]:
+def _actor_loss(
+    actor: MLPParams, critic: MLPParams, obs: jax.Array, demos: Batch | None, config: TD3Config
+) -> jax.Array:
+    """The actor's loss: ``-mean Q1(s, pi(s))``; with demonstrations, normalised and with Q-filtered behaviour
+    cloning added (see :attr:`TD3Config.bc_weight`)."""
+    q = critic_apply(critic, obs, actor_apply(actor, obs, HIDDEN_ACTIVATION))
+    if demos is None:
+        return -jnp.mean(q)
+    demo_obs, demo_action = jnp.asarray(demos.obs), jnp.asarray(demos.action)
+    imitated = actor_apply(actor, demo_obs, HIDDEN_ACTIVATION)
+    better = critic_apply(critic, demo_obs, demo_action) > critic_apply(critic, demo_obs, imitated)
+    cloning = jnp.mean(jax.lax.stop_gradient(better) * jnp.sum((imitated - demo_action) ** 2, axis=-1))
+    return -jnp.mean(q) / jax.lax.stop_gradient(jnp.mean(jnp.abs(q)) + 1e-6) + config.bc_weight * cloning
+
+
+def _update(
+    state: TD3State, batch: Batch, config: TD3Config, demos: Batch | None = None
+) -> tuple[TD3State, dict[str, jax.Array]]:
     key, noise_key = jax.random.split(state.key)
     obs = jnp.asarray(batch.obs)
     action = jnp.asarray(batch.action)
@@ -276,10 +306,7 @@ def _update(state: TD3State, batch: Batch, config: TD3Config) -> tuple[TD3State,
     def update_actor_and_targets(state: TD3State) -> tuple[TD3State, jax.Array]:
         """The delayed step: the actor ascends Q1, both targets follow by Polyak averaging."""
 
-        def actor_loss(actor: MLPParams) -> jax.Array:
-            return -jnp.mean(critic_apply(state.critics[0], obs, actor_apply(actor, obs, HIDDEN_ACTIVATION)))
-
-        a_loss, a_grads = jax.value_and_grad(actor_loss)(state.actor)
+        a_loss, a_grads = jax.value_and_grad(_actor_loss)(state.actor, state.critics[0], obs, demos, config)
         a_updates, actor_opt_state = _actor_optimizer(config).update(a_grads, state.actor_opt_state, state.actor)
         actor = optax.apply_updates(state.actor, a_updates)
         updated = state._replace(
@@ -326,7 +353,9 @@ def td3_update(state: TD3State, batch: Batch, config: TD3Config) -> tuple[TD3Sta
 
 
 @functools.partial(jax.jit, static_argnames=("config",), donate_argnames=("state",))
-def td3_update_steps(state: TD3State, batches: Batch, config: TD3Config) -> tuple[TD3State, dict[str, jax.Array]]:
+def td3_update_steps(
+    state: TD3State, batches: Batch, config: TD3Config, demos: Batch | None = None
+) -> tuple[TD3State, dict[str, jax.Array]]:
     """Several :func:`td3_update` steps in one jitted call (``lax.scan`` over the leading axis).
 
     ``state`` is DONATED: the new state is written into its buffers instead of a freshly allocated
@@ -339,11 +368,14 @@ def td3_update_steps(state: TD3State, batches: Batch, config: TD3Config) -> tupl
     Args:
         batches: a :class:`~psrab.learn.replay.Batch` with leading shape ``(num_updates, batch_size)``,
             e.g. ``buffer.sample(rng, config.batch_size, num_batches=B)`` after one step of B env workers.
+        demos: demonstration batches of the same shape for behaviour cloning (with ``config.bc_weight > 0``).
 
     Returns:
         ``(new_state, metrics)`` with each metric of shape ``(num_updates,)``.
     """
-    return jax.lax.scan(lambda s, b: _update(s, b, config), state, batches)
+    if demos is None:
+        return jax.lax.scan(lambda s, b: _update(s, b, config), state, batches)
+    return jax.lax.scan(lambda s, bd: _update(s, bd[0], config, bd[1]), state, (batches, demos))
 
 
 def td3_state_to_arrays(state: TD3State) -> dict[str, np.ndarray]:

@@ -102,9 +102,10 @@ class TD3Learner:
         self.obs_dim = int(env.single_observation_space.shape[0])
         self.act_dim = int(env.single_action_space.shape[0])
         self.state = td3_init(jax.random.PRNGKey(config.seed), self.obs_dim, self.act_dim, td3)
-        self.buffer = ReplayBuffer(td3.buffer_capacity, self.obs_dim, self.act_dim)
         self.demo_transitions = td3.demo_episodes * env.unwrapped.task.episode_steps
         """Transitions of scripted demonstrations at the head of the buffer (episodes run full length)."""
+        protected = self.demo_transitions if td3.bc_weight else 0  # behaviour cloning samples them to the end
+        self.buffer = ReplayBuffer(td3.buffer_capacity, self.obs_dim, self.act_dim, protected)
         self.warmup_size = td3.warmup_steps + self.demo_transitions
         """Buffer size at which the random warm-up ends and the updates begin."""
         collector_args: dict[str, Any] = {
@@ -146,7 +147,10 @@ class TD3Learner:
         completed = self.collector.step(self.state.actor, epsilon)
         if self.buffer.size >= max(self.warmup_size, td3.batch_size):
             batches = self.buffer.sample(self.rng, td3.batch_size, num_batches=self.collector.num_envs)
-            self.state, _ = td3_update_steps(self.state, batches, td3)
+            demos = None
+            if td3.bc_weight:
+                demos = self.buffer.sample(self.rng, td3.batch_size, self.collector.num_envs, protected_only=True)
+            self.state, _ = td3_update_steps(self.state, batches, td3, demos)
         self.episodes += len(completed.returns)
         return [
             {
