@@ -15,6 +15,7 @@ machine hits both sides alike; ratios matter, not the absolute numbers.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib
 import itertools
 import os
@@ -52,6 +53,8 @@ TARGET_UPDATE = 1.2
 TARGET_PEER = {"sb3": 3.0, "sbx": 2.0}
 """psrab TD3's training steps/s over each peer's, at equal settings (1 env and 20 workers)."""
 TARGET_ES_OVERHEAD = 0.15
+OVERLAP = "act_while_updating" in {field.name for field in dataclasses.fields(TD3Config)}
+"""Whether this psrab has TD3's acting-while-updating option (a before/after run on an older commit has not)."""
 
 
 # ------------------------------------------------------------------------------ matmul ceiling
@@ -192,10 +195,18 @@ def td3_config() -> TD3Config:
     return TD3Config(warmup_steps=LEARNING_STARTS, buffer_capacity=100_000)
 
 
-def psrab_td3(num_envs: int, nthread: int) -> tuple[Callable[[int], int], Callable[[], None]]:
-    """psrab's runner (:class:`psrab.run.train.TD3Learner`): ``run(steps)`` trains about ``steps`` transitions."""
+def psrab_td3(num_envs: int, nthread: int, **td3: Any) -> tuple[Callable[[int], int], Callable[[], None]]:
+    """psrab's runner (:class:`psrab.run.train.TD3Learner`): ``run(steps)`` trains about ``steps`` transitions.
+
+    ``td3``: changes to :func:`td3_config` (e.g. ``act_while_updating=True``).
+    """
     config = TrainConfig(
-        algorithm="td3", task=TASK, num_envs=num_envs, nthread=nthread, total_episodes=100_000, td3=td3_config()
+        algorithm="td3",
+        task=TASK,
+        num_envs=num_envs,
+        nthread=nthread,
+        total_episodes=100_000,
+        td3=dataclasses.replace(td3_config(), **td3),
     )
     learner = train.TD3Learner(config, train.make_env(config, num_envs))
 
@@ -203,7 +214,7 @@ def psrab_td3(num_envs: int, nthread: int) -> tuple[Callable[[int], int], Callab
         start = learner.env_steps
         while learner.env_steps - start < steps:
             learner.advance()
-        jax.block_until_ready(learner.state)
+        jax.block_until_ready(learner.policy().flat)  # waits for every update
         return learner.env_steps - start
 
     return run, lambda: learner.env.close()
@@ -402,9 +413,14 @@ def main() -> None:
     ceiling = flops["update"] / (update["gflops"] * 1e9)
 
     print("measuring TD3 training steps/s ...", flush=True)
-    ours_1, close_1 = psrab_td3(1, nthread=1)
-    ours_many, close_many = psrab_td3(TD3_WORKERS, nthread=2)
-    runs: dict[str, Callable[[int], int]] = {"ours_1": ours_1, "ours_many": ours_many}
+    labels = {"ours_1": "psrab TD3, 1 env", "ours_many": f"psrab TD3, {TD3_WORKERS} workers"}
+    trainers = {"ours_1": psrab_td3(1, nthread=1), "ours_many": psrab_td3(TD3_WORKERS, nthread=2)}
+    if OVERLAP:
+        labels.update(ours_1_overlap="psrab TD3, 1 env, acting while updating")
+        labels.update(ours_many_overlap=f"psrab TD3, {TD3_WORKERS} workers, acting while updating")
+        trainers["ours_1_overlap"] = psrab_td3(1, nthread=1, act_while_updating=True)
+        trainers["ours_many_overlap"] = psrab_td3(TD3_WORKERS, nthread=2, act_while_updating=True)
+    runs: dict[str, Callable[[int], int]] = {name: run for name, (run, _) in trainers.items()}
     peers = {}
     for library in PEERS:
         for num_envs in (1, TD3_WORKERS):
@@ -436,8 +452,8 @@ def main() -> None:
     peer_update = {
         library: min(peers[f"{library}_1"][1]() for _ in range(50)) for library in PEERS if f"{library}_1" in peers
     }
-    close_1()
-    close_many()
+    for _, close in trainers.values():
+        close()
 
     print("measuring ES generations ...", flush=True)
     es = measure_es(args.generations)
@@ -477,9 +493,8 @@ def main() -> None:
                 "",
             )
         )
-    labels = {"ours_1": "psrab TD3, 1 env", "ours_many": f"psrab TD3, {TD3_WORKERS} workers"}
     for key, label in labels.items():
-        num_envs = 1 if key == "ours_1" else TD3_WORKERS
+        num_envs = 1 if key.startswith("ours_1") else TD3_WORKERS
         compared = [library for library in PEERS if f"{library}_{num_envs}" in rates]
         if not compared:
             rows.append((f"{label} (training steps/s)", f"{rates[key]:.0f}", "no peer installed", "", "", ""))
@@ -536,7 +551,7 @@ def main() -> None:
         "target noise 0.1 clipped 0.5, exploration N(0, 0.4) (psrab adds its epsilon share of uniform actions)."
     )
     for key, label in labels.items():
-        per_step = update["update_1" if key == "ours_1" else "update_many"]
+        per_step = update["update_1" if key.startswith("ours_1") else "update_many"]
         notes.append(f"{label}: updates take {rates[key] * per_step:.0%} of its training time.")
     missing = [PEER_NAMES[library] for library in PEERS if f"{library}_1" not in peers]
     if missing:
@@ -554,16 +569,15 @@ def main() -> None:
         "offspring_params + tell, other = the rest (episode bookkeeping); overhead = 1 - simulation share."
     )
     policy_bytes = 4 * num_mlp_params((OBS_DIM, *ES_CONFIG.hidden_sizes, ACT_DIM))
-    weights = ES_ENVS * policy_bytes
-    bandwidth = read_bandwidth(weights)
+    weights = ES_CONFIG.population_size * policy_bytes
+    read_seconds = weights / read_bandwidth(weights)
     for nthread, split in es.items():
         steps = max(split["inference_steps"], 1)
         per_step = split["inference"] / steps  # the one unflatten_population spread over the steps
         notes.append(
-            f"ES inference, {nthread} worker(s): each of {steps} policy steps reads the {ES_ENVS} envs' own policies "
-            f"({ES_ENVS} x {policy_bytes / 1e6:.2f} MB = {weights / 1e6:.0f} MB of weights) in {per_step * 1e3:.2f} ms "
-            f"= {weights / per_step / 1e9:.1f} GB/s, {weights / per_step / bandwidth:.0%} of a jitted sum over "
-            f"{weights / 1e6:.0f} MB ({bandwidth / 1e9:.1f} GB/s)."
+            f"ES inference, {nthread} worker(s): {per_step * 1e3:.2f} ms per policy step of the {ES_ENVS} envs "
+            f"({steps} steps); reading the {ES_CONFIG.population_size} offspring's weights once "
+            f"({weights / 1e6:.0f} MB) takes {read_seconds * 1e3:.2f} ms in a jitted sum."
         )
     missed = [row[0] for row in rows if row[5] == "**missed**"]
     if missed:
@@ -575,15 +589,8 @@ def main() -> None:
             )
         if any("training steps/s" in name for name in missed):
             notes.append(
-                "TD3 vs its peers: the ratio is bounded by the peer's step time over psrab's update time; the rest "
-                "of a psrab step (env step, exploration action, buffer, dispatch) is not overlapped with the update "
-                "(the next action needs the updated actor); on a loaded machine each handoff to XLA's threads waits."
-            )
-        if any(name.startswith("ES generation") for name in missed):
-            notes.append(
-                f"ES overhead: every policy step reads each env's own policy (note above: {weights / 1e6:.0f} MB, "
-                "below a plain reduction's bandwidth); the update regenerates the offspring noise twice "
-                "(offspring_params and tell, by design: noise is never stored); other is Python episode bookkeeping."
+                "TD3 vs its peers: at one update per transition the ratio is bounded by the peer's step time over "
+                "psrab's update time, and the updates of psrab and SBX cost the same (rows above)."
             )
     notes.append(
         f"load average (1 min) {load_before:.1f} before, {os.getloadavg()[0]:.1f} after ({os.cpu_count()} CPUs)."

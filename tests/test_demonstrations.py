@@ -83,3 +83,16 @@ def test_behaviour_cloning_keeps_the_demonstrations_through_a_full_buffer():
     assert not np.array_equal(np.asarray(learner.state.actor[0]["W"]), actor)
     with pytest.raises(ValueError, match="bc_weight must be >= 0 and needs demonstrations"):
         dataclasses.replace(td3, demo_episodes=0)
+
+
+def test_noisy_demonstrations_store_the_executed_noisy_actions_and_still_succeed():
+    config = preset("quick", "td3", "reach")
+    config = replace(config, num_envs=4, nthread=0)
+    clean, noisy = ReplayBuffer(1000, 27, 8), ReplayBuffer(1000, 27, 8)
+    add_demonstrations(make_env(config, 4), clean, "reach", episodes=4, first_seed=100)
+    add_demonstrations(make_env(config, 4), noisy, "reach", episodes=4, first_seed=100, noise=0.1)
+    deviation = noisy.state_dict()["action"][:40, :7] - clean.state_dict()["action"][:40, :7]
+    assert 0.05 < np.std(deviation) < 0.2  # the first step's perturbation is N(0, 0.1), later ones compound
+    np.testing.assert_array_equal(noisy.state_dict()["action"][:, 7], clean.state_dict()["action"][:, 7])
+    with pytest.raises(ValueError, match=r"demo_noise must be >= 0, got -0\.1"):
+        dataclasses.replace(config.td3, demo_noise=-0.1)

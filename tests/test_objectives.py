@@ -96,3 +96,22 @@ def test_bad_reference_poses_and_names_are_refused(reach_model):
         ObstacleClearance(reach_model)
     with pytest.raises(ValueError, match="unknown geom 'wall'"):
         ObstacleClearance(reach_model, obstacle_geoms=["wall"])
+
+
+def test_a_bias_to_the_envs_reference_pose_reuses_the_envs_l1():
+    import gymnasium as gym
+
+    from psrab.bias import RedundantActionBias
+
+    env = gym.make("psrab/PandaReach-v0")
+    sim = env.unwrapped.sim
+    same = RedundantActionBias(env, ReferencePose(PANDA.upright_pose.copy()))
+    assert same.objective is sim.l1  # computed once per step, by the env
+    other_pose = PANDA.upright_pose + np.array([0.1, 0, 0, 0, 0, 0, 0])
+    assert RedundantActionBias(env, ReferencePose(other_pose)).objective is not sim.l1
+    assert RedundantActionBias(env, ReferencePose(weights=2.0)).objective is not sim.l1
+    same.reset(seed=3)
+    _, _, _, _, info = same.step(np.full(8, 0.3, np.float32))
+    loss, gradient = ReferencePose()(sim.arm_q[0])
+    assert info["secondary_loss"] == info["l1"] == loss
+    np.testing.assert_array_equal(same.bias.gradient[0], gradient)

@@ -200,3 +200,33 @@ def test_a_finished_run_extended_matches_a_longer_run_until_the_first_cut(tmp_pa
     assert '"total_episodes": 64' in (extended / "config.json").read_text()
     with pytest.raises(ValueError, match="a run can be extended, not shortened: 16 < 64 episodes"):
         train(tiny("es", tmp_path / "a"), resume=True, show_progress=False, extend_to=16)
+
+
+def test_acting_while_updating_uses_the_actor_of_one_update_earlier_and_resumes_bit_identical(tmp_path):
+    from psrab.learn.networks import flatten_mlp
+    from psrab.run.environment import make_env
+    from psrab.run.train import TD3Learner
+
+    config = tiny("td3", tmp_path / "whole")
+    config = replace(config, td3=dataclasses.replace(config.td3, act_while_updating=True, warmup_steps=40))
+    learner = TD3Learner(config, make_env(config, config.num_envs))
+    acted, settled = [], []
+    step = learner.collector.step
+    learner.collector.step = lambda actor, epsilon: acted.append(np.asarray(flatten_mlp(actor))) or step(actor, epsilon)
+    for _ in range(20):  # 10 rounds of the random warm-up (40 transitions in 4 workers), then 10 with updates
+        learner.advance()
+        settled.append(np.asarray(flatten_mlp(learner._settle().actor)))
+    for k in range(12, 20):  # from the second update on, each step acts with the actor of the update before last
+        np.testing.assert_array_equal(acted[k], settled[k - 2])
+    assert not np.array_equal(settled[18], settled[19])
+
+    reference = train(config, show_progress=False)
+    interrupted = replace(config, runs_dir=str(tmp_path / "cut"))
+    train(interrupted, show_progress=False, stop_after=1)
+    resumed = train(interrupted, resume=True, show_progress=False)
+    reference_arrays, _ = load_checkpoint(reference / "checkpoint.npz")
+    resumed_arrays, _ = load_checkpoint(resumed / "checkpoint.npz")
+    assert any(name.startswith("acting_actor.") for name in reference_arrays)
+    for name, value in reference_arrays.items():
+        np.testing.assert_array_equal(value, resumed_arrays[name], err_msg=name)
+    assert without_time(rows(reference)) == without_time(rows(resumed))

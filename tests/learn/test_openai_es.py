@@ -182,3 +182,15 @@ def test_es_learns_point_reach() -> None:
     print(f"PointReach mean return over 20 held-out episodes: {before:.2f} -> {after:.2f}")
     assert before < -15
     assert after > -10
+
+
+def test_population_apply_reads_each_policy_once_for_several_observations() -> None:
+    from psrab.learn.population import population_apply, unflatten_population
+
+    sizes = (4, 6, 2)
+    flats = jax.random.normal(jax.random.PRNGKey(0), (3, 4 * 6 + 6 + 6 * 2 + 2))
+    obs = jax.random.normal(jax.random.PRNGKey(1), (3, 5, 4))  # 5 observations per policy
+    out = population_apply(unflatten_population(flats, sizes), obs)
+    assert out.shape == (3, 5, 2)
+    for p in range(3):
+        np.testing.assert_allclose(out[p], actor_apply(unflatten_mlp(flats[p], sizes), obs[p], "tanh"), atol=1e-6)

@@ -87,6 +87,18 @@ def bias_scale(actions: np.ndarray, bias: np.ndarray, robot: Robot = PANDA) -> n
     return np.min(np.minimum(ratio, 1.0), axis=-1)
 
 
+def _same_as_env_l1(objective: SecondaryObjective, sim: Any) -> SecondaryObjective:
+    """The env's own L1 (``sim.l1``, evaluated at every state) when ``objective`` is the same reference pose and
+    weights, so that it is computed once per step, not twice; otherwise ``objective``."""
+    l1 = sim.l1
+    same = (
+        isinstance(objective, ReferencePose)
+        and np.array_equal(objective.q_ref, l1.q_ref)
+        and np.array_equal(objective.weights, l1.weights)
+    )
+    return l1 if same else objective
+
+
 class _Bias:
     """What both wrappers do: the objective, its step size, the loss and gradient at the current q, and
     the biased step. ``index`` picks env 0 of a single env's batch of one, or the whole batch."""
@@ -101,12 +113,13 @@ class _Bias:
         **projector,
     ):
         sim = getattr(env.unwrapped, "sim", None)
-        if not all(hasattr(sim, name) for name in ("arm_q", "jacobian", "model", "num_envs", "robot")):
+        if not all(hasattr(sim, name) for name in ("arm_q", "jacobian", "l1", "model", "num_envs", "robot")):
             raise TypeError(f"the redundant action bias needs a psrab env (PandaEnv or BatchedPandaEnv), got {sim!r}")
         if not (np.isfinite(step_size) and step_size >= 0):
             raise ValueError(f"step_size (alpha) must be finite and >= 0, got {step_size}")
         self.sim = sim
         self.objective = make_objective(objective, sim.model, sim.robot) if isinstance(objective, str) else objective
+        self.objective = _same_as_env_l1(self.objective, sim)
         self.step_size = float(step_size)
         self.log_loss = bool(log_loss)
         self.projector = projector
@@ -116,7 +129,7 @@ class _Bias:
 
     def _update(self) -> np.ndarray:
         """Evaluate the objective at the current q; return its loss for ``info``."""
-        loss, gradient = self.objective(self.sim.arm_q)
+        loss, gradient = self.sim.l1_value if self.objective is self.sim.l1 else self.objective(self.sim.arm_q)
         if self.log_loss:
             loss_column = np.asarray(loss, dtype=float)[..., None]
             gradient = np.divide(gradient, loss_column, out=np.zeros_like(gradient), where=loss_column > 0)

@@ -123,6 +123,9 @@ class PandaSimulation:
         """Tip positions (B, 3) in m at the current state."""
         self.jacobian = np.zeros((B, 3, robot.dof))
         """Tip linear-velocity Jacobians J_v (B, 3, n) in m/rad at the current state."""
+        self.l1_value = (np.zeros(B), np.zeros((B, robot.dof)))
+        """``self.l1`` at the current state: the loss (B,) in rad^2 and its gradient (B, n) in rad (a bias to the same
+        reference pose reuses them instead of computing them again)."""
 
     # -- state ------------------------------------------------------------------------------------
     @property
@@ -173,7 +176,9 @@ class PandaSimulation:
         self._update_kinematics()
 
     def _update_kinematics(self) -> None:
-        self.tip, self.jacobian = self.kinematics.tip_jacobian(self.arm_q)
+        q = self.arm_q
+        self.tip, self.jacobian = self.kinematics.tip_jacobian(q)
+        self.l1_value = self.l1(q)
 
     # -- stepping ---------------------------------------------------------------------------------
     def step(self, actions: np.ndarray) -> tuple[TaskOutcome, dict[str, np.ndarray]]:
@@ -232,7 +237,7 @@ class PandaSimulation:
         table_contact = np.any(self._sensors_out[:, :, self._table_contact] > 0, axis=1)
         arm_table_contact = np.any(self._sensors_out[:, :, self._arm_table_contact] > 0, axis=(1, 2))
         self._update_kinematics()
-        l1 = self.l1(self.arm_q)[0]
+        l1 = self.l1_value[0]
         outcome = self.task.evaluate(
             StepReadings(self.tip, self.qpos, self.sensors, closing, self.layout, self.attached.copy())
         )

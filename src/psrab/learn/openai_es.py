@@ -128,11 +128,16 @@ def _pair_noise_batch(generation_key: jax.Array, pairs: jax.Array, n_params: int
     return jax.vmap(lambda k: jax.random.normal(jax.random.fold_in(generation_key, k), (n_params,)))(pairs)
 
 
+_last_noise: dict[tuple[int, int, bytes, int], jax.Array] = {}
+"""The latest :func:`pair_noise` result: :func:`offspring_params` and :func:`tell` ask for the same noise in turn."""
+
+
 def pair_noise(base_seed: int, generation: int, pairs: npt.ArrayLike, n_params: int) -> jax.Array:
     """Standard-normal noise eps_k of pairs ``k`` in generation ``t``, regenerated from the integers.
 
     The key of pair k is ``fold_in(fold_in(PRNGKey(base_seed), t), k)`` (JAX threefry: the same numbers
-    on every machine and backend).
+    on every machine and backend). The latest result is kept, so asking again for the same noise (as the update
+    does after the evaluation) costs nothing.
 
     Args:
         pairs: pair indices, ``(K,)`` ints.
@@ -141,7 +146,12 @@ def pair_noise(base_seed: int, generation: int, pairs: npt.ArrayLike, n_params: 
     Returns:
         ``(K, n_params)`` float32.
     """
-    return _pair_noise_batch(_generation_key(base_seed, generation), jnp.asarray(pairs, jnp.uint32), int(n_params))
+    pairs = np.asarray(pairs, np.uint32)
+    key = (int(base_seed), int(generation), pairs.tobytes(), int(n_params))
+    if key not in _last_noise:
+        _last_noise.clear()
+        _last_noise[key] = _pair_noise_batch(_generation_key(base_seed, generation), jnp.asarray(pairs), int(n_params))
+    return _last_noise[key]
 
 
 def ask(state: ESState, config: ESConfig) -> OffspringSpecs:

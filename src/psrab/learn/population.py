@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 from collections.abc import Sequence
 
 import jax
@@ -37,12 +38,22 @@ def unflatten_population(flat_params_batch: jax.Array, layer_sizes: tuple[int, .
 
 @functools.partial(jax.jit, static_argnames=("hidden_activation",))
 def population_apply(population: MLPParams, obs: jax.Array, hidden_activation: Activation = "tanh") -> jax.Array:
-    """Actions of P policies (from :func:`unflatten_population`) on P observations ``(P, obs_dim)``.
+    """Actions of P policies (from :func:`unflatten_population`) on their observations.
+
+    Args:
+        obs: ``(P, obs_dim)``, or ``(P, K, obs_dim)``: K observations for each policy, which then reads its
+            weights once for all K (one matrix product per layer instead of K).
 
     Returns:
-        ``(P, act_dim)`` actions in [-1, 1]; row p is policy p on ``obs[p]``.
+        ``(P, act_dim)`` or ``(P, K, act_dim)`` actions in [-1, 1]; ``[p]`` is policy p on ``obs[p]``.
     """
     return jax.vmap(lambda p, o: actor_apply(p, o, hidden_activation))(population, obs)
+
+
+@jax.jit
+def select_policies(population: MLPParams, members: jax.Array) -> MLPParams:
+    """The policies ``members`` ``(G,)`` of a population, in that order (leading axis G)."""
+    return jax.tree_util.tree_map(lambda leaf: leaf[members], population)
 
 
 def population_act(
@@ -135,19 +146,24 @@ def evaluate_population(
     any_info: dict[str, np.ndarray] = {}
 
     population = unflatten_population(population_params, layer_sizes)  # once, not per step (population_act)
+    # Chunks start at multiples of B and offspring at multiples of N, so each chunk splits into runs of
+    # `group` = gcd(B, N) consecutive rows of one offspring: each run's policy reads its weights once per step.
+    group = math.gcd(num_envs, num_episodes)
     for start in range(0, rows, num_envs):
         row = np.minimum(np.arange(start, start + num_envs), rows - 1)  # pad with the last row
         valid = np.arange(start, start + num_envs) < rows
         row_seeds = seeds[row % num_episodes]
-        offspring = jnp.asarray(row // num_episodes)
-        params = jax.tree_util.tree_map(lambda leaf, idx=offspring: leaf[idx], population)
+        members = row[::group] // num_episodes
+        whole = np.array_equal(members, np.arange(num_pop))
+        params = population if whole else select_policies(population, jnp.asarray(members))
         obs = reset_ended(env, np.ones(num_envs, bool), row_seeds)
         active = np.ones(num_envs, bool)
         chunk_return = np.zeros(num_envs)
         chunk_length = np.zeros(num_envs, np.int64)
         tracker = EpisodeInfoTracker(num_envs, final_info_keys, any_info_keys)
         for _ in range(max_steps):
-            action = np.asarray(population_apply(params, jnp.asarray(obs, jnp.float32), hidden_activation))
+            grouped = np.asarray(obs, np.float32).reshape(num_envs // group, group, -1)
+            action = np.asarray(population_apply(params, grouped, hidden_activation)).reshape(num_envs, -1)
             obs, reward, terminated, truncated, info = env.step(action)
             ended = np.asarray(terminated, bool) | np.asarray(truncated, bool)
             chunk_return += np.where(active, np.asarray(reward, np.float64), 0.0)

@@ -77,6 +77,13 @@ class TD3Config:
     """Transitions collected with a purely random policy before learning starts (authors: half the buffer)."""
     demo_episodes: int = 0
     """Successful scripted episodes put in the buffer before the warm-up (ours; 0: none, as the paper)."""
+    demo_noise: float = 0.0
+    """Std of Gaussian noise on the scripted controller's joint actions while it demonstrates (ours; DART, Laskey et
+    al. 2017): the closed-loop controller then also shows how to recover from small errors. The buffer stores
+    the executed, noisy action (unbiased), as for the agent's own exploration; the gripper command is not noised."""
+    act_while_updating: bool = False
+    """Step the envs while the last update computes (in a second thread), acting with the actor of one update call
+    earlier (ours; off: the paper's order, every step acts with the newest actor)."""
     bc_weight: float = 0.0
     """Weight of behaviour cloning on the demonstrations in the actor loss (ours; 0: none, as the paper).
 
@@ -99,6 +106,8 @@ class TD3Config:
                 raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
         if self.demo_episodes < 0:
             raise ValueError(f"demo_episodes must be >= 0, got {self.demo_episodes}")
+        if not self.demo_noise >= 0:
+            raise ValueError(f"demo_noise must be >= 0, got {self.demo_noise}")
         if self.bc_weight < 0 or (self.bc_weight > 0 and not self.demo_episodes):
             raise ValueError(
                 f"bc_weight must be >= 0 and needs demonstrations (demo_episodes > 0), got bc_weight {self.bc_weight} "

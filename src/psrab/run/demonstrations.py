@@ -5,7 +5,8 @@ A run with ``td3.demo_episodes = N`` starts by running the task's scripted contr
 adds the transitions of its first N *successful* episodes to the replay buffer. As for the agent's own
 experience, the stored action is the controller's UNBIASED action: the bias stays part of the env. The
 episode seeds depend on the run seed alone, so runs with and without the bias get demonstrations of the
-same task layouts. Failed scripted episodes are dropped.
+same task layouts. Failed scripted episodes are dropped. With ``td3.demo_noise`` the controller's joint actions are
+perturbed (DART, Laskey et al. 2017), so that the demonstrations also show how it recovers.
 """
 
 from __future__ import annotations
@@ -35,7 +36,9 @@ def check_demonstration_task(task: str) -> None:
         )
 
 
-def add_demonstrations(env: VectorEnv, buffer: ReplayBuffer, task: str, episodes: int, first_seed: int) -> int:
+def add_demonstrations(
+    env: VectorEnv, buffer: ReplayBuffer, task: str, episodes: int, first_seed: int, noise: float = 0.0
+) -> int:
     """Add the transitions of ``episodes`` successful scripted episodes of ``task`` to ``buffer``.
 
     Args:
@@ -43,7 +46,10 @@ def add_demonstrations(env: VectorEnv, buffer: ReplayBuffer, task: str, episodes
         buffer: the replay buffer; gets ``episodes * episode_steps`` transitions, episode after episode.
         task: the task name (a key of ``CONTROLLERS``).
         episodes: successful episodes wanted.
-        first_seed: reset seed of the first scripted episode; later ones take the next seeds.
+        first_seed: reset seed of the first scripted episode; later ones take the next seeds. It also seeds the
+            noise.
+        noise: std of Gaussian noise on the controller's joint actions (action units; the gripper entry is not
+            noised); the buffer stores the executed, noisy actions.
     Returns:
         the number of scripted episodes run (successful or not).
     Raises:
@@ -52,6 +58,8 @@ def add_demonstrations(env: VectorEnv, buffer: ReplayBuffer, task: str, episodes
     """
     check_demonstration_task(task)
     controller = CONTROLLERS[task]()
+    rng = np.random.default_rng(first_seed)
+    joints = env.unwrapped.sim.robot.dof
     num_envs, added, attempts = int(env.num_envs), 0, 0
     while added < episodes:
         if attempts >= MAX_ATTEMPTS_PER_DEMO * episodes:
@@ -62,6 +70,9 @@ def add_demonstrations(env: VectorEnv, buffer: ReplayBuffer, task: str, episodes
         success, unstable, truncated = (np.zeros(num_envs, bool) for _ in range(3))
         while not truncated.all():
             action = controller(env.unwrapped)
+            if noise:
+                action = action.copy()
+                action[:, :joints] = np.clip(action[:, :joints] + rng.normal(0.0, noise, (num_envs, joints)), -1, 1)
             next_obs, reward, terminated, truncated, info = env.step(action)
             next_obs = np.asarray(next_obs, np.float32)
             steps.append((obs, action, np.asarray(reward), next_obs, np.asarray(terminated, bool)))

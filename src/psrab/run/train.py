@@ -11,7 +11,7 @@ repeats exactly what the interrupted run did and ends with bit-identical paramet
 the checkpoint when resuming), then collect and update until a validation is due, validate, checkpoint,
 and at the end save the greedy policy. A learner is anything with the :class:`Learner` interface:
 :class:`TD3Learner` and :class:`ESLearner` here, their experience or fitness from this process or from
-Ray actors (``backend = "ray"``).
+Ray actors (:mod:`psrab.run.backend`).
 """
 
 from __future__ import annotations
@@ -21,16 +21,17 @@ import itertools
 import json
 import sys
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any, Protocol
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 from gymnasium.vector import VectorEnv
 
-from psrab.learn.networks import flatten_mlp
+from psrab.learn.networks import flatten_mlp, pytree_from_arrays, pytree_to_arrays
 from psrab.learn.openai_es import (
-    LocalEvaluator,
     OffspringEvaluator,
     ask,
     es_init,
@@ -42,13 +43,15 @@ from psrab.learn.openai_es import (
 from psrab.learn.replay import ReplayBuffer
 from psrab.learn.td3 import (
     HIDDEN_ACTIVATION,
+    TD3State,
     epsilon_schedule,
     td3_init,
     td3_state_from_arrays,
     td3_state_to_arrays,
     td3_update_steps,
 )
-from psrab.learn.td3_collect import ExperienceCollector, TD3Collector
+from psrab.learn.td3_collect import ExperienceCollector
+from psrab.run.backend import backend_of
 from psrab.run.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from psrab.run.config import TrainConfig, read_run_config, replace, to_dict
 from psrab.run.demonstrations import add_demonstrations
@@ -94,7 +97,12 @@ class Learner(Protocol):
 
 
 class TD3Learner:
-    """TD3 with ``num_envs`` workers feeding one replay buffer; one ``advance`` = one step of every worker."""
+    """TD3 with ``num_envs`` workers feeding one replay buffer; one ``advance`` = one step of every worker.
+
+    With ``td3.act_while_updating`` the update of one ``advance`` runs in a second thread while the next one steps
+    the envs (the physics and XLA both release the GIL), acting with ``acting_actor``: the actor as it was before
+    that update. Everything that reads the state (:meth:`policy`, :meth:`arrays`) first waits for the update.
+    """
 
     def __init__(self, config: TrainConfig, env: VectorEnv):
         self.config, self.env = config, env
@@ -114,16 +122,21 @@ class TD3Learner:
             "exploration_noise": td3.exploration_noise,
             "first_episode_seed": config.seed * TRAINING_SEED_STRIDE,
         }
-        self.collector: ExperienceCollector
-        if config.backend == "ray":
-            from psrab.scale.ray import make_td3_collector
-
-            self.collector = make_td3_collector(config, self.buffer, **collector_args)
-        else:
-            self.collector = TD3Collector(env, self.buffer, **collector_args)
+        backend = backend_of(config)
+        self.collector: ExperienceCollector = backend.td3_collector(config, env, self.buffer, **collector_args)
         self.rng = np.random.default_rng(config.seed + 2)
         self.episodes = 0
         self.total_steps = config.total_episodes * env.unwrapped.task.episode_steps
+        self.acting_actor = _copy_tree(self.state.actor)
+        """The actor the envs act with while an update runs (``td3.act_while_updating``)."""
+        self._updates = ThreadPoolExecutor(1, "td3-update") if td3.act_while_updating else None
+        self._pending: Future[TD3State] | None = None
+
+    def _settle(self) -> TD3State:
+        """The state after every update started so far (waits for the running one)."""
+        if self._pending is not None:
+            self.state, self._pending = self._pending.result(), None
+        return self.state
 
     @property
     def env_steps(self) -> int:
@@ -135,7 +148,8 @@ class TD3Learner:
         if not self.config.td3.demo_episodes:
             return 0
         seed = self.config.seed * TRAINING_SEED_STRIDE + DEMONSTRATION_SEED_OFFSET
-        return add_demonstrations(self.env, self.buffer, self.config.task, self.config.td3.demo_episodes, seed)
+        td3 = self.config.td3
+        return add_demonstrations(self.env, self.buffer, self.config.task, td3.demo_episodes, seed, td3.demo_noise)
 
     def advance(self) -> EpisodeResults:
         """Step all workers once, update the critics once per transition; return the episodes that ended."""
@@ -144,13 +158,18 @@ class TD3Learner:
         epsilon = epsilon_schedule(
             exploring, max(self.total_steps - td3.warmup_steps, 1), td3.epsilon_start, td3.epsilon_end
         )
-        completed = self.collector.step(self.state.actor, epsilon)
+        completed = self.collector.step(self.acting_actor if self._updates else self.state.actor, epsilon)
         if self.buffer.size >= max(self.warmup_size, td3.batch_size):
             batches = self.buffer.sample(self.rng, td3.batch_size, num_batches=self.collector.num_envs)
             demos = None
             if td3.bc_weight:
                 demos = self.buffer.sample(self.rng, td3.batch_size, self.collector.num_envs, protected_only=True)
-            self.state, _ = td3_update_steps(self.state, batches, td3, demos)
+            if self._updates is None:
+                self.state, _ = td3_update_steps(self.state, batches, td3, demos)
+            else:
+                state = self._settle()
+                self.acting_actor = _copy_tree(state.actor)  # the state itself is donated to the update
+                self._pending = self._updates.submit(lambda: td3_update_steps(state, batches, td3, demos)[0])
         self.episodes += len(completed.returns)
         return [
             {
@@ -162,10 +181,12 @@ class TD3Learner:
 
     def policy(self) -> Policy:
         sizes = (self.obs_dim, *self.config.td3.hidden_sizes, self.act_dim)
-        return Policy(np.asarray(flatten_mlp(self.state.actor)), sizes, HIDDEN_ACTIVATION)
+        return Policy(np.asarray(flatten_mlp(self._settle().actor)), sizes, HIDDEN_ACTIVATION)
 
     def arrays(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        arrays = {f"td3.{k}": v for k, v in td3_state_to_arrays(self.state).items()}
+        arrays = {f"td3.{k}": v for k, v in td3_state_to_arrays(self._settle()).items()}
+        if self._updates is not None:
+            arrays.update({f"acting_actor.{k}": v for k, v in pytree_to_arrays(self.acting_actor).items()})
         arrays.update({f"buffer.{k}": np.asarray(v) for k, v in self.buffer.state_dict().items()})
         arrays.update({f"collector.{k}": np.asarray(v) for k, v in self.collector.state_dict().items()})
         return arrays, {"episodes": self.episodes, "sampling_rng": self.rng.bit_generator.state}
@@ -175,16 +196,25 @@ class TD3Learner:
             return {k[len(prefix) :]: v for k, v in arrays.items() if k.startswith(prefix)}
 
         self.state = td3_state_from_arrays(part("td3."), self.obs_dim, self.act_dim, self.config.td3)
+        self.acting_actor = _copy_tree(self.state.actor)
+        if self._updates is not None:
+            self.acting_actor = pytree_from_arrays(part("acting_actor."), self.acting_actor)
         self.buffer.load_state_dict(part("buffer."))
         self.collector.load_state_dict(part("collector."))
         self.rng.bit_generator.state = header["sampling_rng"]
         self.episodes = int(header["episodes"])
 
 
+@jax.jit
+def _copy_tree(tree: Any) -> Any:
+    """A copy of a pytree of arrays in new buffers (the original may then be donated)."""
+    return jax.tree_util.tree_map(jnp.copy, tree)
+
+
 class ESLearner:
     """OpenAI-ES; one ``advance`` = one generation (population x N episodes on N shared task seeds).
 
-    The offspring are evaluated by ``evaluator`` (default: a :class:`LocalEvaluator` over ``env``).
+    The offspring are evaluated by ``evaluator`` (default: the one ``config.backend`` builds).
     """
 
     def __init__(self, config: TrainConfig, env: VectorEnv, evaluator: OffspringEvaluator | None = None):
@@ -193,7 +223,7 @@ class ESLearner:
         self.act_dim = int(env.single_action_space.shape[0])
         self.layer_sizes = policy_layer_sizes(self.obs_dim, self.act_dim, config.es)
         self.state = es_init(jax.random.PRNGKey(config.seed), self.obs_dim, self.act_dim, config.es, config.seed)
-        self.evaluator = LocalEvaluator(env, config.es) if evaluator is None else evaluator
+        self.evaluator = backend_of(config).es_evaluator(config, env) if evaluator is None else evaluator
         self.episodes = 0
         self.env_steps = 0
 
@@ -365,15 +395,8 @@ def _resolve_run_folder(config: TrainConfig, resume: bool, extend_to: int | None
 
 
 def _build_learner(config: TrainConfig, env: VectorEnv) -> TD3Learner | ESLearner:
-    """The run's learner over the training ``env``; with ``backend = "ray"``, its collector or evaluator on Ray."""
-    if config.algorithm == "td3":
-        return TD3Learner(config, env)  # picks its own collector (local or Ray)
-    evaluator: OffspringEvaluator | None = None
-    if config.backend == "ray":
-        from psrab.scale.ray import make_evaluator
-
-        evaluator = make_evaluator(config)
-    return ESLearner(config, env, evaluator)
+    """The run's learner over the training ``env``, its collector or evaluator from ``config.backend``."""
+    return TD3Learner(config, env) if config.algorithm == "td3" else ESLearner(config, env)
 
 
 def _restore_checkpoint(config: TrainConfig, run_dir: Path, learner: Learner) -> float:
