@@ -208,7 +208,8 @@ def test_acting_while_updating_uses_the_actor_of_one_update_earlier_and_resumes_
     from psrab.run.train import TD3Learner
 
     config = tiny("td3", tmp_path / "whole")
-    config = replace(config, td3=dataclasses.replace(config.td3, act_while_updating=True, warmup_steps=40))
+    td3 = dataclasses.replace(config.td3, act_while_updating=True, warmup_steps=40, batch_size=16)
+    config = replace(config, td3=td3)
     learner = TD3Learner(config, make_env(config, config.num_envs))
     acted, settled = [], []
     step = learner.collector.step
