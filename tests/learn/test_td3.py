@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from pathlib import Path
 
@@ -218,3 +219,7 @@ def test_behaviour_cloning_loss_hand_computed() -> None:
         assert better.tolist() == ([True, False] if c > 0 else [False, True])
         np.testing.assert_allclose(_actor_loss(actor, critic, obs, demos, config), expected, rtol=1e-5)
     np.testing.assert_allclose(_actor_loss(actor, critic, obs, None, config), -np.mean(q), rtol=1e-5)
+    unfiltered = dataclasses.replace(config, bc_q_filter=False)  # every demonstration is copied
+    cloning = np.mean((np.tanh([0.2, 0.4]) - [0.9, -0.9]) ** 2)
+    expected = -np.mean(q) / np.mean(np.abs(q)) + 2.0 * cloning
+    np.testing.assert_allclose(_actor_loss(actor, critic, obs, demos, unfiltered), expected, rtol=1e-5)

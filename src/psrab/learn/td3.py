@@ -90,8 +90,11 @@ class TD3Config:
     When > 0 the demonstrations stay in the buffer for good, and every actor step adds, on a second batch of
     ``batch_size`` demonstration transitions, ``bc_weight * mean(filter * |pi(s) - a|^2)`` to the actor loss
     ``-mean Q1(s, pi(s)) / mean|Q1(s, pi(s))|`` (normalised as in TD3+BC, Fujimoto & Gu 2021). ``filter`` is
-    Nair et al.'s (2018) Q-filter: 1 where the critic rates the demonstrated action above the actor's,
-    ``Q1(s, a) > Q1(s, pi(s))``, else 0, so the actor copies a demonstration only where it looks better."""
+    Nair et al.'s (2018) Q-filter with ``bc_q_filter``: 1 where the critic rates the demonstrated action above
+    the actor's, ``Q1(s, a) > Q1(s, pi(s))``, else 0, so the actor copies a demonstration only where it looks
+    better; without it, 1 everywhere."""
+    bc_q_filter: bool = True
+    """Behaviour cloning only where the critic prefers the demonstrated action (see ``bc_weight``)."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "hidden_sizes", tuple(int(n) for n in self.hidden_sizes))  # hashable
@@ -278,8 +281,11 @@ def _actor_loss(
         return -jnp.mean(q)
     demo_obs, demo_action = jnp.asarray(demos.obs), jnp.asarray(demos.action)
     imitated = actor_apply(actor, demo_obs, HIDDEN_ACTIVATION)
-    better = critic_apply(critic, demo_obs, demo_action) > critic_apply(critic, demo_obs, imitated)
-    cloning = jnp.mean(jax.lax.stop_gradient(better) * jnp.sum((imitated - demo_action) ** 2, axis=-1))
+    squared_error = jnp.sum((imitated - demo_action) ** 2, axis=-1)
+    if config.bc_q_filter:
+        better = critic_apply(critic, demo_obs, demo_action) > critic_apply(critic, demo_obs, imitated)
+        squared_error = jax.lax.stop_gradient(better) * squared_error
+    cloning = jnp.mean(squared_error)
     return -jnp.mean(q) / jax.lax.stop_gradient(jnp.mean(jnp.abs(q)) + 1e-6) + config.bc_weight * cloning
 
 
