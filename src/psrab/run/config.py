@@ -188,10 +188,25 @@ QUICK_PICK_AND_LIFT_CHANGES: dict[str, tuple[Any, str]] = {
         0.95,
         "measured: with 0.99 the critic overestimated 85x (Q 3400 for returns ~40 after 110k steps), with 0.95 6x",
     ),
-    "td3.buffer_capacity": (400_000, "holds the demonstrations and all 300k agent transitions (200k overwrote them)"),
+    "td3.buffer_capacity": (
+        500_000,
+        "the 100k demonstration transitions (kept for good) and the newest 400k of the agent",
+    ),
     "td3.demo_episodes": (
-        200,
-        "ours: 200 successful scripted episodes in the warm-up buffer, the same layouts with and without the bias",
+        1000,
+        "ours: 1000 successful scripted episodes in the warm-up buffer, the same layouts with and without the bias "
+        "(pure behaviour cloning, 40 greedy episodes: 200 clean ones 0-0.05 success, 1000 noisy ones 0.28-0.50)",
+    ),
+    "td3.demo_noise": (0.1, "ours (DART): the demonstrations also show recoveries (pure cloning: 0.25 against 0-0.05)"),
+    "td3.bc_weight": (
+        2.5,
+        "ours: the actor also clones the demonstrations; seed 0, greedy success 0.68 (bias none, 60k steps) and 0.44 "
+        "(reference, 150k) against 0.01 and 0.05 after 600k steps without cloning",
+    ),
+    "td3.bc_q_filter": (
+        False,
+        "measured: the critic overrates the actor (Q1 349 against the demonstrations' 250 and their return 158), so "
+        "Nair's Q-filter passed 3% of the demonstrations and the agent did not imitate them",
     ),
 }
 """What ``quick`` changes on top of ``QUICK_CHANGES`` for TD3 on pick-and-lift, and why."""
