@@ -177,7 +177,7 @@ _QUICK_EPISODES = {"td3": (1_600, 160), "es": (12_800, 1_280)}
 """(total_episodes, validation interval) of ``quick`` per algorithm."""
 
 QUICK_PICK_AND_LIFT_CHANGES: dict[str, tuple[Any, str]] = {
-    "total_episodes": (6_000, "600k env steps (measured: greedy grasps start at ~250k, success later)"),
+    "total_episodes": (6_000, "600k env steps, ~50 min per run beside a second one on 2 cores (success from 30-60k)"),
     "validation.interval_episodes": (300, "a curve of 20 points"),
     "validation.episodes": (50, "100-step episodes: 50 greedy episodes cost 5k steps per point"),
     "td3.policy_delay": (
