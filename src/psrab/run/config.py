@@ -190,7 +190,7 @@ QUICK_PICK_AND_LIFT_CHANGES: dict[str, tuple[Any, str]] = {
     ),
     "td3.buffer_capacity": (
         500_000,
-        "the 100k demonstration transitions (kept for good) and the newest 400k of the agent",
+        "the 100k demonstration transitions, kept for good, and the agent's newest 400k",
     ),
     "td3.demo_episodes": (
         1000,

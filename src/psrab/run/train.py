@@ -127,9 +127,9 @@ class TD3Learner:
         self.rng = np.random.default_rng(config.seed + 2)
         self.episodes = 0
         self.total_steps = config.total_episodes * env.unwrapped.task.episode_steps
-        self.acting_actor = _copy_tree(self.state.actor)
-        """The actor the envs act with while an update runs (``td3.act_while_updating``)."""
         self._updates = ThreadPoolExecutor(1, "td3-update") if td3.act_while_updating else None
+        self.acting_actor = _copy_tree(self.state.actor) if self._updates else None
+        """With ``td3.act_while_updating``, the actor the envs act with while an update runs (else None)."""
         self._pending: Future[TD3State] | None = None
 
     def _settle(self) -> TD3State:
@@ -196,9 +196,8 @@ class TD3Learner:
             return {k[len(prefix) :]: v for k, v in arrays.items() if k.startswith(prefix)}
 
         self.state = td3_state_from_arrays(part("td3."), self.obs_dim, self.act_dim, self.config.td3)
-        self.acting_actor = _copy_tree(self.state.actor)
         if self._updates is not None:
-            self.acting_actor = pytree_from_arrays(part("acting_actor."), self.acting_actor)
+            self.acting_actor = pytree_from_arrays(part("acting_actor."), self.state.actor)
         self.buffer.load_state_dict(part("buffer."))
         self.collector.load_state_dict(part("collector."))
         self.rng.bit_generator.state = header["sampling_rng"]
