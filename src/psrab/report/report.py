@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from psrab.report.cube_distance import DISTANCE_EDGES, bin_labels, cube_distances, success_by_distance
 from psrab.report.figures import filmstrip, learning_curves, tilt_histogram, tradeoff
 from psrab.report.grasp import grasp_tilts
 from psrab.report.stats import Estimate, seed_estimate, welch_test
@@ -248,7 +249,7 @@ def write_report(experiment_dirs: list[Path], out_dir: Path, filmstrip_episodes:
                     f"| {label} | {numbers['grasped']} of {numbers['episodes']} | {numbers['median']:.1f} | "
                     f"{numbers['right_share']:.2f} |"
                 )
-            lines += ["", f"![grasp tilt]({figure.name})"]
+            lines += ["", f"![grasp tilt]({figure.name})", "", *distance_table(members)]
         lines.append("")
     (out_dir / "report.json").write_text(json.dumps({**summary, "grasp_tilt_deg": tilt_numbers}, indent=2))
     path = out_dir / "report.md"
@@ -267,6 +268,26 @@ def grasp_tilt_summary(members: list[Run]) -> dict[str, np.ndarray]:
         policy, _ = Policy.load(run.path / "policy.npz")
         tilts[run.condition].append(grasp_tilts(run.config, policy, TILT_EPISODES))
     return {label: np.concatenate(values) for label, values in tilts.items()}
+
+
+def distance_table(members: list[Run]) -> list[str]:
+    """Markdown lines: each condition's final success by the cube's distance from the base (all seeds pooled)."""
+    lines = [
+        "Final success by the cube's horizontal distance from the robot base (final episodes, all seeds pooled; "
+        "episodes in the bin, success rate; see psrab.report.cube_distance):",
+        "",
+        "| condition | " + " | ".join(bin_labels()) + " |",
+        "|---|" + "---|" * (len(DISTANCE_EDGES) - 1),
+    ]
+    by_condition: dict[str, list[tuple[np.ndarray, np.ndarray]]] = defaultdict(list)
+    for run in members:
+        success = run.final["any_is_success"]
+        by_condition[run.condition].append((cube_distances(run.config, len(success)), success))
+    for label, pairs in by_condition.items():
+        distances, success = (np.concatenate(column) for column in zip(*pairs, strict=True))
+        cells = [f"{count}: {rate:.2f}" for count, rate in success_by_distance(distances, success)]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def _tilt_numbers(values: np.ndarray) -> dict[str, float]:

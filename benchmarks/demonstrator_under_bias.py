@@ -1,0 +1,87 @@
+"""How the bias's step size alpha limits what a pick-and-lift policy can do, measured on the scripted controller.
+
+The demonstrations of ``td3.demo_episodes`` come from the scripted controller run through the biased env, so
+a bias the controller cannot overcome leaves the agent without demonstrations of those layouts. The bias's
+joint velocity ``qd_0 = -alpha N grad L1`` grows with the distance ``|q - q_ref|`` (rad) from the reference
+pose, while the policy's action is limited to +-1 rad/s per joint: cubes near the base need poses far from
+the upright reference. Rows: no bias and the upright-reference bias at several alphas, each over the same
+episodes (task seeds 1000 + i), with the demonstrations' action noise. Columns: success, success by the
+cube's distance from the base, L1 at the end, and the 90th percentile of the executed bias's largest joint
+entry (rad/s).
+
+    python benchmarks/demonstrator_under_bias.py [--episodes 200] [--alphas 1 0.5 0.25] [--noise 0.1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+
+import numpy as np
+
+from psrab.learn.vector_env import reset_ended
+from psrab.report.cube_distance import bin_labels, success_by_distance
+from psrab.run.config import preset, replace
+from psrab.run.demonstrations import CONTROLLERS
+from psrab.run.environment import make_env
+
+BATCH = 50
+
+
+def scripted_episodes(alpha: float | None, episodes: int, noise: float) -> dict[str, np.ndarray]:
+    """Per-episode success, cube distance (m), final L1 and the steps' largest bias entries (rad/s), for the
+    scripted pick-and-lift controller under the upright-reference bias at ``alpha`` (None: no bias)."""
+    config = preset("quick", "td3", "pick-and-lift")
+    bias = dataclasses.replace(config.bias, objective="none" if alpha is None else "reference", step_size=alpha or 1.0)
+    env = make_env(replace(config, num_envs=BATCH, nthread=0, bias=bias), BATCH)
+    sim, controller, rng = env.unwrapped.sim, CONTROLLERS["pick-and-lift"](), np.random.default_rng(0)
+    joints = sim.robot.dof
+    success, distance, l1, largest_bias = [], [], [], []
+    for first in range(0, episodes, BATCH):
+        reset_ended(env, np.ones(BATCH, bool), 1000 + first + np.arange(BATCH))
+        distance.append(np.linalg.norm(np.asarray(sim.layout["cube"])[:, :2], axis=1))
+        done, truncated = np.zeros(BATCH, bool), np.zeros(BATCH, bool)
+        while not truncated.all():
+            action = controller(env.unwrapped).copy()
+            action[:, :joints] = np.clip(action[:, :joints] + rng.normal(0.0, noise, (BATCH, joints)), -1, 1)
+            _, _, _, truncated, info = env.step(action)
+            done |= np.asarray(info["is_success"], bool)
+            if "bias" in info:
+                largest_bias.append(np.abs(info["bias"][:, :joints]).max(axis=1) * sim.robot.action_scale)
+        success.append(done)
+        l1.append(np.asarray(info["l1"]))
+    env.close()
+    return {
+        "success": np.concatenate(success)[:episodes],
+        "distance": np.concatenate(distance)[:episodes],
+        "l1": np.concatenate(l1)[:episodes],
+        "largest_bias": np.concatenate(largest_bias) if largest_bias else np.zeros(0),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--alphas", type=float, nargs="+", default=[1.0, 0.5, 0.25])
+    parser.add_argument("--noise", type=float, default=preset("quick", "td3", "pick-and-lift").td3.demo_noise)
+    args = parser.parse_args()
+    print(f"scripted pick-and-lift, {args.episodes} episodes per row, action noise {args.noise}")
+    columns = ["bias", "success", *bin_labels(), "L1 at the end", "largest bias entry, p90 (rad/s)", "wall time (s)"]
+    print("| " + " | ".join(columns) + " |")
+    print("|---|---:|" + "---:|" * len(bin_labels()) + "---:|---:|---:|")
+    for alpha in [None, *args.alphas]:
+        start = time.perf_counter()
+        rows = scripted_episodes(alpha, args.episodes, args.noise)
+        bins = success_by_distance(rows["distance"], rows["success"])
+        label = "none" if alpha is None else f"reference, alpha {alpha:g}"
+        largest = "-" if alpha is None else f"{np.percentile(rows['largest_bias'], 90):.2f}"
+        print(
+            f"| {label} | {rows['success'].mean():.2f} | "
+            + " | ".join(f"{rate:.2f} (n={count})" for count, rate in bins)
+            + f" | {rows['l1'].mean():.2f} | {largest} | {time.perf_counter() - start:.0f} |"
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,53 @@
+"""Where on the table pick-and-lift succeeds: final success by the cube's distance from the robot base.
+
+The upright reference pose holds the hand about 0.5 m in front of the base. A cube nearer the base needs
+the arm folded more than 1 rad away from it, where the paper's bias (alpha = 1: ``|qd_0| ~ |q - q_ref|``
+rad/s) is as large as the whole +-1 rad/s action range, so the policy cannot cancel it. Binning the final
+episodes by that distance shows whether a condition's failures are such layouts.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from psrab.envs import BatchedPandaEnv, make_task
+from psrab.run.config import TrainConfig
+from psrab.run.environment import task_options
+from psrab.run.seeds import VALIDATION_SEED
+
+DISTANCE_EDGES = (0.0, 0.35, 0.5, 0.65, np.inf)
+"""Bin edges (m) of the cube's horizontal distance from the robot base."""
+
+
+def cube_distances(config: TrainConfig, episodes: int, first_seed: int = VALIDATION_SEED) -> np.ndarray:
+    """Horizontal distances (m, shape (episodes,)) of the cube from the robot base at the start of episodes
+    with task seeds ``first_seed + i`` (default: the validation seeds, whose order ``final_episodes.npz`` keeps)."""
+    if config.task != "pick-and-lift":
+        raise ValueError(f"cube distances need the pick-and-lift task, not {config.task!r}")
+    env = BatchedPandaEnv(make_task(config.task, config.robot, **task_options(config)), episodes)
+    env.reset(seed=list(range(first_seed, first_seed + episodes)))
+    distances = np.linalg.norm(np.asarray(env.sim.layout["cube"])[:, :2], axis=1)
+    env.close()
+    return distances
+
+
+def success_by_distance(
+    distances: np.ndarray, success: np.ndarray, edges: tuple[float, ...] = DISTANCE_EDGES
+) -> list[tuple[int, float]]:
+    """(episodes, success rate) per distance bin ``[edges[k], edges[k + 1])``, from distances (n,) in m and
+    successes (n,); a bin without episodes has rate NaN."""
+    distances, success = np.asarray(distances), np.asarray(success, dtype=float)
+    if distances.shape != success.shape:
+        raise ValueError(f"distances {distances.shape} and successes {success.shape} must have one shape")
+    bins = []
+    for low, high in itertools.pairwise(edges):
+        inside = (distances >= low) & (distances < high)
+        bins.append((int(inside.sum()), float(success[inside].mean()) if inside.any() else float("nan")))
+    return bins
+
+
+def bin_labels(edges: tuple[float, ...] = DISTANCE_EDGES) -> list[str]:
+    """Column labels of the bins, e.g. ``0.35-0.5 m`` and ``>= 0.65 m``."""
+    return [f">= {low:g} m" if np.isinf(high) else f"{low:g}-{high:g} m" for low, high in itertools.pairwise(edges)]

@@ -1,0 +1,36 @@
+"""Pick-and-lift success by the cube's distance from the robot base: layouts from the seeds, bins by hand."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from psrab.envs import BatchedPandaEnv, make_task
+from psrab.report.cube_distance import bin_labels, cube_distances, success_by_distance
+from psrab.run.config import preset
+
+
+def test_success_by_distance_by_hand():
+    distances = np.array([0.30, 0.40, 0.45, 0.49, 0.50, 0.70])
+    success = np.array([0, 1, 1, 0, 1, 1])
+    assert success_by_distance(distances, success, (0.0, 0.35, 0.5, np.inf)) == [(1, 0.0), (3, 2 / 3), (2, 1.0)]
+    counts = success_by_distance(distances, success, (0.0, 0.2, 0.35))
+    assert counts[0][0] == 0 and np.isnan(counts[0][1]) and counts[1] == (1, 0.0)
+    assert bin_labels((0.0, 0.35, np.inf)) == ["0-0.35 m", ">= 0.35 m"]
+    with pytest.raises(ValueError, match=r"distances \(6,\) and successes \(5,\) must have one shape"):
+        success_by_distance(distances, success[:5])
+
+
+def test_cube_distances_are_those_of_each_seeds_own_episode():
+    config = preset("quick", "td3", "pick-and-lift")
+    distances = cube_distances(config, 5, first_seed=77)
+    assert distances.shape == (5,)
+    # The episode of seed 79 alone, in another env: the same cube, so the same distance.
+    env = BatchedPandaEnv(make_task("pick-and-lift", grasp=config.grasp), 1)
+    env.reset(seed=[79])
+    cube = np.asarray(env.sim.layout["cube"])[0]
+    assert distances[2] == pytest.approx(np.hypot(cube[0], cube[1]), abs=1e-12)
+    # The spawn area: x 0.23-0.66 m in front of the base, y +-0.2825 m; so distances lie in 0.23-0.718 m.
+    assert np.all((distances >= 0.23) & (distances <= np.hypot(0.66, 0.2825)))
+    with pytest.raises(ValueError, match="cube distances need the pick-and-lift task, not 'reach'"):
+        cube_distances(preset("quick", "td3", "reach"), 1)
