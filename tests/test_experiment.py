@@ -55,6 +55,7 @@ def test_tiny_spec_runs_end_to_end_and_the_report_matches_the_runs(tmp_path, spe
             assert final["returns"].shape == (6,)
             assert summary[label]["L1"]["mean"] == pytest.approx(final["final_l1"].mean())
     assert summary["bias=reference"]["vs_none"]["L1"]["ratio"] < 1  # the bias lowers L1 even untrained
+    assert "final success: bias=none n/a (1 seed), bias=reference n/a (1 seed)." in text
     assert (tmp_path / "report" / "curves-es-reach.png").stat().st_size > 10_000
 
 

@@ -43,6 +43,15 @@ def _check_layer_sizes(layer_sizes: Sequence[int]) -> tuple[int, ...]:
     return sizes
 
 
+def hidden_layer_sizes(hidden_sizes: Sequence[int], what: str = "hidden_sizes") -> tuple[int, ...]:
+    """The hidden layer widths as a (hashable) tuple; refused unless there is at least one and all are >= 1
+    (no hidden layer would make the policy and critics linear, which a config should say, not imply)."""
+    sizes = tuple(int(n) for n in hidden_sizes)
+    if not sizes or min(sizes) < 1:
+        raise ValueError(f"{what} must be one or more layer widths >= 1, got {tuple(hidden_sizes)}")
+    return sizes
+
+
 def mlp_init(key: jax.Array, layer_sizes: Sequence[int]) -> MLPParams:
     """Initialise an MLP with fan-in uniform weights (PyTorch ``nn.Linear`` default, as TD3's code).
 

@@ -29,7 +29,7 @@ import numpy as np
 import numpy.typing as npt
 
 from psrab.learn.fitness import centered_ranks
-from psrab.learn.networks import Activation, flatten_mlp, mlp_init
+from psrab.learn.networks import Activation, flatten_mlp, hidden_layer_sizes, mlp_init
 from psrab.learn.population import PopulationEvaluation, evaluate_population
 from psrab.learn.vector_env import LockstepVectorEnv
 
@@ -56,7 +56,7 @@ class ESConfig:
     """Hidden activation of the policy (output is always tanh)."""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "hidden_sizes", tuple(int(n) for n in self.hidden_sizes))  # hashable
+        object.__setattr__(self, "hidden_sizes", hidden_layer_sizes(self.hidden_sizes, "es.hidden_sizes"))
         if self.population_size < 2 or self.population_size % 2:
             raise ValueError(f"population_size must be even and >= 2, got {self.population_size}")
         if self.sigma <= 0:

@@ -30,6 +30,7 @@ from psrab.learn.networks import (
     Activation,
     MLPParams,
     actor_apply,
+    hidden_layer_sizes,
     mlp_apply,
     mlp_init,
     pytree_from_arrays,
@@ -97,7 +98,7 @@ class TD3Config:
     """Behaviour cloning only where the critic prefers the demonstrated action (see ``bc_weight``)."""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "hidden_sizes", tuple(int(n) for n in self.hidden_sizes))  # hashable
+        object.__setattr__(self, "hidden_sizes", hidden_layer_sizes(self.hidden_sizes, "td3.hidden_sizes"))
         if self.policy_delay < 1:
             raise ValueError(f"policy_delay must be >= 1, got {self.policy_delay}")
         if not 0.0 <= self.gamma <= 1.0:

@@ -181,7 +181,7 @@ def write_report(experiment_dirs: list[Path], out_dir: Path, filmstrip_episodes:
         lines += [
             "",
             "Seed-to-seed standard deviation of final success: "
-            + ", ".join(f"{label} {row['success_seed_std']:.3f}" for label, row in entry.items())
+            + ", ".join(f"{label} {_seed_std(row)}" for label, row in entry.items())
             + ".",
         ]
         lines += ["", "Per run (last validation): success / L1 / table contact.", ""]
@@ -288,6 +288,11 @@ def distance_table(members: list[Run]) -> list[str]:
         cells = [f"{count}: {rate:.2f}" for count, rate in success_by_distance(distances, success)]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return lines
+
+
+def _seed_std(row: dict[str, Any]) -> str:
+    """The seed-to-seed standard deviation of final success, or why there is none (one seed)."""
+    return "n/a (1 seed)" if len(row["seeds"]) < 2 else f"{row['success_seed_std']:.3f}"
 
 
 def _tilt_numbers(values: np.ndarray) -> dict[str, float]:
