@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 from psrab.learn.vector_env import reset_ended
-from psrab.report.cube_distance import bin_labels, success_by_distance
+from psrab.report.cube_distance import bin_labels, means_by_distance
 from psrab.run.config import preset, replace
 from psrab.run.demonstrations import CONTROLLERS
 from psrab.run.environment import make_env
@@ -80,7 +80,7 @@ def main() -> None:
     for alpha in [None, *args.alphas]:
         start = time.perf_counter()
         rows = scripted_episodes(alpha, args.episodes, args.noise, tuple(args.reference_pose))
-        bins = success_by_distance(rows["distance"], rows["success"])
+        bins = means_by_distance(rows["distance"], rows["success"])
         label = "none" if alpha is None else f"reference, alpha {alpha:g}"
         largest = "-" if alpha is None else f"{np.percentile(rows['largest_bias'], 90):.2f}"
         print(

@@ -6,19 +6,19 @@ import numpy as np
 import pytest
 
 from psrab.envs import BatchedPandaEnv, make_task
-from psrab.report.cube_distance import bin_labels, cube_distances, success_by_distance
-from psrab.run.config import preset
+from psrab.report.cube_distance import bin_labels, cube_distances, means_by_distance
+from psrab.run.config import preset, replace
 
 
-def test_success_by_distance_by_hand():
+def test_means_by_distance_by_hand():
     distances = np.array([0.30, 0.40, 0.45, 0.49, 0.50, 0.70])
     success = np.array([0, 1, 1, 0, 1, 1])
-    assert success_by_distance(distances, success, (0.0, 0.35, 0.5, np.inf)) == [(1, 0.0), (3, 2 / 3), (2, 1.0)]
-    counts = success_by_distance(distances, success, (0.0, 0.2, 0.35))
+    assert means_by_distance(distances, success, (0.0, 0.35, 0.5, np.inf)) == [(1, 0.0), (3, 2 / 3), (2, 1.0)]
+    counts = means_by_distance(distances, success, (0.0, 0.2, 0.35))
     assert counts[0][0] == 0 and np.isnan(counts[0][1]) and counts[1] == (1, 0.0)
     assert bin_labels((0.0, 0.35, np.inf)) == ["0-0.35 m", ">= 0.35 m"]
-    with pytest.raises(ValueError, match=r"distances \(6,\) and successes \(5,\) must have one shape"):
-        success_by_distance(distances, success[:5])
+    with pytest.raises(ValueError, match=r"distances \(6,\) and values \(5,\) must have one shape"):
+        means_by_distance(distances, success[:5])
 
 
 def test_cube_distances_are_those_of_each_seeds_own_episode():
@@ -34,3 +34,17 @@ def test_cube_distances_are_those_of_each_seeds_own_episode():
     assert np.all((distances >= 0.23) & (distances <= np.hypot(0.66, 0.2825)))
     with pytest.raises(ValueError, match="cube distances need the pick-and-lift task, not 'reach'"):
         cube_distances(preset("quick", "td3", "reach"), 1)
+
+
+def test_the_reports_distance_table_pools_seeds_per_condition(tmp_path):
+    from psrab.report.report import Run, distance_table
+
+    config = preset("quick", "td3", "pick-and-lift")
+    distances = cube_distances(config, 4)  # the validation layouts the final episodes use
+    final = {"any_is_success": np.array([1, 0, 1, 1]), "any_table_contact": np.array([0, 1, 0, 0])}
+    runs = [Run(tmp_path / f"seed{seed}", replace(config, seed=seed), {}, final) for seed in (0, 1)]
+    lines = distance_table(runs)
+    # By hand: the first 4 validation cubes lie 0.641, 0.424, 0.448 and 0.652 m from the base.
+    np.testing.assert_allclose(distances, [0.6406, 0.4239, 0.4476, 0.6517], atol=1e-4)
+    assert lines[2] == "| condition | 0-0.35 m | 0.35-0.5 m | 0.5-0.65 m | >= 0.65 m |"
+    assert lines[4:] == ["| bias=none | 0: - | 4: 0.50 / 0.50 | 2: 1.00 / 0.00 | 2: 1.00 / 0.00 |"]

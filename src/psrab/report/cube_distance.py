@@ -1,9 +1,9 @@
-"""Where on the table pick-and-lift succeeds: final success by the cube's distance from the robot base.
+"""Where on the table pick-and-lift succeeds: final success and table contact by the cube's distance from the base.
 
 The upright reference pose holds the hand about 0.5 m in front of the base. A cube nearer the base needs
 the arm folded more than 1 rad away from it, where the paper's bias (alpha = 1: ``|qd_0| ~ |q - q_ref|``
 rad/s) is as large as the whole +-1 rad/s action range, so the policy cannot cancel it. Binning the final
-episodes by that distance shows whether a condition's failures are such layouts.
+episodes by that distance shows whether a condition's failures (and its table contacts) are such layouts.
 """
 
 from __future__ import annotations
@@ -33,18 +33,18 @@ def cube_distances(config: TrainConfig, episodes: int, first_seed: int = VALIDAT
     return distances
 
 
-def success_by_distance(
-    distances: np.ndarray, success: np.ndarray, edges: tuple[float, ...] = DISTANCE_EDGES
+def means_by_distance(
+    distances: np.ndarray, values: np.ndarray, edges: tuple[float, ...] = DISTANCE_EDGES
 ) -> list[tuple[int, float]]:
-    """(episodes, success rate) per distance bin ``[edges[k], edges[k + 1])``, from distances (n,) in m and
-    successes (n,); a bin without episodes has rate NaN."""
-    distances, success = np.asarray(distances), np.asarray(success, dtype=float)
-    if distances.shape != success.shape:
-        raise ValueError(f"distances {distances.shape} and successes {success.shape} must have one shape")
+    """(episodes, mean value) per distance bin ``[edges[k], edges[k + 1])``, from distances (n,) in m and
+    per-episode values (n,) such as success or table contact (0 or 1); a bin without episodes has mean NaN."""
+    distances, values = np.asarray(distances), np.asarray(values, dtype=float)
+    if distances.shape != values.shape:
+        raise ValueError(f"distances {distances.shape} and values {values.shape} must have one shape")
     bins = []
     for low, high in itertools.pairwise(edges):
         inside = (distances >= low) & (distances < high)
-        bins.append((int(inside.sum()), float(success[inside].mean()) if inside.any() else float("nan")))
+        bins.append((int(inside.sum()), float(values[inside].mean()) if inside.any() else float("nan")))
     return bins
 
 

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from psrab.report.cube_distance import DISTANCE_EDGES, bin_labels, cube_distances, success_by_distance
+from psrab.report.cube_distance import DISTANCE_EDGES, bin_labels, cube_distances, means_by_distance
 from psrab.report.figures import filmstrip, learning_curves, tilt_histogram, tradeoff
 from psrab.report.grasp import grasp_tilts
 from psrab.report.stats import Estimate, seed_estimate, welch_test
@@ -271,21 +271,27 @@ def grasp_tilt_summary(members: list[Run]) -> dict[str, np.ndarray]:
 
 
 def distance_table(members: list[Run]) -> list[str]:
-    """Markdown lines: each condition's final success by the cube's distance from the base (all seeds pooled)."""
+    """Markdown lines: each condition's final success and table contact by the cube's distance from the base
+    (all seeds pooled)."""
     lines = [
-        "Final success by the cube's horizontal distance from the robot base (final episodes, all seeds pooled; "
-        "episodes in the bin, success rate; see psrab.report.cube_distance):",
+        "Final success / any table contact by the cube's horizontal distance from the robot base (final episodes, "
+        "all seeds pooled; episodes in the bin: success rate / contact rate; see psrab.report.cube_distance):",
         "",
         "| condition | " + " | ".join(bin_labels()) + " |",
         "|---|" + "---|" * (len(DISTANCE_EDGES) - 1),
     ]
-    by_condition: dict[str, list[tuple[np.ndarray, np.ndarray]]] = defaultdict(list)
+    columns: dict[str, list[tuple[np.ndarray, ...]]] = defaultdict(list)
     for run in members:
-        success = run.final["any_is_success"]
-        by_condition[run.condition].append((cube_distances(run.config, len(success)), success))
-    for label, pairs in by_condition.items():
-        distances, success = (np.concatenate(column) for column in zip(*pairs, strict=True))
-        cells = [f"{count}: {rate:.2f}" for count, rate in success_by_distance(distances, success)]
+        success, contact = run.final["any_is_success"], run.final["any_table_contact"]
+        columns[run.condition].append((cube_distances(run.config, len(success)), success, contact))
+    for label, pairs in columns.items():
+        distances, success, contact = (np.concatenate(column) for column in zip(*pairs, strict=True))
+        cells = [
+            f"{count}: {rate:.2f} / {touch:.2f}" if count else "0: -"
+            for (count, rate), (_, touch) in zip(
+                means_by_distance(distances, success), means_by_distance(distances, contact), strict=True
+            )
+        ]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return lines
 
