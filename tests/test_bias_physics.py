@@ -119,6 +119,49 @@ def test_bias_scale_keeps_every_joint_within_its_limit_and_shortens_only_the_bia
     np.testing.assert_allclose(np.max(np.abs(executed[tight]) / QD_MAX, axis=1), 1.0)
 
 
+@settings(max_examples=50, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.05, 3.0))
+def test_a_capped_bias_keeps_its_direction_within_the_cap_and_the_limits(seed, max_speed):
+    """For any actions, biases and cap: ``s b`` stays within the cap and the limits, is the uncapped ``s b``
+    shortened (never longer, same direction), and is as long as the cap and limits allow."""
+    from psrab.bias import bias_scale
+
+    rng = np.random.default_rng(seed)
+    actions, bias = rng.uniform(-1.2, 1.2, (64, 8)), rng.normal(0, 1.5, (64, 8))
+    capped, uncapped = bias_scale(actions, bias, max_speed=max_speed), bias_scale(actions, bias)
+    shortened = capped[:, None] * bias[:, :7]
+    assert np.all(np.abs(shortened) <= max_speed + 1e-12)
+    assert np.all(np.abs(np.clip(actions[:, :7], -QD_MAX, QD_MAX) + shortened) <= QD_MAX + 1e-12)
+    assert np.all((capped >= 0) & (capped <= uncapped))
+    binding = capped < uncapped  # the cap binds: the largest joint of s b sits exactly at it
+    np.testing.assert_allclose(np.abs(shortened[binding]).max(axis=1), max_speed)
+
+
+def test_bias_scale_with_a_cap_by_hand():
+    from psrab.bias import bias_scale
+
+    actions = np.zeros((2, 8))
+    bias = np.array([[0.8, -0.4, 0, 0, 0, 0, 0, 0], [0.2, 0.1, 0, 0, 0, 0, 0, 0]])
+    # Row 0: the largest entry 0.8 rad/s is shortened to the cap 0.5 (s = 0.625); row 1 is slower than the cap.
+    np.testing.assert_allclose(bias_scale(actions, bias, max_speed=0.5), [0.625, 1.0])
+    np.testing.assert_allclose(bias_scale(actions, bias), [1.0, 1.0])
+
+
+def test_a_capped_bias_in_the_physics_is_the_raw_bias_shortened_to_the_cap():
+    """Far from the reference (RLBench's start pose, L1 at alpha = 1), the raw bias is faster than 0.3 rad/s; the
+    capped wrapper executes it shortened to 0.3 rad/s: the same direction, so the same nullspace."""
+    env = RedundantActionBias(gym.make("psrab/PandaReach-v0"), "reference", step_size=1.0, max_speed=0.3)
+    sim = env.unwrapped.sim
+    env.reset(seed=0)
+    raw = bias_action(sim.jacobian, env.objective(sim.arm_q)[1])[0]
+    assert np.abs(raw[:7]).max() > 0.3
+    _, _, _, _, info = env.step(np.zeros(8))
+    np.testing.assert_allclose(np.abs(info["bias"][:7]).max(), 0.3)
+    np.testing.assert_allclose(info["bias"], info["bias_scale"] * raw, atol=1e-12)
+    with pytest.raises(ValueError, match="max_speed must be > 0 rad/s"):
+        RedundantActionBias(gym.make("psrab/PandaReach-v0"), "reference", max_speed=0.0)
+
+
 def test_obstacle_bias_at_alpha_1_stays_in_the_nullspace_when_velocity_limits_bind():
     """Random actions, L2 at alpha = 1: the raw bias pushes some joint past its velocity limit on most steps.
     From the same state, the tip offset the bias causes (a + s b vs a alone) stays, on every step, within the

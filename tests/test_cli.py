@@ -104,6 +104,7 @@ def test_resume_takes_no_other_options_and_extends_a_run(capsys, tmp_path, inter
         (["train", "td3", "reach", "--bias", "reference", "--bias.reference-pose", *["9"] * 7], "joint1 = 9.0000"),
         (["train", "td3", "reach", "--td3.hidden-sizes"], "td3.hidden_sizes must be one or more layer widths >= 1"),
         (["train", "es", "reach", "--es.hidden-sizes", "0", "4"], "es.hidden_sizes must be one or more layer widths"),
+        (["train", "td3", "reach", "--bias.max-speed", "-1"], "bias.max_speed must be > 0 rad/s (or unset: no cap)"),
         (["train", "td3", "reachx"], "argument task: invalid choice: 'reachx'"),
         (["train", "td3", "reach", "--bias", "bogus"], "argument --bias: invalid choice: 'bogus'"),
         (["train"], "give ALGORITHM (td3, es) and TASK"),

@@ -123,17 +123,19 @@ def test_shards_split_an_experiment_between_processes(tmp_path, spec_file):
             parse_shard(text)
 
 
-def test_conditions_set_the_bias_step_size_and_log_loss_and_name_their_runs(tmp_path):
+def test_conditions_set_the_bias_step_size_log_loss_and_cap_and_name_their_runs(tmp_path):
     path = tmp_path / "sweep.toml"
     head, _, _ = TINY_SPEC.partition("bias = ")
     path.write_text(
         head.replace('"reach"', '"reach-obstacle"')
         + 'seed = [0]\n[[conditions]]\nbias = "obstacle"\n[[conditions]]\nbias = "obstacle"\nstep_size = 0.1\n'
-        + '[[conditions]]\nbias = "obstacle"\nlog_loss = true\n[budgets.quick]\n'
+        + '[[conditions]]\nbias = "obstacle"\nlog_loss = true\n'
+        + '[[conditions]]\nbias = "obstacle"\nmax_speed = 0.5\n[budgets.quick]\n'
     )
     runs = load_spec(path).runs("quick", tmp_path)
-    assert [(c.name, c.bias.step_size, c.bias.log_loss) for c in runs] == [
-        ("es-reach-obstacle-obstacle-pen0-seed0", 1.0, False),
-        ("es-reach-obstacle-obstacle-pen0-seed0-alpha0.1", 0.1, False),
-        ("es-reach-obstacle-obstacle-pen0-seed0-log", 1.0, True),
+    assert [(c.name, c.bias.step_size, c.bias.log_loss, c.bias.max_speed) for c in runs] == [
+        ("es-reach-obstacle-obstacle-pen0-seed0", 1.0, False, None),
+        ("es-reach-obstacle-obstacle-pen0-seed0-alpha0.1", 0.1, False, None),
+        ("es-reach-obstacle-obstacle-pen0-seed0-log", 1.0, True, None),
+        ("es-reach-obstacle-obstacle-pen0-seed0-cap0.5", 1.0, False, 0.5),
     ]

@@ -17,6 +17,12 @@ The environment clips each executed joint velocity to the robot's limit qd_max o
 the largest factor that keeps every joint of ``clip(a) + s b`` within its limit, so ``J_v (s b) = 0``
 still holds exactly and the tip moves as under ``a`` alone (to first order). ``info["bias"]`` is the
 executed ``s b`` and ``info["bias_scale"]`` is ``s``.
+
+With ``max_speed`` (ours, beyond the paper) ``s`` also keeps the bias's largest joint speed within ``max_speed``
+rad/s. The bias grows with the loss's gradient (for L1 at alpha = 1, ``|qd_0| ~ |q - q_ref|`` rad/s), and once it
+is as fast as the policy's whole action range (+-1 rad/s for the Panda) the policy can no longer hold a pose
+against it. Capped, the bias keeps its direction, so it stays in the nullspace, and near the reference, where
+it is slow, it is the paper's bias unchanged.
 """
 
 from __future__ import annotations
@@ -67,13 +73,15 @@ def bias_action(
     return np.concatenate([joint_velocity / robot.action_scale, gripper], axis=-1)
 
 
-def bias_scale(actions: np.ndarray, bias: np.ndarray, robot: Robot = PANDA) -> np.ndarray:
-    """The largest s in [0, 1] per action such that ``clip(a) + s b`` keeps every joint within its limit.
+def bias_scale(actions: np.ndarray, bias: np.ndarray, robot: Robot = PANDA, max_speed: float = np.inf) -> np.ndarray:
+    """The largest s in [0, 1] per action such that ``clip(a) + s b`` keeps every joint within its limit and
+    every joint of ``s b`` within ``max_speed``.
 
     Args:
         actions: policy actions a (..., action_size), joint entries in units of ``robot.action_scale`` rad/s.
         bias: biases b (..., action_size) in the same units (the gripper entry, if any, is ignored).
         robot: the arm whose limits qd_max bind (default the Panda).
+        max_speed: the largest joint speed (rad/s) of the shortened bias ``s b``; inf: no cap (the paper).
     Returns:
         s, shape (...). The executed joint velocity ``clip(a) + s b`` then needs no clipping, so the bias stays
         exactly in the nullspace of J_v; a policy action beyond a limit is clipped as without the bias.
@@ -82,6 +90,7 @@ def bias_scale(actions: np.ndarray, bias: np.ndarray, robot: Robot = PANDA) -> n
     policy = np.clip(actions[..., : robot.dof], -limit, limit)
     push = bias[..., : robot.dof]
     room = np.where(push > 0, limit - policy, limit + policy)  # distance to the limit the bias heads for
+    room = np.minimum(room, max_speed / robot.action_scale)
     magnitude = np.abs(push)
     ratio = np.divide(room, magnitude, out=np.ones_like(room), where=magnitude > room)
     return np.min(np.minimum(ratio, 1.0), axis=-1)
@@ -109,6 +118,7 @@ class _Bias:
         objective: str | SecondaryObjective,
         step_size: float,
         log_loss: bool,
+        max_speed: float,
         batched: bool,
         **projector,
     ):
@@ -117,11 +127,14 @@ class _Bias:
             raise TypeError(f"the redundant action bias needs a psrab env (PandaEnv or BatchedPandaEnv), got {sim!r}")
         if not (np.isfinite(step_size) and step_size >= 0):
             raise ValueError(f"step_size (alpha) must be finite and >= 0, got {step_size}")
+        if not max_speed > 0:
+            raise ValueError(f"max_speed must be > 0 rad/s (inf: no cap), got {max_speed}")
         self.sim = sim
         self.objective = make_objective(objective, sim.model, sim.robot) if isinstance(objective, str) else objective
         self.objective = _same_as_env_l1(self.objective, sim)
         self.step_size = float(step_size)
         self.log_loss = bool(log_loss)
+        self.max_speed = float(max_speed)
         self.projector = projector
         self.batch_shape = (sim.num_envs,) if batched else ()
         self.index: int | slice = slice(None) if batched else 0
@@ -146,7 +159,7 @@ class _Bias:
         actions = robot.check_actions(actions, self.batch_shape)
         bias = bias_action(self.sim.jacobian, self.gradient, self.step_size, **self.projector, robot=robot)
         bias = bias[self.index]
-        scale = bias_scale(actions, bias, robot)
+        scale = bias_scale(actions, bias, robot, self.max_speed)
         bias = scale[..., None] * bias
         obs, reward, terminated, truncated, info = env_step(actions + bias)
         info["bias"] = bias
@@ -167,6 +180,7 @@ class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
         objective: ``"reference"`` (L1), ``"obstacle"`` (L2), ``"joint-limits"``, or an objective object.
         step_size: alpha, the gradient step (rad/s per unit gradient).
         log_loss: descend log L (gradient grad L / L, the same for L scaled by any constant) instead of L.
+        max_speed: the largest joint speed (rad/s) of the executed bias (ours; inf: no cap, the paper).
         threshold, max_damping: of the damped pseudo-inverse (see ``psrab.bias.nullspace``).
     """
 
@@ -176,6 +190,7 @@ class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
         objective: str | SecondaryObjective = "reference",
         step_size: float = 1.0,
         log_loss: bool = False,
+        max_speed: float = np.inf,
         threshold: float = SINGULAR_THRESHOLD,
         max_damping: float = MAX_DAMPING,
     ):
@@ -184,11 +199,14 @@ class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
             objective=objective,
             step_size=step_size,
             log_loss=log_loss,
+            max_speed=max_speed,
             threshold=threshold,
             max_damping=max_damping,
         )
         gym.Wrapper.__init__(self, env)
-        self.bias = _Bias(env, objective, step_size, log_loss, False, threshold=threshold, max_damping=max_damping)
+        self.bias = _Bias(
+            env, objective, step_size, log_loss, max_speed, False, threshold=threshold, max_damping=max_damping
+        )
 
     @property
     def objective(self) -> SecondaryObjective:
@@ -214,11 +232,14 @@ class BatchedRedundantActionBias(VectorWrapper):
         objective: str | SecondaryObjective = "reference",
         step_size: float = 1.0,
         log_loss: bool = False,
+        max_speed: float = np.inf,
         threshold: float = SINGULAR_THRESHOLD,
         max_damping: float = MAX_DAMPING,
     ):
         super().__init__(env)
-        self.bias = _Bias(env, objective, step_size, log_loss, True, threshold=threshold, max_damping=max_damping)
+        self.bias = _Bias(
+            env, objective, step_size, log_loss, max_speed, True, threshold=threshold, max_damping=max_damping
+        )
 
     @property
     def objective(self) -> SecondaryObjective:

@@ -33,6 +33,7 @@ def make_batched_env(
     bias: str | SecondaryObjective | None = None,
     bias_step_size: float = 1.0,
     bias_log_loss: bool = False,
+    bias_max_speed: float = np.inf,
     robot: str | Robot = "panda",
     **task_options: Any,
 ) -> VectorEnv:
@@ -48,6 +49,7 @@ def make_batched_env(
             objective object.
         bias_step_size: alpha of the bias (rad/s per unit gradient).
         bias_log_loss: the bias descends log L instead of L (see ``psrab.bias.wrapper``).
+        bias_max_speed: the largest joint speed (rad/s) of the executed bias (inf: no cap).
         robot: the arm (a name in ``psrab.robot.ROBOTS`` or a ``Robot``; the registered id passes its own).
         task_options: the task's own options, as for ``gymnasium.make`` (pick-and-lift's ``grasp``).
 
@@ -67,7 +69,9 @@ def make_batched_env(
             objective = make_objective(bias, env.sim.model, robot)
         else:
             objective = bias
-        return BatchedRedundantActionBias(env, objective, step_size=bias_step_size, log_loss=bias_log_loss)
+        return BatchedRedundantActionBias(
+            env, objective, step_size=bias_step_size, log_loss=bias_log_loss, max_speed=bias_max_speed
+        )
     except (TypeError, ValueError):
         env.close()  # stop its physics threads before the error leaves
         raise

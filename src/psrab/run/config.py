@@ -43,6 +43,9 @@ class BiasConfig:
     """alpha, the gradient step of the bias (authors: 1.0)."""
     log_loss: bool = False
     """Descend log L instead of L (ours): the bias -alpha N grad L / L is the same for L scaled by any constant."""
+    max_speed: float | None = None
+    """Largest joint speed (rad/s) of the executed bias (ours): a faster bias is shortened as a whole, so it stays
+    in the nullspace and leaves the policy room to act; None: no cap (the paper)."""
     reference_pose: tuple[float, ...] = ()
     """q_ref of L1 (rad), for the bias and for the L1 every run reports; empty: the robot's upright pose
     (Panda: the authors')."""
@@ -105,6 +108,8 @@ class TrainConfig:
             raise ValueError(f"robot {self.robot!r} cannot do task {self.task!r}; its tasks are {robot_tasks(robot)}")
         if self.bias.reference_pose:
             robot.check_joint_positions(self.bias.reference_pose, "bias.reference_pose")
+        if self.bias.max_speed is not None and not self.bias.max_speed > 0:
+            raise ValueError(f"bias.max_speed must be > 0 rad/s (or unset: no cap), got {self.bias.max_speed}")
         if len(self.bias.weights) != robot.dof or min(self.bias.weights) < 0:
             raise ValueError(f"bias.weights must be {robot.dof} values >= 0, got {self.bias.weights}")
         for name in ("total_episodes", "num_envs"):

@@ -22,8 +22,10 @@ def run_objective(config: TrainConfig, model: mujoco.MjModel) -> SecondaryObject
 
 
 def bias_options(config: TrainConfig) -> dict[str, Any]:
-    """The bias wrapper's keyword arguments of a run: its step size and whether it descends log L."""
-    return {"step_size": config.bias.step_size, "log_loss": config.bias.log_loss}
+    """The bias wrapper's keyword arguments of a run: its step size, whether it descends log L, its speed cap."""
+    bias = config.bias
+    max_speed = np.inf if bias.max_speed is None else bias.max_speed
+    return {"step_size": bias.step_size, "log_loss": bias.log_loss, "max_speed": max_speed}
 
 
 def task_options(config: TrainConfig) -> dict[str, Any]:

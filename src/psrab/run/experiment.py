@@ -15,10 +15,10 @@ A spec names the runs of one paper figure (or of our reward-shaping baseline)::
     [budgets.paper]                     # ... over the `paper` preset
 
 Instead of spanning ``bias`` and ``l1_penalty`` in the grid, a spec may list ``[[conditions]]`` (tables
-of ``bias``, ``l1_penalty``, ``step_size`` and ``log_loss``), each combined with every grid point: the
+of ``bias``, ``l1_penalty``, ``step_size``, ``log_loss`` and ``max_speed``), each combined with every grid point: the
 reward-shaping baseline's "no bias, penalty w" conditions beside "bias, no penalty", or an alpha sweep.
-A run's name is ``<algorithm>-<task>-<bias>-pen<penalty>-seed<seed>``, with ``-alpha<step size>`` and
-``-log`` added where the point sets them.
+A run's name is ``<algorithm>-<task>-<bias>-pen<penalty>-seed<seed>``, with ``-alpha<step size>``,
+``-log`` and ``-cap<max speed>`` added where the point sets them.
 
 ``run_experiment`` runs every run of a spec; finished runs are skipped and interrupted ones resumed, so
 the same command continues an experiment after any interruption. Each finished run also gets
@@ -55,8 +55,8 @@ SPEC_KEYS = {
     "reference_pose",
     "filmstrip",
 }
-CONDITION_KEYS = {"bias", "l1_penalty", "step_size", "log_loss"}
-GRID_KEYS = {"algorithm", "task", "bias", "seed", "l1_penalty", "step_size"}
+CONDITION_KEYS = {"bias", "l1_penalty", "step_size", "log_loss", "max_speed"}
+GRID_KEYS = {"algorithm", "task", "bias", "seed", "l1_penalty", "step_size", "max_speed"}
 FIGURES = {"learning-curves", "behaviour", "shaping"}
 BUDGETS = {"quick", "paper"}
 FINAL_EPISODES_FILE = "final_episodes.npz"
@@ -91,6 +91,7 @@ class ExperimentSpec:
                 objective=point.get("bias", "none"),
                 step_size=float(point.get("step_size", config.bias.step_size)),
                 log_loss=bool(point.get("log_loss", config.bias.log_loss)),
+                max_speed=float(point["max_speed"]) if "max_speed" in point else config.bias.max_speed,
             )
             if self.reference_pose is not None:
                 bias = dataclasses.replace(bias, reference_pose=tuple(self.reference_pose))
@@ -98,6 +99,7 @@ class ExperimentSpec:
             name = f"{point['algorithm']}-{point['task']}-{bias.objective}-pen{penalty:g}-seed{point.get('seed', 0)}"
             name += f"-alpha{bias.step_size:g}" if "step_size" in point else ""
             name += "-log" if point.get("log_loss") else ""
+            name += f"-cap{bias.max_speed:g}" if "max_speed" in point else ""
             configs.append(
                 replace(
                     config,
