@@ -139,3 +139,27 @@ def test_conditions_set_the_bias_step_size_log_loss_and_cap_and_name_their_runs(
         ("es-reach-obstacle-obstacle-pen0-seed0-log", 1.0, True, None),
         ("es-reach-obstacle-obstacle-pen0-seed0-cap0.5", 1.0, False, 0.5),
     ]
+
+
+def test_report_labels_name_every_bias_setting_that_differs_from_the_paper(tmp_path):
+    from psrab.report.report import Run
+    from psrab.run.config import BiasConfig, preset, replace
+
+    config = preset("quick", "td3", "reach")
+    labels = [
+        Run(tmp_path / "run", replace(config, bias=bias), {}, {}).condition
+        for bias in (
+            BiasConfig("none"),
+            BiasConfig("reference"),
+            BiasConfig("reference", step_size=0.5),
+            BiasConfig("joint-limits", log_loss=True),
+            BiasConfig("reference", max_speed=0.3),
+        )
+    ]
+    assert labels == [
+        "bias=none",
+        "bias=reference",
+        "bias=reference, alpha 0.5",
+        "bias=joint-limits, log L",
+        "bias=reference, cap 0.3 rad/s",
+    ]

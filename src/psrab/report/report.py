@@ -59,7 +59,7 @@ class Run:
         if bias.objective != "none":
             label += f", alpha {bias.step_size:g}" if bias.step_size != BiasConfig.step_size else ""
             label += ", log L" if bias.log_loss else ""
-            label += f", bias cap {bias.max_speed:g} rad/s" if bias.max_speed is not None else ""
+            label += f", cap {bias.max_speed:g} rad/s" if bias.max_speed is not None else ""
         return label + (f", L1 penalty {self.config.l1_penalty:g}" if self.config.l1_penalty else "")
 
 
