@@ -1,9 +1,10 @@
 """Where on the table pick-and-lift succeeds: final success and table contact by the cube's distance from the base.
 
-The upright reference pose holds the hand about 0.5 m in front of the base. A cube nearer the base needs
-the arm folded more than 1 rad away from it, where the paper's bias (alpha = 1: ``|qd_0| ~ |q - q_ref|``
-rad/s) is as large as the whole +-1 rad/s action range, so the policy cannot cancel it. Binning the final
-episodes by that distance shows whether a condition's failures (and its table contacts) are such layouts.
+The upright reference pose holds the tip 0.34 m in front of the base, well above the table. Grasping a cube
+less than about 0.5 m from the base folds the arm more than 1 rad away from that pose (about 1.5 rad for a cube
+0.4 m away), where the paper's bias (alpha = 1: ``|qd_0| ~ |q - q_ref|`` rad/s) is as fast as the whole
++-1 rad/s action range, so the policy cannot hold the pose against it. Binning the final episodes by that
+distance shows whether a condition's failures (and its table contacts) are such layouts.
 """
 
 from __future__ import annotations
