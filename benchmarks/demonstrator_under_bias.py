@@ -24,9 +24,9 @@ import time
 import numpy as np
 
 from psrab.learn.vector_env import reset_ended
-from psrab.report.cube_distance import bin_labels, means_by_distance
+from psrab.report.cube_distance import bin_labels, distances_from_base, means_by_distance
 from psrab.run.config import preset, replace
-from psrab.run.demonstrations import CONTROLLERS
+from psrab.run.demonstrations import CONTROLLERS, perturb_joint_actions
 from psrab.run.environment import make_env
 
 BATCH = 50
@@ -53,11 +53,10 @@ def scripted_episodes(
     success, distance, l1, largest_bias = [], [], [], []
     for first in range(0, episodes, BATCH):
         reset_ended(env, np.ones(BATCH, bool), 1000 + first + np.arange(BATCH))
-        distance.append(np.linalg.norm(np.asarray(sim.layout["cube"])[:, :2], axis=1))
+        distance.append(distances_from_base(sim))
         done, truncated = np.zeros(BATCH, bool), np.zeros(BATCH, bool)
         while not truncated.all():
-            action = controller(env.unwrapped).copy()
-            action[:, :joints] = np.clip(action[:, :joints] + rng.normal(0.0, noise, (BATCH, joints)), -1, 1)
+            action = perturb_joint_actions(controller(env.unwrapped), noise, rng, joints)
             _, _, _, truncated, info = env.step(action)
             done |= np.asarray(info["is_success"], bool)
             if "bias" in info:

@@ -10,6 +10,7 @@ distance shows whether a condition's failures (and its table contacts) are such 
 from __future__ import annotations
 
 import itertools
+from typing import Any
 
 import numpy as np
 
@@ -29,9 +30,15 @@ def cube_distances(config: TrainConfig, episodes: int, first_seed: int = VALIDAT
         raise ValueError(f"cube distances need the pick-and-lift task, not {config.task!r}")
     env = BatchedPandaEnv(make_task(config.task, config.robot, **task_options(config)), episodes)
     env.reset(seed=list(range(first_seed, first_seed + episodes)))
-    distances = np.linalg.norm(np.asarray(env.sim.layout["cube"])[:, :2], axis=1)
+    distances = distances_from_base(env.sim)
     env.close()
     return distances
+
+
+def distances_from_base(sim: Any) -> np.ndarray:
+    """Horizontal distances (m, shape (B,)) of each env's cube from the robot base, in the current layouts of a
+    pick-and-lift ``PandaSimulation`` (the base stands at the world origin)."""
+    return np.linalg.norm(np.asarray(sim.layout["cube"])[:, :2], axis=1)
 
 
 def means_by_distance(

@@ -36,6 +36,16 @@ def check_demonstration_task(task: str) -> None:
         )
 
 
+def perturb_joint_actions(actions: np.ndarray, noise: float, rng: np.random.Generator, joints: int) -> np.ndarray:
+    """Actions (B, action_size) with N(0, noise^2) added to their first ``joints`` (joint-velocity) entries and
+    clipped to [-1, 1] (DART); the gripper entry is kept. ``noise`` 0 returns ``actions`` itself, drawing nothing."""
+    if not noise:
+        return actions
+    actions = actions.copy()
+    actions[:, :joints] = np.clip(actions[:, :joints] + rng.normal(0.0, noise, (len(actions), joints)), -1, 1)
+    return actions
+
+
 def add_demonstrations(
     env: VectorEnv, buffer: ReplayBuffer, task: str, episodes: int, first_seed: int, noise: float = 0.0
 ) -> int:
@@ -69,10 +79,7 @@ def add_demonstrations(
         steps: list[tuple[np.ndarray, ...]] = []
         success, unstable, truncated = (np.zeros(num_envs, bool) for _ in range(3))
         while not truncated.all():
-            action = controller(env.unwrapped)
-            if noise:
-                action = action.copy()
-                action[:, :joints] = np.clip(action[:, :joints] + rng.normal(0.0, noise, (num_envs, joints)), -1, 1)
+            action = perturb_joint_actions(controller(env.unwrapped), noise, rng, joints)
             next_obs, reward, terminated, truncated, info = env.step(action)
             next_obs = np.asarray(next_obs, np.float32)
             steps.append((obs, action, np.asarray(reward), next_obs, np.asarray(terminated, bool)))
