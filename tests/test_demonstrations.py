@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from psrab.learn.replay import ReplayBuffer
+from psrab.report.demonstrator import demonstrator_outcomes
 from psrab.run.config import preset, replace
 from psrab.run.demonstrations import CONTROLLERS, add_demonstrations
 from psrab.run.environment import make_env
@@ -63,6 +64,42 @@ def test_tasks_without_a_scripted_controller_refuse_demonstrations():
         replace(config, td3=dataclasses.replace(config.td3, demo_episodes=5))
     with pytest.raises(ValueError, match="demo_episodes must be >= 0, got -1"):
         dataclasses.replace(config.td3, demo_episodes=-1)
+
+
+def test_the_tilt_gain_is_pick_and_lifts_and_not_negative():
+    reach = preset("quick", "td3", "reach")
+    with pytest.raises(
+        ValueError, match=r"td3\.demo_tilt_gain applies to pick-and-lift's demonstrator only, not to 'reach'"
+    ):
+        replace(reach, td3=dataclasses.replace(reach.td3, demo_tilt_gain=3.0))
+    with pytest.raises(ValueError, match="demo_tilt_gain must be >= 0 1/s"):
+        dataclasses.replace(reach.td3, demo_tilt_gain=-1.0)
+
+
+INCLINED_POSE = (-0.3, -0.82, 0.0, -2.15, -1.0, 1.75, 0.75)  # configs/fig5_inclined.toml
+
+
+def test_a_demonstrator_leaving_the_tilt_to_the_bias_grasps_under_it_and_from_the_inclined_side():
+    """Steering the hand's whole orientation fights the paper's bias (alpha 1) and fails on most cubes within 0.5 m
+    of the base; steering its yaw alone, with the tilt at gain 3 in the nullspace, succeeds with and without the
+    bias, and the inclined reference turns its grasps towards the reference's side (negative tilts)."""
+    base = preset("quick", "td3", "pick-and-lift")
+
+    def outcomes(tilt_gain: float | None, objective: str, pose: tuple[float, ...] = ()) -> dict[str, np.ndarray]:
+        bias = dataclasses.replace(base.bias, objective=objective, reference_pose=pose)
+        td3 = dataclasses.replace(base.td3, demo_tilt_gain=tilt_gain)
+        return demonstrator_outcomes(replace(base, bias=bias, td3=td3), episodes=50)
+
+    steered, free = outcomes(None, "reference"), outcomes(3.0, "reference")
+    unbiased, inclined = outcomes(3.0, "none"), outcomes(3.0, "reference", INCLINED_POSE)
+    print(
+        f"success: steered {steered['success'].mean():.2f}, tilt left to the bias {free['success'].mean():.2f}, "
+        f"no bias {unbiased['success'].mean():.2f}; median tilt upright {np.nanmedian(free['tilt']):.1f} deg, "
+        f"inclined {np.nanmedian(inclined['tilt']):.1f} deg"
+    )
+    assert steered["success"].mean() <= 0.6
+    assert free["success"].mean() >= 0.9 and unbiased["success"].mean() >= 0.9
+    assert np.nanmedian(inclined["tilt"]) < np.nanmedian(free["tilt"]) - 5.0
 
 
 def test_behaviour_cloning_keeps_the_demonstrations_through_a_full_buffer():

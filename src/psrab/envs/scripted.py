@@ -167,6 +167,11 @@ class ScriptedPickAndLift:
     fingers' axis by up to ``near_tilt`` towards the base: a vertical hand there would need joint 4 beyond
     its limit at the approach height.
 
+    With a ``tilt_gain``, only the hand's yaw (its turn about the world vertical) is steered with the position:
+    the task is 4-D, and the hand's tilt is steered, more weakly, in that task's nullspace, alongside the bias. A
+    bias then tilts the hand instead of fighting the controller, and a bias towards an inclined reference pose
+    decides from which side the hand comes (paper Fig. 5).
+
     The hand's pose is steered with qd = J^+ [K_p (p_des - p); K_o e_rot], J^+ = J^T (J J^T + lambda^2 I)^-1
     the damped pseudo-inverse of the tip site's 6-D Jacobian (MuJoCo ``mj_jacSite``, evaluated on the
     controller's own ``MjData`` so the env's data is never touched), plus, in the nullspace (I - J^+ J) of
@@ -182,6 +187,8 @@ class ScriptedPickAndLift:
         near_distance: horizontal distance (m) of the cube from the base below which the hand tilts.
         near_tilt: largest tilt (rad), reached ``NEAR_RAMP`` m closer than ``near_distance``.
         max_speed: largest joint-velocity action entry, in (0, 1].
+        tilt_gain: None steers the hand's whole orientation at ``orientation_gain``; a number steers only its yaw
+            there, and the rest of the orientation at this gain (1/s) in the nullspace of position and yaw.
     """
 
     def __init__(
@@ -196,6 +203,7 @@ class ScriptedPickAndLift:
         near_distance: float = 0.32,
         near_tilt: float = 0.26,
         max_speed: float = 1.0,
+        tilt_gain: float | None = None,
     ):
         if not 0 < max_speed <= 1:
             raise ValueError(f"max_speed must lie in (0, 1], got {max_speed}")
@@ -207,6 +215,7 @@ class ScriptedPickAndLift:
         self.align_tolerance = (float(align_tolerance[0]), float(align_tolerance[1]))
         self.near_distance, self.near_tilt = float(near_distance), float(near_tilt)
         self.max_speed = float(max_speed)
+        self.tilt_gain = None if tilt_gain is None else float(tilt_gain)
         self._model: mujoco.MjModel | None = None
 
     def _bind(self, sim: PandaSimulation) -> None:
@@ -280,10 +289,14 @@ class ScriptedPickAndLift:
 
         desired = self.grasp_rotation(hand, cube_pose)
         rotation_error = orientation_error(hand, desired)
+        steered, task = rotation_error, J
+        if self.tilt_gain is not None:  # the yaw alone: the turn about the vertical from the hand's y to the desired y
+            yaw_error = np.cross(_horizontal(hand[:, :, 1]), desired[:, :, 1])[:, 2]
+            steered, task = yaw_error[:, None], J[:, [0, 1, 2, 5]]
         grasp_point = cube + np.array([0.0, 0.0, self.grasp_offset])
         error = grasp_point - tip
         aligned = (np.linalg.norm(error[:, :2], axis=1) < self.align_tolerance[0]) & (
-            np.linalg.norm(rotation_error, axis=1) < self.align_tolerance[1]
+            np.linalg.norm(steered, axis=1) < self.align_tolerance[1]
         )
         at_grasp = aligned & (np.abs(error[:, 2]) < 0.006) & (gap > 2 * robot.gripper.open_width - 0.004)
         # Fingers stopped on the cube (pads squeeze it a little) or still travelling towards it.
@@ -295,11 +308,14 @@ class ScriptedPickAndLift:
         position = np.where(holding[:, None], target + (tip - cube), position)
         gripper = np.where(holding | travelling | at_grasp, CLOSE, OPEN)
 
-        velocity = np.concatenate([self.position_gain * (position - tip), self.orientation_gain * rotation_error], 1)
-        Jt = np.swapaxes(J, 1, 2)
-        pinv = Jt @ np.linalg.inv(J @ Jt + self.damping**2 * np.eye(6))  # (B, 7, 6)
-        nullspace = np.eye(robot.dof) - pinv @ J
+        velocity = np.concatenate([self.position_gain * (position - tip), self.orientation_gain * steered], 1)
+        Jt = np.swapaxes(task, 1, 2)
+        pinv = Jt @ np.linalg.inv(task @ Jt + self.damping**2 * np.eye(task.shape[1]))  # (B, 7, 6 or 4)
+        nullspace = np.eye(robot.dof) - pinv @ task
+        secondary = self.limit_avoidance(sim.arm_q, robot)
+        if self.tilt_gain is not None:
+            secondary += damped_least_squares(J[:, 3:], self.tilt_gain * rotation_error, self.damping)
         joint_velocity = np.einsum("bij,bj->bi", pinv, velocity)
-        joint_velocity += np.einsum("bij,bj->bi", nullspace, self.limit_avoidance(sim.arm_q, robot))
+        joint_velocity += np.einsum("bij,bj->bi", nullspace, secondary)
         actions = joint_action(joint_velocity, gripper, self.max_speed, robot.action_scale)
         return actions if batched else actions[0]

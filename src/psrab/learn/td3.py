@@ -82,6 +82,10 @@ class TD3Config:
     """Std of Gaussian noise on the scripted controller's joint actions while it demonstrates (ours; DART, Laskey et
     al. 2017): the closed-loop controller then also shows how to recover from small errors. The buffer stores
     the executed, noisy action (unbiased), as for the agent's own exploration; the gripper command is not noised."""
+    demo_tilt_gain: float | None = None
+    """Gain (1/s) with which the pick-and-lift demonstrator steers the hand's tilt, in the nullspace of its position
+    and yaw task (ours; see ``ScriptedPickAndLift``). None: it steers the whole orientation at its orientation gain,
+    and so fights a bias that tilts the hand (at alpha = 1: scripted success 0.47, against 0.97 with gain 3)."""
     act_while_updating: bool = False
     """Step the envs while the last update computes (in a second thread), acting with the actor of one update call
     earlier (ours; off: the paper's order, every step acts with the newest actor)."""
@@ -112,6 +116,8 @@ class TD3Config:
             raise ValueError(f"demo_episodes must be >= 0, got {self.demo_episodes}")
         if not self.demo_noise >= 0:
             raise ValueError(f"demo_noise must be >= 0, got {self.demo_noise}")
+        if self.demo_tilt_gain is not None and not self.demo_tilt_gain >= 0:
+            raise ValueError(f"demo_tilt_gain must be >= 0 1/s (or unset), got {self.demo_tilt_gain}")
         if self.bc_weight < 0 or (self.bc_weight > 0 and not self.demo_episodes):
             raise ValueError(
                 f"bc_weight must be >= 0 and needs demonstrations (demo_episodes > 0), got bc_weight {self.bc_weight} "

@@ -122,6 +122,8 @@ class TrainConfig:
             )
         if self.algorithm == "td3" and self.td3.demo_episodes:
             check_demonstration_task(self.task)
+        if self.td3.demo_tilt_gain is not None and self.task != "pick-and-lift":
+            raise ValueError(f"td3.demo_tilt_gain applies to pick-and-lift's demonstrator only, not to {self.task!r}")
         if self.grasp != "friction" and self.task != "pick-and-lift":
             raise ValueError(f"grasp = {self.grasp!r} applies to pick-and-lift only, not to {self.task!r}")
         if self.bias.objective == "obstacle" and self.task != "reach-obstacle":

@@ -18,11 +18,14 @@ from psrab.envs.scripted import JacobianReacher, ScriptedPickAndLift
 from psrab.learn.replay import ReplayBuffer
 from psrab.learn.vector_env import reset_ended
 
-CONTROLLERS = {"reach": JacobianReacher, "pick-and-lift": lambda: ScriptedPickAndLift(orientation_gain=15.0)}
-"""The tasks that have a scripted controller, and how to make it. The pick-and-lift controller turns the hand
-3x faster than its default so that it holds the grasp orientation against the bias (measured on 32 episodes with
-the upright-reference bias at alpha = 1: success 0.69 against 0.31 with the default gain; 0.97 either way
-without the bias)."""
+CONTROLLERS = {
+    "reach": JacobianReacher,
+    "pick-and-lift": lambda tilt_gain=None: ScriptedPickAndLift(orientation_gain=15.0, tilt_gain=tilt_gain),
+}
+"""The tasks that have a scripted controller, and how to make it (pick-and-lift's takes ``td3.demo_tilt_gain``).
+The pick-and-lift controller turns the hand 3x faster than its default so that it holds the grasp orientation
+against the bias (measured on 32 episodes with the upright-reference bias at alpha = 1: success 0.69 against 0.31
+with the default gain; 0.97 either way without the bias)."""
 MAX_ATTEMPTS_PER_DEMO = 8
 """Scripted episodes tried per demonstration wanted before the collection gives up."""
 
@@ -47,7 +50,13 @@ def perturb_joint_actions(actions: np.ndarray, noise: float, rng: np.random.Gene
 
 
 def add_demonstrations(
-    env: VectorEnv, buffer: ReplayBuffer, task: str, episodes: int, first_seed: int, noise: float = 0.0
+    env: VectorEnv,
+    buffer: ReplayBuffer,
+    task: str,
+    episodes: int,
+    first_seed: int,
+    noise: float = 0.0,
+    tilt_gain: float | None = None,
 ) -> int:
     """Add the transitions of ``episodes`` successful scripted episodes of ``task`` to ``buffer``.
 
@@ -60,6 +69,8 @@ def add_demonstrations(
             noise.
         noise: std of Gaussian noise on the controller's joint actions (action units; the gripper entry is not
             noised); the buffer stores the executed, noisy actions.
+        tilt_gain: pick-and-lift only: steer the hand's tilt at this gain (1/s) in the nullspace of position and
+            yaw (``ScriptedPickAndLift``'s ``tilt_gain``); None: the whole orientation is steered.
     Returns:
         the number of scripted episodes run (successful or not).
     Raises:
@@ -67,7 +78,7 @@ def add_demonstrations(
             ``MAX_ATTEMPTS_PER_DEMO * episodes`` scripted episodes succeed.
     """
     check_demonstration_task(task)
-    controller = CONTROLLERS[task]()
+    controller = CONTROLLERS[task]() if tilt_gain is None else CONTROLLERS[task](tilt_gain=tilt_gain)
     rng = np.random.default_rng(first_seed)
     joints = env.unwrapped.sim.robot.dof
     num_envs, added, attempts = int(env.num_envs), 0, 0

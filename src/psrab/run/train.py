@@ -149,7 +149,9 @@ class TD3Learner:
             return 0
         seed = self.config.seed * TRAINING_SEED_STRIDE + DEMONSTRATION_SEED_OFFSET
         td3 = self.config.td3
-        return add_demonstrations(self.env, self.buffer, self.config.task, td3.demo_episodes, seed, td3.demo_noise)
+        return add_demonstrations(
+            self.env, self.buffer, self.config.task, td3.demo_episodes, seed, td3.demo_noise, td3.demo_tilt_gain
+        )
 
     def advance(self) -> EpisodeResults:
         """Step all workers once, update the critics once per transition; return the episodes that ended."""

@@ -1,0 +1,63 @@
+"""What the scripted pick-and-lift demonstrator achieves through a run's env and bias.
+
+A run with ``td3.demo_episodes`` keeps only the demonstrator's successful episodes, so where the bias defeats
+the demonstrator the agent gets no demonstrations. ``demonstrator_outcomes`` runs it, with the run's action
+noise and ``td3.demo_tilt_gain``, on fixed task seeds and returns per-episode results, for
+``benchmarks/demonstrator_under_bias.py`` and the tests.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from psrab.learn.vector_env import reset_ended
+from psrab.report.cube_distance import distances_from_base
+from psrab.report.grasp import approach_tilt
+from psrab.run.config import TrainConfig, replace
+from psrab.run.demonstrations import CONTROLLERS, perturb_joint_actions
+from psrab.run.environment import make_env
+
+FIRST_SEED = 1000
+"""Task seed of the first episode (apart from the demonstrations' and validation's seeds)."""
+
+
+def demonstrator_outcomes(
+    config: TrainConfig, episodes: int, first_seed: int = FIRST_SEED, batch: int = 50
+) -> dict[str, np.ndarray]:
+    """Run the pick-and-lift demonstrator for ``episodes`` episodes (task seeds ``first_seed + i``) through
+    ``config``'s env and bias, ``batch`` at a time, with ``config.td3.demo_noise`` and ``demo_tilt_gain``.
+
+    Returns:
+        ``success`` (episodes,) bool; ``distance`` (episodes,) m, the cube's from the base; ``l1`` (episodes,),
+        at the end; ``tilt`` (episodes,) degrees, the hand's approach tilt at the first grasp
+        (:func:`psrab.report.grasp.approach_tilt`; NaN without a grasp); ``largest_bias`` (steps x batch,) rad/s,
+        the executed bias's largest joint entry per step (empty without a bias).
+    """
+    if config.task != "pick-and-lift":
+        raise ValueError(f"the demonstrator outcomes need the pick-and-lift task, not {config.task!r}")
+    gain = config.td3.demo_tilt_gain
+    controller = CONTROLLERS["pick-and-lift"]() if gain is None else CONTROLLERS["pick-and-lift"](tilt_gain=gain)
+    env = make_env(replace(config, num_envs=batch, nthread=0), batch)
+    sim, rng = env.unwrapped.sim, np.random.default_rng(0)
+    site = sim.model.site(sim.robot.tip_site).id
+    results: dict[str, list[np.ndarray]] = {key: [] for key in ("success", "distance", "l1", "tilt", "largest_bias")}
+    for first in range(first_seed, first_seed + episodes, batch):
+        reset_ended(env, np.ones(batch, bool), first + np.arange(batch))
+        results["distance"].append(distances_from_base(sim))
+        success, truncated, tilt = np.zeros(batch, bool), np.zeros(batch, bool), np.full(batch, np.nan)
+        while not truncated.all():
+            action = perturb_joint_actions(controller(env.unwrapped), config.td3.demo_noise, rng, sim.robot.dof)
+            _, _, _, truncated, info = env.step(action)
+            success |= np.asarray(info["is_success"], bool)
+            for i in np.flatnonzero(np.asarray(info["grasped"]) & np.isnan(tilt)):
+                tilt[i] = approach_tilt(sim.sync_data(i).site_xmat[site].reshape(3, 3))
+            if "bias" in info:
+                results["largest_bias"].append(np.abs(info["bias"][:, : sim.robot.dof]).max(axis=1))
+        results["success"].append(success)
+        results["tilt"].append(tilt)
+        results["l1"].append(np.asarray(info["l1"]))
+    env.close()
+    outcomes = {key: np.concatenate(values)[:episodes] for key, values in results.items() if key != "largest_bias"}
+    bias = results["largest_bias"]
+    outcomes["largest_bias"] = np.concatenate(bias) * sim.robot.action_scale if bias else np.zeros(0)
+    return outcomes
