@@ -60,7 +60,15 @@ class Run:
             label += f", alpha {bias.step_size:g}" if bias.step_size != BiasConfig.step_size else ""
             label += ", log L" if bias.log_loss else ""
             label += f", cap {bias.max_speed:g} rad/s" if bias.max_speed is not None else ""
-        return label + (f", L1 penalty {self.config.l1_penalty:g}" if self.config.l1_penalty else "")
+        label += f", L1 penalty {self.config.l1_penalty:g}" if self.config.l1_penalty else ""
+        return label + self.demonstrator
+
+    @property
+    def demonstrator(self) -> str:
+        """The label's suffix naming a demonstrator other than the default (runs are compared with the no-bias
+        runs of the same demonstrator)."""
+        gain = self.config.td3.demo_tilt_gain if self.config.algorithm == "td3" else None
+        return "" if gain is None else f", demos steer the tilt at {gain:g}/s"
 
 
 def load_runs(experiment_dirs: list[Path]) -> list[Run]:
@@ -107,14 +115,15 @@ def summarise(runs: list[Run]) -> dict[str, Any]:
                 else float("nan"),
                 **{name: vars(seed_estimate(per_seed(members, key))) for name, key in FINAL_COLUMNS},
             }
-        baseline = conditions.get("bias=none")
         for label, members in conditions.items():
-            if baseline is None or label == "bias=none":
+            plain = f"bias=none{members[0].demonstrator}"
+            baseline = conditions.get(plain)
+            if baseline is None or label == plain:
                 continue
             entry[label]["vs_none"] = {
                 name: {
-                    "ratio": entry[label][name]["mean"] / entry["bias=none"][name]["mean"]
-                    if entry["bias=none"][name]["mean"]
+                    "ratio": entry[label][name]["mean"] / entry[plain][name]["mean"]
+                    if entry[plain][name]["mean"]
                     else float("nan"),
                     **vars(welch_test(per_seed(members, key), per_seed(baseline, key))),
                 }
@@ -242,13 +251,14 @@ def write_report(experiment_dirs: list[Path], out_dir: Path, filmstrip_episodes:
                 f"Approach tilt of the hand at the first grasp ({TILT_EPISODES} greedy episodes per run, all seeds "
                 "pooled; > 0: the hand comes from the robot's right; see psrab.report.grasp):",
                 "",
-                "| condition | episodes grasped | median tilt (deg) | share from the right (> 10 deg) |",
-                "|---|---|---|---|",
+                "| condition | episodes grasped | median tilt (deg) | share from the left (< -10 deg) "
+                "| share from the right (> 10 deg) |",
+                "|---|---|---|---|---|",
             ]
             for label, numbers in tilt_numbers[key].items():
                 lines.append(
                     f"| {label} | {numbers['grasped']} of {numbers['episodes']} | {numbers['median']:.1f} | "
-                    f"{numbers['right_share']:.2f} |"
+                    f"{numbers['left_share']:.2f} | {numbers['right_share']:.2f} |"
                 )
             lines += ["", f"![grasp tilt]({figure.name})", "", *distance_table(members)]
         lines.append("")
@@ -308,6 +318,7 @@ def _tilt_numbers(values: np.ndarray) -> dict[str, float]:
         "episodes": int(values.size),
         "grasped": int(grasped.size),
         "median": float(np.median(grasped)) if grasped.size else float("nan"),
+        "left_share": float(np.mean(grasped < -10)) if grasped.size else float("nan"),
         "right_share": float(np.mean(grasped > 10)) if grasped.size else float("nan"),
     }
 
@@ -345,7 +356,7 @@ def _comparison_video(members: list[Run], out: Path) -> tuple[Path, tuple[str, s
 
     first: dict[str, Run] = {}
     for run in sorted(
-        members, key=lambda r: (r.condition != "bias=none", r.config.l1_penalty > 0, r.condition, r.config.seed)
+        members, key=lambda r: (r.config.bias.objective != "none", r.config.l1_penalty > 0, r.condition, r.config.seed)
     ):
         first.setdefault(run.condition, run)
     if len(first) < 2:
