@@ -191,3 +191,10 @@ def test_runs_are_compared_with_the_no_bias_runs_of_their_own_demonstrator(tmp_p
     assert entry["bias=reference"]["vs_none"]["success"]["ratio"] == pytest.approx(0.45 / 0.85)
     assert entry[f"bias=reference{free}"]["vs_none"]["success"]["ratio"] == pytest.approx(0.95 / 0.65)
     assert "vs_none" not in entry[f"bias=none{free}"]
+
+
+def test_a_ratio_over_a_zero_baseline_is_printed_as_not_available():
+    from psrab.report.report import _test_cells
+
+    assert _test_cells({"ratio": float("nan"), "t": 1.0, "df": 2.0, "p_value": 0.42}) == "n/a | 1.00 (2.0) | 0.42"
+    assert _test_cells({"ratio": 0.5, "t": float("nan"), "df": 2.0, "p_value": float("nan")}) == "0.500 | n/a | n/a"

@@ -324,10 +324,11 @@ def _tilt_numbers(values: np.ndarray) -> dict[str, float]:
 
 
 def _test_cells(test: dict[str, float]) -> str:
-    """Ratio, t (df) and p of one comparison, as three table cells."""
+    """Ratio, t (df) and p of one comparison, as three table cells (a ratio over a zero baseline: n/a)."""
+    ratio = f"{test['ratio']:.3f}" if np.isfinite(test["ratio"]) else "n/a"
     if not np.isfinite(test["p_value"]):
-        return f"{test['ratio']:.3f} | n/a | n/a"
-    return f"{test['ratio']:.3f} | {test['t']:.2f} ({test['df']:.1f}) | {test['p_value']:.2g}"
+        return f"{ratio} | n/a | n/a"
+    return f"{ratio} | {test['t']:.2f} ({test['df']:.1f}) | {test['p_value']:.2g}"
 
 
 def _seeds(members: list[Run]) -> list[int]:
