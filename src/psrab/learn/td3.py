@@ -85,7 +85,7 @@ class TD3Config:
     demo_tilt_gain: float | None = None
     """Gain (1/s) with which the pick-and-lift demonstrator steers the hand's tilt, in the nullspace of its position
     and yaw task (ours; see ``ScriptedPickAndLift``). None: it steers the whole orientation at its orientation gain,
-    and so fights a bias that tilts the hand (at alpha = 1: scripted success 0.47, against 0.97 with gain 3)."""
+    and so fights a bias that tilts the hand (at alpha = 1: scripted success 0.47, against 0.98 with gain 3)."""
     act_while_updating: bool = False
     """Step the envs while the last update computes (in a second thread), acting with the actor of one update call
     earlier (ours; off: the paper's order, every step acts with the newest actor)."""

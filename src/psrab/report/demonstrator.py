@@ -14,7 +14,7 @@ from psrab.learn.vector_env import reset_ended
 from psrab.report.cube_distance import distances_from_base
 from psrab.report.grasp import approach_tilt
 from psrab.run.config import TrainConfig, replace
-from psrab.run.demonstrations import CONTROLLERS, perturb_joint_actions
+from psrab.run.demonstrations import make_controller, perturb_joint_actions
 from psrab.run.environment import make_env
 
 FIRST_SEED = 1000
@@ -35,8 +35,7 @@ def demonstrator_outcomes(
     """
     if config.task != "pick-and-lift":
         raise ValueError(f"the demonstrator outcomes need the pick-and-lift task, not {config.task!r}")
-    gain = config.td3.demo_tilt_gain
-    controller = CONTROLLERS["pick-and-lift"]() if gain is None else CONTROLLERS["pick-and-lift"](tilt_gain=gain)
+    controller = make_controller(config.task, config.td3.demo_tilt_gain)
     env = make_env(replace(config, num_envs=batch, nthread=0), batch)
     sim, rng = env.unwrapped.sim, np.random.default_rng(0)
     site = sim.model.site(sim.robot.tip_site).id

@@ -11,6 +11,9 @@ perturbed (DART, Laskey et al. 2017), so that the demonstrations also show how i
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 from gymnasium.vector import VectorEnv
 
@@ -37,6 +40,12 @@ def check_demonstration_task(task: str) -> None:
             f"td3.demo_episodes needs a scripted controller, and task {task!r} has none; "
             f"tasks with one: {sorted(CONTROLLERS)}"
         )
+
+
+def make_controller(task: str, tilt_gain: float | None = None) -> Callable[[Any], np.ndarray]:
+    """The scripted controller of ``task``; pick-and-lift's with ``tilt_gain`` (``td3.demo_tilt_gain``) if given."""
+    check_demonstration_task(task)
+    return CONTROLLERS[task]() if tilt_gain is None else CONTROLLERS[task](tilt_gain=tilt_gain)
 
 
 def perturb_joint_actions(actions: np.ndarray, noise: float, rng: np.random.Generator, joints: int) -> np.ndarray:
@@ -77,8 +86,7 @@ def add_demonstrations(
         ValueError: for a task without a controller, or if fewer than ``episodes`` of
             ``MAX_ATTEMPTS_PER_DEMO * episodes`` scripted episodes succeed.
     """
-    check_demonstration_task(task)
-    controller = CONTROLLERS[task]() if tilt_gain is None else CONTROLLERS[task](tilt_gain=tilt_gain)
+    controller = make_controller(task, tilt_gain)
     rng = np.random.default_rng(first_seed)
     joints = env.unwrapped.sim.robot.dof
     num_envs, added, attempts = int(env.num_envs), 0, 0
