@@ -205,6 +205,12 @@ QUICK_PICK_AND_LIFT_CHANGES: dict[str, tuple[Any, str]] = {
         "(pure behaviour cloning, 40 greedy episodes: 200 clean ones 0-0.05 success, 1000 noisy ones 0.28-0.50)",
     ),
     "td3.demo_noise": (0.1, "ours (DART): the demonstrations also show recoveries (pure cloning: 0.25 against 0-0.05)"),
+    "td3.demo_tilt_gain": (
+        3.0,
+        "ours: the demonstrator steers position and yaw, and the tilt weakly, so the bias tilts the hand instead of "
+        "fighting it (scripted success under the paper's bias 0.98 against 0.47; TD3 seed 0 at 300k steps: 0.81 "
+        "with the bias, 0.73 without, against 0.40 and 0.81 with the whole orientation steered at 600k)",
+    ),
     "td3.bc_weight": (
         2.5,
         "ours: the actor also clones the demonstrations; seed 0, greedy success 0.68 (bias none, 60k steps) and 0.44 "
