@@ -47,4 +47,4 @@ def test_the_reports_distance_table_pools_seeds_per_condition(tmp_path):
     # By hand: the first 4 validation cubes lie 0.641, 0.424, 0.448 and 0.652 m from the base.
     np.testing.assert_allclose(distances, [0.6406, 0.4239, 0.4476, 0.6517], atol=1e-4)
     assert lines[2] == "| condition | 0-0.35 m | 0.35-0.5 m | 0.5-0.65 m | >= 0.65 m |"
-    assert lines[4:] == ["| bias=none | 0: - | 4: 0.50 / 0.50 | 2: 1.00 / 0.00 | 2: 1.00 / 0.00 |"]
+    assert lines[4:] == [f"| {runs[0].condition} | 0: - | 4: 0.50 / 0.50 | 2: 1.00 / 0.00 | 2: 1.00 / 0.00 |"]
