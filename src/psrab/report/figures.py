@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -67,7 +68,7 @@ def filmstrip(rows: dict[str, Sequence[np.ndarray]], title: str, out: Path, fram
             axis.set_xticks([])
             axis.set_yticks([])
             if c == 0:
-                axis.set_ylabel(label, fontsize=8)
+                axis.set_ylabel(textwrap.fill(label, 24), fontsize=7)
             if r == 0:
                 axis.set_title(f"step {index}", fontsize=8)
     figure.suptitle(title)
