@@ -12,7 +12,7 @@ import numpy as np
 
 from psrab.learn.vector_env import reset_ended
 from psrab.report.cube_distance import distances_from_base
-from psrab.report.grasp import approach_tilt
+from psrab.report.grasp import note_first_grasp_tilts
 from psrab.run.config import TrainConfig, replace
 from psrab.run.demonstrations import make_controller, perturb_joint_actions
 from psrab.run.environment import make_env
@@ -38,7 +38,6 @@ def demonstrator_outcomes(
     controller = make_controller(config.task, config.td3.demo_tilt_gain)
     env = make_env(replace(config, num_envs=batch, nthread=0), batch)
     sim, rng = env.unwrapped.sim, np.random.default_rng(0)
-    site = sim.model.site(sim.robot.tip_site).id
     results: dict[str, list[np.ndarray]] = {key: [] for key in ("success", "distance", "l1", "tilt", "largest_bias")}
     for first in range(first_seed, first_seed + episodes, batch):
         reset_ended(env, np.ones(batch, bool), first + np.arange(batch))
@@ -48,8 +47,7 @@ def demonstrator_outcomes(
             action = perturb_joint_actions(controller(env.unwrapped), config.td3.demo_noise, rng, sim.robot.dof)
             _, _, _, truncated, info = env.step(action)
             success |= np.asarray(info["is_success"], bool)
-            for i in np.flatnonzero(np.asarray(info["grasped"]) & np.isnan(tilt)):
-                tilt[i] = approach_tilt(sim.sync_data(i).site_xmat[site].reshape(3, 3))
+            note_first_grasp_tilts(sim, info["grasped"], tilt)
             if "bias" in info:
                 results["largest_bias"].append(np.abs(info["bias"][:, : sim.robot.dof]).max(axis=1))
         results["success"].append(success)

@@ -26,6 +26,14 @@ def approach_tilt(rotation: np.ndarray) -> np.ndarray:
     return np.degrees(np.arctan2(approach[..., 1], -approach[..., 2]))
 
 
+def note_first_grasp_tilts(sim: Any, grasped: np.ndarray, tilts: np.ndarray) -> None:
+    """Fill ``tilts[i]`` (degrees; NaN while env i has not grasped) with env i's approach tilt where it grasps for
+    the first time at this step (``grasped``: (B,) bool, ``info["grasped"]``) of a pick-and-lift ``PandaSimulation``."""
+    site = sim.model.site(sim.robot.tip_site).id
+    for i in np.flatnonzero(np.asarray(grasped) & np.isnan(tilts)):
+        tilts[i] = approach_tilt(sim.sync_data(i).site_xmat[site].reshape(3, 3))
+
+
 def grasp_tilts(config: TrainConfig, policy: Policy, episodes: int, first_seed: int = VALIDATION_SEED) -> np.ndarray:
     """The approach tilt at the first grasped step of each of ``episodes`` greedy pick-and-lift episodes.
 
@@ -36,15 +44,11 @@ def grasp_tilts(config: TrainConfig, policy: Policy, episodes: int, first_seed: 
     if config.task != "pick-and-lift":
         raise ValueError(f"grasp tilts need the pick-and-lift task, not {config.task!r}")
     env = make_env(config, episodes, shaped=False)
-    sim: Any = env.unwrapped.sim
-    site = sim.model.site(sim.robot.tip_site).id
     tilts = np.full(episodes, np.nan)
     obs, _ = env.reset(seed=list(range(first_seed, first_seed + episodes)))
     truncated = np.zeros(episodes, bool)
     while not truncated.all():
         obs, _, _, truncated, info = env.step(policy(obs))
-        for i in np.flatnonzero(np.asarray(info["grasped"]) & np.isnan(tilts)):
-            data = sim.sync_data(i)
-            tilts[i] = approach_tilt(data.site_xmat[site].reshape(3, 3))
+        note_first_grasp_tilts(env.unwrapped.sim, info["grasped"], tilts)
     env.close()
     return tilts

@@ -65,8 +65,8 @@ class Run:
 
     @property
     def demonstrator(self) -> str:
-        """The label's suffix naming a demonstrator other than the default (runs are compared with the no-bias
-        runs of the same demonstrator)."""
+        """The label's suffix naming the demonstrator when it leaves the hand's tilt to the bias (``td3.demo_tilt_gain``
+        set; empty when it steers the whole orientation). Runs are compared with the no-bias runs of the same one."""
         gain = self.config.td3.demo_tilt_gain if self.config.algorithm == "td3" else None
         return "" if gain is None else f", demos steer the tilt at {gain:g}/s"
 
