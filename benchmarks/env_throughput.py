@@ -108,7 +108,7 @@ def raw_mujoco(num_envs: int, nthread: int, seconds: float) -> float:
 
 
 def bias_microseconds(num_envs: int, seconds: float) -> float:
-    """Microseconds per env of the bias: objective, damped pseudo-inverse, projection."""
+    """Microseconds per env of the batched bias: objective, damped pseudo-inverse, projection."""
     sim = PandaSimulation(ReachTask(), num_envs=num_envs)
     rng = np.random.default_rng(0)
     sim.reset([ReachTask().sample(rng) for _ in range(num_envs)])
@@ -150,10 +150,11 @@ def main() -> None:
 
     ceiling_one = raw_mujoco(1, 0, seconds)
     add("raw MuJoCo, 1 env (mj_step x10)", ceiling_one, "ceiling of one env")
-    plain = single_env(False, seconds)
-    add("PandaReach-v0, no bias", plain)
-    biased = single_env(True, seconds)
-    add("PandaReach-v0 + RedundantActionBias", biased)
+    plain = biased = 0.0
+    for _ in range(3):  # alternated, best of 3: their difference is the bias's cost
+        plain, biased = max(plain, single_env(False, seconds)), max(biased, single_env(True, seconds))
+    add("PandaReach-v0, no bias", plain, "best of 3, alternated with the next row")
+    add("PandaReach-v0 + RedundantActionBias", biased, "best of 3")
     ceilings = {}
     for nthread in (1, 2):
         for num_envs in (64, 256):
@@ -165,13 +166,15 @@ def main() -> None:
     theirs = panda_gym(seconds)
     if theirs is not None:
         add("panda-gym PandaReachJoints-v3", theirs, f"psrab + bias is {biased / theirs:.1f}x this")
-    bias_one, bias_batch = bias_microseconds(1, seconds), bias_microseconds(256, seconds)
+    bias_one = 1e6 / biased - 1e6 / plain  # all the wrapper adds to a step: objective, projection, scale, checks
+    bias_batch = bias_microseconds(256, seconds)
     control_step_one = 1e6 / biased
 
     print("\n| what | control steps/s | note |\n|---|---:|---|")
     for name, value, note in rows:
         print(f"| {name} | {value:,.0f} | {note} |")
-    print(f"| bias cost, 1 env | {bias_one:.1f} us/step | {bias_one / control_step_one:.0%} of a biased control step |")
+    share_one = bias_one / control_step_one
+    print(f"| bias cost, 1 env (biased - plain step) | {bias_one:.1f} us/step | {share_one:.0%} of a biased step |")
     per_env_step = 1e6 / ceilings[256, 1]
     share = bias_batch / per_env_step
     print(f"| bias cost, B=256 | {bias_batch:.1f} us/env-step | {share:.0%} of a raw physics env-step (1 thread) |")

@@ -10,10 +10,12 @@ import numpy as np
 import pytest
 from toy_envs import PointReach, point_reach_vector_env
 
-from psrab.learn.networks import actor_apply, unflatten_mlp
+from psrab.learn.networks import actor_apply, num_mlp_params, unflatten_mlp
+from psrab.learn.observation_norm import MIN_STD, fold_into_first_layer
 from psrab.learn.openai_es import (
     ESConfig,
     ESState,
+    acting_params,
     ask,
     es_gradient,
     es_init,
@@ -151,6 +153,57 @@ def test_state_round_trip(tmp_path: Path) -> None:
     np.testing.assert_array_equal(back.theta, state.theta)
     np.testing.assert_array_equal(back.velocity, state.velocity)
     assert (back.generation, back.base_seed) == (1, 9)
+    assert back.observations is None
+
+
+def test_state_round_trip_keeps_the_observation_moments(tmp_path: Path) -> None:
+    config = ESConfig(population_size=4, hidden_sizes=(5,), normalize_observations=True)
+    state = es_init(jax.random.PRNGKey(0), 4, 2, config, base_seed=9)
+    result = evaluate_population(
+        point_reach_vector_env(4), offspring_params(state, ask(state, config), config), [3], (4, 5, 2)
+    )
+    state = tell(state, ask(state, config), result.fitness, config, result.observation_moments())
+    np.savez(tmp_path / "es.npz", **es_state_to_arrays(state))
+    with np.load(tmp_path / "es.npz", allow_pickle=False) as data:
+        back = es_state_from_arrays(dict(data))
+    assert back.observations.count == state.observations.count == 4 * 25
+    np.testing.assert_array_equal(back.observations.total, state.observations.total)
+    np.testing.assert_array_equal(back.observations.total_squares, state.observations.total_squares)
+
+
+def test_observation_moments_are_those_of_the_episodes_the_population_ran() -> None:
+    """Hand-computed: the mean and std over every observation the two policies acted on, from a replay."""
+    sizes = (4, 5, 2)
+    flats = jax.random.normal(jax.random.PRNGKey(3), (2, num_mlp_params(sizes))) * 0.5
+    result = evaluate_population(point_reach_vector_env(3, target_offset=2.0), flats, [7, 8], sizes)
+    seen = []
+    for p in range(2):
+        for seed in (7, 8):
+            env = PointReach(target_offset=2.0)
+            obs, _ = env.reset(seed=seed)
+            for _ in range(env.max_steps):
+                seen.append(obs)
+                obs = env.step(np.asarray(actor_apply(unflatten_mlp(flats[p], sizes), obs, "tanh")))[0]
+    seen = np.asarray(seen, np.float64)
+    moments = result.observation_moments()
+    assert moments.count == len(seen) == 100
+    mean, std = moments.mean_std()
+    np.testing.assert_allclose(mean, seen.mean(axis=0), rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(std, np.maximum(seen.std(axis=0), MIN_STD), rtol=1e-4, atol=1e-6)
+    assert mean[2] > 1.0  # the target's offset is seen
+
+
+def test_folding_the_normalisation_into_the_first_layer_gives_the_same_actions() -> None:
+    sizes = (4, 6, 3, 2)
+    flats = jax.random.normal(jax.random.PRNGKey(0), (3, num_mlp_params(sizes)))
+    mean, std = np.array([0.5, -2.0, 10.0, 0.0]), np.array([0.1, 3.0, 0.5, 1.0])
+    obs = np.random.default_rng(0).normal(size=(7, 4)) * std + mean
+    folded = fold_into_first_layer(flats, sizes, mean, std)
+    for p in range(3):
+        raw = actor_apply(unflatten_mlp(folded[p], sizes), jnp.asarray(obs, jnp.float32), "tanh")
+        normalised = actor_apply(unflatten_mlp(flats[p], sizes), jnp.asarray((obs - mean) / std, jnp.float32), "tanh")
+        np.testing.assert_allclose(raw, normalised, atol=2e-5)
+    np.testing.assert_array_equal(fold_into_first_layer(flats, sizes, np.zeros(4), np.ones(4)), flats)
 
 
 def test_config_validation() -> None:
@@ -182,6 +235,34 @@ def test_es_learns_point_reach() -> None:
     print(f"PointReach mean return over 20 held-out episodes: {before:.2f} -> {after:.2f}")
     assert before < -15
     assert after > -10
+
+
+@pytest.mark.slow
+def test_observation_normalisation_lets_es_see_a_badly_scaled_target() -> None:
+    """The target observed as 5 + 0.05 x (as psrab's reach observes a target in metres, far from the robot terms'
+    [-1, 1]): the same 40 generations get much closer with the running normalisation than without (measured:
+    mean return -12.0 against -19.1; an untrained policy gets about -20)."""
+
+    def after_training(normalize: bool) -> float:
+        config = ESConfig(
+            population_size=32, hidden_sizes=(16,), episodes_per_offspring=4, normalize_observations=normalize
+        )
+        sizes = policy_layer_sizes(4, 2, config)
+        env = point_reach_vector_env(32, target_scale=0.05, target_offset=5.0)
+        state = es_init(jax.random.PRNGKey(0), 4, 2, config, base_seed=1)
+        rng = np.random.default_rng(0)
+        for _ in range(40):
+            specs = ask(state, config)
+            seeds = rng.integers(0, 2**31, config.episodes_per_offspring)
+            params = acting_params(state, offspring_params(state, specs, config), sizes)
+            result = evaluate_population(env, params, seeds, sizes)
+            state = tell(state, specs, result.fitness, config, result.observation_moments())
+        policy = acting_params(state, state.theta, sizes)[None]
+        return float(evaluate_population(env, policy, list(range(1_000_000, 1_000_020)), sizes).fitness[0])
+
+    plain, normalised = after_training(False), after_training(True)
+    print(f"badly scaled PointReach, mean return after 40 generations: plain {plain:.2f}, normalised {normalised:.2f}")
+    assert normalised > plain + 4
 
 
 def test_population_apply_reads_each_policy_once_for_several_observations() -> None:

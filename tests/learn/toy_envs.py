@@ -13,19 +13,23 @@ from gymnasium.wrappers import RescaleAction
 class PointReach(gym.Env):
     """A 2-D point moves by ``0.1 * action`` per step towards a target sampled in [-1, 1]^2.
 
-    Observation: (position 2, target 2). Action: Box(-1, 1, (2,)). Reward: -distance after the move.
-    Terminates when within ``reach_radius`` of the target (if > 0); truncates after ``max_steps``.
-    ``info`` carries ``is_success`` (within 0.1) and ``secondary_loss`` (|position|^2 / 2).
+    Observation: (position 2, target_offset + target_scale * target 2). Action: Box(-1, 1, (2,)). Reward:
+    -distance after the move. Terminates when within ``reach_radius`` of the target (if > 0); truncates after
+    ``max_steps``. ``info`` carries ``is_success`` (within 0.1) and ``secondary_loss`` (|position|^2 / 2).
     """
 
-    def __init__(self, max_steps: int = 25, reach_radius: float = 0.0) -> None:
+    def __init__(
+        self, max_steps: int = 25, reach_radius: float = 0.0, target_scale: float = 1.0, target_offset: float = 0.0
+    ) -> None:
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (4,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.max_steps = max_steps
         self.reach_radius = reach_radius
+        self.target_scale, self.target_offset = target_scale, target_offset
 
     def _obs(self) -> np.ndarray:
-        return np.concatenate([self.position, self.target]).astype(np.float32)
+        observed_target = self.target_offset + self.target_scale * self.target
+        return np.concatenate([self.position, observed_target]).astype(np.float32)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)

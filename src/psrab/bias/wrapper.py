@@ -87,13 +87,12 @@ def bias_scale(actions: np.ndarray, bias: np.ndarray, robot: Robot = PANDA, max_
         exactly in the nullspace of J_v; a policy action beyond a limit is clipped as without the bias.
     """
     limit = robot.qd_max / robot.action_scale
-    policy = np.clip(actions[..., : robot.dof], -limit, limit)
+    policy = np.minimum(np.maximum(actions[..., : robot.dof], -limit), limit)
     push = bias[..., : robot.dof]
     room = np.where(push > 0, limit - policy, limit + policy)  # distance to the limit the bias heads for
     room = np.minimum(room, max_speed / robot.action_scale)
     magnitude = np.abs(push)
-    ratio = np.divide(room, magnitude, out=np.ones_like(room), where=magnitude > room)
-    return np.min(np.minimum(ratio, 1.0), axis=-1)
+    return np.divide(room, magnitude, out=np.ones_like(room), where=magnitude > room).min(axis=-1)
 
 
 def _same_as_env_l1(objective: SecondaryObjective, sim: Any) -> SecondaryObjective:
@@ -157,8 +156,8 @@ class _Bias:
     def step(self, env_step: Callable[[np.ndarray], tuple], actions: np.ndarray) -> tuple:
         robot = self.sim.robot
         actions = robot.check_actions(actions, self.batch_shape)
-        bias = bias_action(self.sim.jacobian, self.gradient, self.step_size, **self.projector, robot=robot)
-        bias = bias[self.index]
+        jacobian, gradient = self.sim.jacobian[self.index], self.gradient[self.index]
+        bias = bias_action(jacobian, gradient, self.step_size, **self.projector, robot=robot)
         scale = bias_scale(actions, bias, robot, self.max_speed)
         bias = scale[..., None] * bias
         obs, reward, terminated, truncated, info = env_step(actions + bias)

@@ -9,7 +9,10 @@ centered-rank fitness shaping u_i (:func:`psrab.learn.fitness.centered_ranks`); 
 ``theta = (1 - wd) theta + lr v`` with lr 1e-2 and weight decay wd 1e-3 applied to the weights directly
 (the PSRAB authors' update);
 each offspring evaluated on N episodes, all offspring of a generation on the same N task seeds;
-fitness = undiscounted return, mean over those episodes.
+fitness = undiscounted return, mean over those episodes. Optionally (``normalize_observations``, as Salimans et
+al. 2017 do for MuJoCo) the policy sees observations normalised by the running moments of all observations of
+earlier generations (:mod:`psrab.learn.observation_norm`); the normalisation is folded into the first layer of
+every policy that runs (:func:`acting_params`).
 
 Noise is never shipped: eps_k of generation t is regenerated from ``(base_seed, t, k)``
 (:func:`pair_noise`), so distributed workers exchange :class:`OffspringSpecs` and fitness values only.
@@ -30,6 +33,7 @@ import numpy.typing as npt
 
 from psrab.learn.fitness import centered_ranks
 from psrab.learn.networks import Activation, flatten_mlp, hidden_layer_sizes, mlp_init
+from psrab.learn.observation_norm import ObservationMoments, fold_into_first_layer
 from psrab.learn.population import PopulationEvaluation, evaluate_population
 from psrab.learn.vector_env import LockstepVectorEnv
 
@@ -54,6 +58,9 @@ class ESConfig:
     """Hidden layer widths of the policy."""
     hidden_activation: Activation = "tanh"
     """Hidden activation of the policy (output is always tanh)."""
+    normalize_observations: bool = False
+    """Normalise observations by the running mean and std of all earlier generations' (Salimans et al. 2017;
+    the PSRAB paper does not say; False: the env's fixed scaling only)."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "hidden_sizes", hidden_layer_sizes(self.hidden_sizes, "es.hidden_sizes"))
@@ -78,6 +85,8 @@ class ESState(NamedTuple):
     """Index t of the generation :func:`ask` samples next."""
     base_seed: int
     """Root of all offspring noise seeds."""
+    observations: ObservationMoments | None = None
+    """Moments of every observation seen so far, which normalise the policy's input; None: no normalisation."""
 
 
 class OffspringSpecs(NamedTuple):
@@ -116,7 +125,8 @@ def es_init(key: jax.Array, obs_dim: int, act_dim: int, config: ESConfig, base_s
     if not 0 <= base_seed < 2**32:
         raise ValueError(f"base_seed must be in [0, 2**32), got {base_seed}")
     theta = flatten_mlp(mlp_init(key, policy_layer_sizes(obs_dim, act_dim, config)))
-    return ESState(theta=theta, velocity=jnp.zeros_like(theta), generation=0, base_seed=int(base_seed))
+    observations = ObservationMoments.empty(obs_dim) if config.normalize_observations else None
+    return ESState(theta, jnp.zeros_like(theta), 0, int(base_seed), observations)
 
 
 def _generation_key(base_seed: int, generation: int) -> jax.Array:
@@ -178,6 +188,14 @@ def offspring_params(state: ESState, specs: OffspringSpecs, config: ESConfig) ->
     return state.theta[None, :] + config.sigma * jnp.asarray(specs.sign)[:, None] * noise
 
 
+def acting_params(state: ESState, flat_params: jax.Array, layer_sizes: tuple[int, ...]) -> jax.Array:
+    """Search-space parameters ``(..., n_params)`` (theta or offspring) as policies on raw observations: the
+    state's observation normalisation folded into their first layer; unchanged without normalisation."""
+    if state.observations is None:
+        return flat_params
+    return fold_into_first_layer(flat_params, layer_sizes, *state.observations.mean_std())
+
+
 def es_gradient(state: ESState, specs: OffspringSpecs, utilities: npt.ArrayLike, sigma: float) -> jax.Array:
     """Search-gradient estimate ``g = 1/(n sigma) sum_i u_i sign_i eps_{pair_i}``, shape ``(n_params,)``.
 
@@ -196,16 +214,24 @@ def es_gradient(state: ESState, specs: OffspringSpecs, utilities: npt.ArrayLike,
     return (jnp.asarray(weights, jnp.float32) @ noise) / (u.size * sigma)
 
 
-def tell(state: ESState, specs: OffspringSpecs, fitness: npt.ArrayLike, config: ESConfig) -> ESState:
+def tell(
+    state: ESState,
+    specs: OffspringSpecs,
+    fitness: npt.ArrayLike,
+    config: ESConfig,
+    observations: ObservationMoments | None = None,
+) -> ESState:
     """One OpenAI-ES generation update from the offspring's fitness (higher is better).
 
     Centered ranks ``u`` of ``fitness``; ``g`` from :func:`es_gradient`; momentum SGD ascent with weight
     decay on the weights (PSRAB authors): ``v <- m v + (1 - m) g``, ``theta <- (1 - wd) theta + lr v``;
-    generation + 1.
+    generation + 1; the generation's ``observations`` added to the state's moments (if it normalises).
 
     Args:
         specs: from :func:`ask` for this generation (or any subset that was evaluated).
         fitness: ``(P,)`` aligned with ``specs``.
+        observations: moments of the observations of this generation's episodes
+            (:func:`psrab.learn.observation_norm.episode_moments` of the evaluation).
     """
     if specs.generation != state.generation:
         raise ValueError(f"specs are for generation {specs.generation}, state is at {state.generation}")
@@ -213,17 +239,26 @@ def tell(state: ESState, specs: OffspringSpecs, fitness: npt.ArrayLike, config: 
     g = es_gradient(state, specs, utilities, config.sigma)
     velocity = config.momentum * state.velocity + (1.0 - config.momentum) * g
     theta = (1.0 - config.weight_decay) * state.theta + config.learning_rate * velocity
-    return ESState(theta=theta, velocity=velocity, generation=state.generation + 1, base_seed=state.base_seed)
+    seen = state.observations
+    if seen is not None and observations is not None:
+        seen = seen + observations
+    return ESState(theta, velocity, state.generation + 1, state.base_seed, seen)
 
 
 def es_state_to_arrays(state: ESState) -> dict[str, np.ndarray]:
-    """``{"theta", "velocity", "generation", "base_seed"}`` as numpy arrays, for ``np.savez``."""
-    return {
+    """``{"theta", "velocity", "generation", "base_seed"}`` as numpy arrays, for ``np.savez``; with observation
+    normalisation also ``"observation_count"``, ``"observation_total"``, ``"observation_total_squares"``."""
+    arrays = {
         "theta": np.asarray(state.theta),
         "velocity": np.asarray(state.velocity),
         "generation": np.asarray(state.generation, np.int64),
         "base_seed": np.asarray(state.base_seed, np.int64),
     }
+    if state.observations is not None:
+        arrays["observation_count"] = np.asarray(state.observations.count, np.float64)
+        arrays["observation_total"] = state.observations.total
+        arrays["observation_total_squares"] = state.observations.total_squares
+    return arrays
 
 
 def es_state_from_arrays(arrays: dict[str, npt.ArrayLike]) -> ESState:
@@ -232,7 +267,15 @@ def es_state_from_arrays(arrays: dict[str, npt.ArrayLike]) -> ESState:
     velocity = jnp.asarray(arrays["velocity"], jnp.float32)
     if theta.ndim != 1 or velocity.shape != theta.shape:
         raise ValueError(f"theta and velocity must both have shape (n_params,), got {theta.shape}, {velocity.shape}")
-    return ESState(theta, velocity, int(np.asarray(arrays["generation"])), int(np.asarray(arrays["base_seed"])))
+    observations = None
+    if "observation_count" in arrays:
+        observations = ObservationMoments(
+            float(np.asarray(arrays["observation_count"])),
+            np.asarray(arrays["observation_total"], np.float64),
+            np.asarray(arrays["observation_total_squares"], np.float64),
+        )
+    generation, base_seed = int(np.asarray(arrays["generation"])), int(np.asarray(arrays["base_seed"]))
+    return ESState(theta, velocity, generation, base_seed, observations)
 
 
 def evaluate_offspring(
@@ -240,11 +283,12 @@ def evaluate_offspring(
 ) -> PopulationEvaluation:
     """Run the offspring ``specs`` of ``state`` on the N ``task_seeds`` over the batched ``env``."""
     obs_dim, act_dim = int(env.single_observation_space.shape[0]), int(env.single_action_space.shape[0])
+    layer_sizes = policy_layer_sizes(obs_dim, act_dim, config)
     return evaluate_population(
         env,
-        offspring_params(state, specs, config),
+        acting_params(state, offspring_params(state, specs, config), layer_sizes),
         task_seeds,
-        policy_layer_sizes(obs_dim, act_dim, config),
+        layer_sizes,
         hidden_activation=config.hidden_activation,
     )
 

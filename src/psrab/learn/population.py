@@ -19,6 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from psrab.learn.networks import Activation, MLPParams, actor_apply, unflatten_mlp
+from psrab.learn.observation_norm import ObservationMoments, episode_moments
 from psrab.learn.vector_env import ANY_INFO_KEYS, FINAL_INFO_KEYS, EpisodeInfoTracker, LockstepVectorEnv, reset_ended
 
 
@@ -97,6 +98,14 @@ class PopulationEvaluation:
     """``(P, N)`` per present key: value at the episode's last step (NaN where unset)."""
     any_info: dict[str, npt.NDArray[np.float64]]
     """``(P, N)`` per present key: 1.0 where it was truthy at any step of the episode."""
+    observation_sums: npt.NDArray[np.float64]
+    """``(P, N, obs_dim)`` sum of the observations each episode acted on (``lengths`` of them)."""
+    observation_square_sums: npt.NDArray[np.float64]
+    """``(P, N, obs_dim)`` sum of their squares (with the sums: running observation normalisation)."""
+
+    def observation_moments(self) -> ObservationMoments:
+        """Moments of all the observations of all the episodes (the same however they were batched)."""
+        return episode_moments(self.observation_sums, self.observation_square_sums, self.lengths)
 
 
 def evaluate_population(
@@ -142,6 +151,8 @@ def evaluate_population(
     num_envs = int(env.num_envs)
     returns = np.zeros(rows)
     lengths = np.zeros(rows, np.int64)
+    observation_sums = np.zeros((rows, layer_sizes[0]))
+    observation_square_sums = np.zeros((rows, layer_sizes[0]))
     final_info: dict[str, np.ndarray] = {}
     any_info: dict[str, np.ndarray] = {}
 
@@ -160,8 +171,13 @@ def evaluate_population(
         active = np.ones(num_envs, bool)
         chunk_return = np.zeros(num_envs)
         chunk_length = np.zeros(num_envs, np.int64)
+        chunk_sums = np.zeros((num_envs, layer_sizes[0]))
+        chunk_square_sums = np.zeros((num_envs, layer_sizes[0]))
         tracker = EpisodeInfoTracker(num_envs, final_info_keys, any_info_keys)
         for _ in range(max_steps):
+            seen = np.where(active[:, None], np.asarray(obs, np.float64), 0.0)
+            chunk_sums += seen
+            chunk_square_sums += seen * seen
             grouped = np.asarray(obs, np.float32).reshape(num_envs // group, group, -1)
             action = np.asarray(population_apply(params, grouped, hidden_activation)).reshape(num_envs, -1)
             obs, reward, terminated, truncated, info = env.step(action)
@@ -179,6 +195,8 @@ def evaluate_population(
         out = row[valid]
         returns[out] = chunk_return[valid]
         lengths[out] = chunk_length[valid]
+        observation_sums[out] = chunk_sums[valid]
+        observation_square_sums[out] = chunk_square_sums[valid]
         chunk_final, chunk_any = tracker.take(valid)
         for key, values in chunk_final.items():
             final_info.setdefault(key, np.full(rows, np.nan))[out] = values
@@ -192,4 +210,6 @@ def evaluate_population(
         lengths=lengths.reshape(shape),
         final_info={key: v.reshape(shape) for key, v in final_info.items()},
         any_info={key: v.reshape(shape) for key, v in any_info.items()},
+        observation_sums=observation_sums.reshape(*shape, -1),
+        observation_square_sums=observation_square_sums.reshape(*shape, -1),
     )

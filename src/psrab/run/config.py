@@ -177,6 +177,10 @@ QUICK_CHANGES: dict[str, tuple[Any, str]] = {
     "es.episodes_per_offspring": (2, "keeps N > 1 (the paper's fix) at half the cost"),
     "es.hidden_sizes": ((64, 64), "fewer parameters: ES gradients converge faster in a short run"),
     "es.learning_rate": (0.03, "larger steps for a short run"),
+    "es.normalize_observations": (
+        True,
+        "reach: success 0.3-0.5 after 12800-25600 episodes instead of 0.1 (the target is observed in metres)",
+    ),
 }
 """Every field ``quick`` changes from ``paper`` (None: depends on the algorithm), and why."""
 

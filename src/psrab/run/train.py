@@ -33,6 +33,7 @@ from gymnasium.vector import VectorEnv
 from psrab.learn.networks import flatten_mlp, pytree_from_arrays, pytree_to_arrays
 from psrab.learn.openai_es import (
     OffspringEvaluator,
+    acting_params,
     ask,
     es_init,
     es_state_from_arrays,
@@ -240,7 +241,7 @@ class ESLearner:
         specs = ask(self.state, es)
         seeds = self.task_seeds(self.state.generation)
         evaluation = self.evaluator.evaluate(self.state, specs, seeds)
-        self.state = tell(self.state, specs, evaluation.fitness, es)
+        self.state = tell(self.state, specs, evaluation.fitness, es, evaluation.observation_moments())
         self.evaluator.sync(self.state)
         self.episodes += evaluation.returns.size
         self.env_steps += int(evaluation.lengths.sum())
@@ -253,7 +254,8 @@ class ESLearner:
         ]
 
     def policy(self) -> Policy:
-        return Policy(np.asarray(self.state.theta), self.layer_sizes, self.config.es.hidden_activation)
+        theta = acting_params(self.state, self.state.theta, self.layer_sizes)
+        return Policy(np.asarray(theta), self.layer_sizes, self.config.es.hidden_activation)
 
     def arrays(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         arrays = {f"es.{k}": v for k, v in es_state_to_arrays(self.state).items()}

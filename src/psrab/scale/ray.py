@@ -45,6 +45,7 @@ import ray
 from ray.exceptions import RayActorError
 
 from psrab.learn.networks import MLPParams
+from psrab.learn.observation_norm import ObservationMoments
 from psrab.learn.openai_es import (
     ESState,
     OffspringSpecs,
@@ -169,12 +170,12 @@ class ESWorker:
         """Replace the replica by the driver's state (:func:`es_state_to_arrays` form)."""
         self.state = es_state_from_arrays(state_arrays)
 
-    def tell(self, specs: OffspringSpecs, fitness: npt.NDArray[np.float64]) -> None:
+    def tell(self, specs: OffspringSpecs, fitness: npt.NDArray[np.float64], observations: ObservationMoments) -> None:
         """Replay the driver's update on the replica; a replica of another generation is dropped."""
         if self.state is None or self.state.generation != specs.generation:
             self.state = None
             return
-        self.state = tell(self.state, specs, fitness, self.config.es)
+        self.state = tell(self.state, specs, fitness, self.config.es, observations)
 
     def evaluate(self, specs: OffspringSpecs, task_seeds: list[int], digest: str) -> PopulationEvaluation | None:
         """Evaluate the offspring ``specs`` (P_w of them) on the N ``task_seeds``.
@@ -233,7 +234,7 @@ class RayESEvaluator:
         self.workers: list[Any] = [self._start(w, None) for w in range(self.num_workers)]
         wait_until_started(self.workers, "ES")
         self._generation: list[int | None] = [None] * self.num_workers  # replica generation, None: unknown
-        self._last: tuple[OffspringSpecs, np.ndarray] | None = None
+        self._last: tuple[OffspringSpecs, np.ndarray, ObservationMoments] | None = None
         self.stats = {"state_pushes": 0, "replacements": 0, "redone_shares": 0, "resyncs": 0}
 
     def _start(self, index: int, state_arrays: Any) -> Any:
@@ -305,19 +306,19 @@ class RayESEvaluator:
                 continue
             results[w] = result
         evaluation = concatenate_results([results[w] for w in sorted(results)])
-        self._last = (specs, evaluation.fitness)
+        self._last = (specs, evaluation.fitness, evaluation.observation_moments())
         return evaluation
 
     def sync(self, state: ESState) -> None:
-        """Bring the replicas to ``state``: after ``tell`` of the last evaluation, send (specs, fitness).
+        """Bring the replicas to ``state``: after ``tell`` of the last evaluation, send (specs, fitness, moments).
 
         Any other state (e.g. restored from a checkpoint) is sent whole with the next evaluation.
         """
         if self._last is not None and self._last[0].generation + 1 == state.generation:
-            specs, fitness = self._last
+            specs, fitness, observations = self._last
             for w, worker in enumerate(self.workers):
                 if self._generation[w] == specs.generation:
-                    worker.tell.remote(specs, fitness)
+                    worker.tell.remote(specs, fitness, observations)
                     self._generation[w] = state.generation
         else:
             self._generation = [None] * self.num_workers
