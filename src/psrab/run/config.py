@@ -176,10 +176,10 @@ QUICK_CHANGES: dict[str, tuple[Any, str]] = {
     "es.population_size": (32, "a generation in about a second"),
     "es.episodes_per_offspring": (2, "keeps N > 1 (the paper's fix) at half the cost"),
     "es.hidden_sizes": ((64, 64), "fewer parameters: ES gradients converge faster in a short run"),
-    "es.learning_rate": (0.03, "larger steps for a short run"),
     "es.normalize_observations": (
         True,
-        "reach: success 0.3-0.5 after 12800-25600 episodes instead of 0.1 (the target is observed in metres)",
+        "reach, seed 0, 25600 episodes: last-validation success 0.58 (best 0.74) against 0.10 without; the target "
+        "is observed in metres (with lr 0.03, this preset's until 2026-12-15: 0.33 with, 0.06-0.10 without)",
     ),
 }
 """Every field ``quick`` changes from ``paper`` (None: depends on the algorithm), and why."""
