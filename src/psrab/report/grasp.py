@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from psrab.run.config import TrainConfig
-from psrab.run.environment import make_env
+from psrab.run.evaluate import greedy_episodes
 from psrab.run.policy import Policy
 from psrab.run.validation import VALIDATION_SEED
 
@@ -43,12 +43,8 @@ def grasp_tilts(config: TrainConfig, policy: Policy, episodes: int, first_seed: 
     """
     if config.task != "pick-and-lift":
         raise ValueError(f"grasp tilts need the pick-and-lift task, not {config.task!r}")
-    env = make_env(config, episodes, shaped=False)
     tilts = np.full(episodes, np.nan)
-    obs, _ = env.reset(seed=list(range(first_seed, first_seed + episodes)))
-    truncated = np.zeros(episodes, bool)
-    while not truncated.all():
-        obs, _, _, truncated, info = env.step(policy(obs))
-        note_first_grasp_tilts(env.unwrapped.sim, info["grasped"], tilts)
-    env.close()
+    greedy_episodes(
+        config, policy, episodes, lambda sim, info, _: note_first_grasp_tilts(sim, info["grasped"], tilts), first_seed
+    )
     return tilts

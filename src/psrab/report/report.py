@@ -23,6 +23,7 @@ import numpy as np
 from psrab.report.cube_distance import DISTANCE_EDGES, bin_labels, cube_distances, means_by_distance
 from psrab.report.figures import filmstrip, learning_curves, tilt_histogram, tradeoff
 from psrab.report.grasp import grasp_tilts
+from psrab.report.hand_flip import FLIPPED_ANGLE, final_down_angles
 from psrab.report.stats import Estimate, seed_estimate, welch_test
 from psrab.run.config import BiasConfig, TrainConfig, read_run_config
 from psrab.run.experiment import FINAL_EPISODES_FILE
@@ -261,6 +262,8 @@ def write_report(experiment_dirs: list[Path], out_dir: Path, filmstrip_episodes:
                     f"{numbers['left_share']:.2f} | {numbers['right_share']:.2f} |"
                 )
             lines += ["", f"![grasp tilt]({figure.name})", "", *distance_table(members)]
+        if task in ("reach", "reach-obstacle"):
+            lines += ["", *flip_table(members)]
         lines.append("")
     (out_dir / "report.json").write_text(json.dumps({**summary, "grasp_tilt_deg": tilt_numbers}, indent=2))
     path = out_dir / "report.md"
@@ -279,6 +282,41 @@ def grasp_tilt_summary(members: list[Run]) -> dict[str, np.ndarray]:
         policy, _ = Policy.load(run.path / "policy.npz")
         tilts[run.condition].append(grasp_tilts(run.config, policy, TILT_EPISODES))
     return {label: np.concatenate(values) for label, values in tilts.items()}
+
+
+FLIP_EPISODES = 100
+"""Greedy episodes per reach run whose final hand orientation the report measures."""
+
+
+def flip_table(members: list[Run]) -> list[str]:
+    """Markdown lines: per condition, the share of greedy episodes that end with the hand flipped and the median
+    down angle (seed means [95% t interval], per-seed values; Welch's test against the plain agent)."""
+    shares: dict[str, list[float]] = defaultdict(list)
+    medians: dict[str, list[float]] = defaultdict(list)
+    for run in sorted(members, key=lambda r: (r.condition, r.config.seed)):
+        policy, _ = Policy.load(run.path / "policy.npz")
+        angles = final_down_angles(run.config, policy, FLIP_EPISODES)
+        shares[run.condition].append(float(np.mean(angles > FLIPPED_ANGLE)))
+        medians[run.condition].append(float(np.median(angles)))
+    plain = "bias=none" if "bias=none" in shares else None
+    lines = [
+        f"The hand at the end of {FLIP_EPISODES} greedy episodes per run (the validation task seeds): share "
+        f"flipped (approach axis more than {FLIPPED_ANGLE:g} deg from straight down; the Panda's upright reference "
+        "pose holds it at 24 deg) and median angle from straight down; seed means [95% t interval], then the per-seed "
+        "values; p: Welch's test of the per-seed shares against the plain agent (see psrab.report.hand_flip).",
+        "",
+        "| condition | n seeds | share flipped | per seed | median angle (deg) | p vs none |",
+        "|---|---|---|---|---|---|",
+    ]
+    for label, values in shares.items():
+        test = welch_test(np.array(values), np.array(shares[plain])) if plain and label != plain else None
+        p = "" if test is None else ("n/a" if not np.isfinite(test.p_value) else f"{test.p_value:.2g}")
+        lines.append(
+            f"| {label} | {len(values)} | {seed_estimate(np.array(values))} | "
+            + ", ".join(f"{v:.2f}" for v in values)
+            + f" | {seed_estimate(np.array(medians[label]))} | {p} |"
+        )
+    return lines
 
 
 def distance_table(members: list[Run]) -> list[str]:

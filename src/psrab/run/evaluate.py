@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +36,28 @@ def evaluate_run(run_dir: str | Path, episodes: int = 100) -> dict[str, float]:
     env.close()
     (Path(run_dir) / "evaluation.json").write_text(json.dumps(metrics, indent=2))
     return metrics
+
+
+def greedy_episodes(
+    config: TrainConfig,
+    policy: Policy,
+    episodes: int,
+    on_step: Callable[[Any, dict[str, Any], np.ndarray], None],
+    first_seed: int = VALIDATION_SEED,
+) -> None:
+    """Run ``episodes`` greedy episodes of the run's task and bias at once, episode i on task seed ``first_seed + i``
+    (default: the validation seeds, the same layouts for every run). After every step,
+    ``on_step(sim, info, ended)`` sees the batched ``PandaSimulation`` (in the state after the step), the step's
+    ``info`` and which episodes ended at that step ((episodes,) bool)."""
+    env = make_env(config, episodes, shaped=False)
+    obs, _ = env.reset(seed=list(range(first_seed, first_seed + episodes)))
+    done = np.zeros(episodes, bool)
+    while not done.all():
+        obs, _, terminated, truncated, info = env.step(policy(obs))
+        ended = (np.asarray(terminated) | np.asarray(truncated)) & ~done
+        on_step(env.unwrapped.sim, info, ended)
+        done |= ended
+    env.close()
 
 
 def episode_env(config: TrainConfig, **make_kwargs: Any) -> gym.Env:
