@@ -69,8 +69,9 @@ def bias_action(
         ``robot`` has a gripper.
     """
     joint_velocity = -step_size * project_onto_nullspace(jacobian, gradient, threshold, max_damping)
-    gripper = np.zeros((*joint_velocity.shape[:-1], robot.gripper_size))
-    return np.concatenate([joint_velocity / robot.action_scale, gripper], axis=-1)
+    bias = np.zeros((*joint_velocity.shape[:-1], robot.action_size))
+    bias[..., : robot.dof] = joint_velocity / robot.action_scale
+    return bias
 
 
 def bias_scale(actions: np.ndarray, bias: np.ndarray, robot: Robot = PANDA, max_speed: float = np.inf) -> np.ndarray:
