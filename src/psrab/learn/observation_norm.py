@@ -5,10 +5,10 @@ searches in the parameters of that normalised policy; to run or ship one, the no
 first layer (:func:`fold_into_first_layer`), so the result is a plain MLP on raw observations and everything
 that runs policies (evaluation, Ray workers, ``policy.npz``, videos) stays as it is.
 
-Why (measured, ``docs/results/reach``): psrab observes the reach target in metres, a 0.5 x 0.7 x 0.5 m box,
+Why (measured, ``docs/results/es-reach``): psrab observes the reach target in metres, a 0.5 x 0.7 x 0.5 m box,
 while the robot terms are scaled to about [-1, 1]; an ES policy then barely responds to where the target is
-(it "puts the gripper in the centre of the boundary", as the PSRAB paper says of its own ES). Normalised, the
-target weighs as much as any other input.
+(it "puts the gripper in the center of the boundary", as the PSRAB paper says of its own ES). Normalised, the
+target weighs as much as any other input: reach success 0.58 after 25600 episodes (seed 0) instead of 0.10.
 """
 
 from __future__ import annotations

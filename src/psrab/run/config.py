@@ -178,8 +178,8 @@ QUICK_CHANGES: dict[str, tuple[Any, str]] = {
     "es.hidden_sizes": ((64, 64), "fewer parameters: ES gradients converge faster in a short run"),
     "es.normalize_observations": (
         True,
-        "reach, seed 0, 25600 episodes: last-validation success 0.58 (best 0.74) against 0.10 without; the target "
-        "is observed in metres (with lr 0.03, this preset's until 2026-12-15: 0.33 with, 0.06-0.10 without)",
+        "reach, seed 0 with the bias: validation success 0.48 after 12800 episodes and 0.58 after 25600 (best 0.74), "
+        "against 0.10 after 12800 without; the target is observed in metres (docs/results/es-reach)",
     ),
 }
 """Every field ``quick`` changes from ``paper`` (None: depends on the algorithm), and why."""
