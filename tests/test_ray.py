@@ -31,7 +31,7 @@ ES_CONFIG = TrainConfig(
     num_envs=4,
     nthread=1,
     total_episodes=16,
-    es=ESConfig(population_size=8, episodes_per_offspring=2, hidden_sizes=(16, 16)),
+    es=ESConfig(population_size=8, episodes_per_offspring=2, hidden_sizes=(16, 16), normalize_observations=True),
     validation=ValidationConfig(interval_episodes=16, episodes=4),
     backend="ray",
     ray_workers=2,
