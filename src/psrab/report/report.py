@@ -395,7 +395,7 @@ def _comparison_video(members: list[Run], out: Path) -> tuple[Path, tuple[str, s
 
     first: dict[str, Run] = {}
     for run in sorted(
-        members, key=lambda r: (r.config.bias.objective != "none", r.config.l1_penalty > 0, r.condition, r.config.seed)
+        members, key=lambda r: (r.config.l1_penalty > 0, r.config.bias.objective != "none", r.condition, r.config.seed)
     ):
         first.setdefault(run.condition, run)
     if len(first) < 2:
