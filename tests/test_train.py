@@ -117,6 +117,22 @@ def test_corrupt_or_foreign_checkpoints_are_refused(tmp_path):
         train(tiny("es", tmp_path), resume=True, show_progress=False)
 
 
+def test_a_checkpoint_with_other_observation_normalisation_is_refused(tmp_path):
+    normalising = tiny("es", tmp_path / "a")
+    assert normalising.es.normalize_observations  # the quick preset's
+    run = train(normalising, show_progress=False, stop_after=1)
+    plain = tiny("es", tmp_path / "b", es=dataclasses.replace(normalising.es, normalize_observations=False))
+    other = train(plain, show_progress=False, stop_after=1)
+    before = (other / "checkpoint.npz").read_bytes()
+    shutil.copy(run / "checkpoint.npz", other / "checkpoint.npz")
+    with pytest.raises(CheckpointError, match=r"checkpoint does normalise observations, this run's config .* does not"):
+        train(plain, resume=True, show_progress=False)
+    (other / "checkpoint.npz").write_bytes(before)
+    shutil.copy(other / "checkpoint.npz", run / "checkpoint.npz")
+    with pytest.raises(CheckpointError, match=r"checkpoint does not normalise observations, this run's config"):
+        train(normalising, resume=True, show_progress=False)
+
+
 def test_an_existing_run_is_never_overwritten(tmp_path):
     config = tiny("es", tmp_path)
     first = train(config, show_progress=False, stop_after=1)

@@ -267,6 +267,11 @@ class ESLearner:
             raise CheckpointError(
                 f"checkpoint policy has {state.theta.shape[0]} parameters, this run's has {self.state.theta.shape[0]}"
             )
+        if (state.observations is None) != (self.state.observations is None):
+            saved, wanted = ("does not", "does") if state.observations is None else ("does", "does not")
+            raise CheckpointError(
+                f"checkpoint {saved} normalise observations, this run's config (es.normalize_observations) {wanted}"
+            )
         self.state = state
         self.episodes, self.env_steps = int(header["episodes"]), int(header["env_steps"])
         self.evaluator.sync(self.state)
