@@ -4,20 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hand_rotations import HAND_DOWN, rotation_about_x
 
 from psrab.report.grasp import approach_tilt, grasp_tilts
 from psrab.run.config import preset, replace
 from psrab.run.policy import Policy
 
 
-def rotation_about_x(degrees: float) -> np.ndarray:
-    angle = np.radians(degrees)
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-
-
 def test_approach_tilt_by_hand():
-    down = np.diag([1.0, -1.0, -1.0])  # the hand pointing straight down
+    down = HAND_DOWN
     assert approach_tilt(down) == pytest.approx(0.0)
     # Turning the hand by 30 deg about x swings its approach axis from -z towards +y: it comes from the right.
     tilted = rotation_about_x(30) @ down

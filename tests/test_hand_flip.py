@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hand_rotations import HAND_DOWN, rotation_about_x
 
 from psrab.report.hand_flip import FLIPPED_ANGLE, down_angle, final_down_angles
 from psrab.run.config import preset, replace
@@ -11,14 +12,8 @@ from psrab.run.evaluate import episode_env
 from psrab.run.policy import Policy
 
 
-def rotation_about_x(degrees: float) -> np.ndarray:
-    angle = np.radians(degrees)
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-
-
 def test_down_angle_by_hand():
-    down = np.diag([1.0, -1.0, -1.0])  # the hand pointing straight down
+    down = HAND_DOWN
     assert down_angle(down) == pytest.approx(0.0)
     assert down_angle(rotation_about_x(30) @ down) == pytest.approx(30.0)
     assert down_angle(rotation_about_x(-120) @ down) == pytest.approx(120.0)  # fingertips above the horizontal
@@ -35,8 +30,7 @@ def test_a_policy_that_holds_still_ends_where_the_episode_started():
     angles = final_down_angles(config, policy, 3)
     env = episode_env(config)
     env.reset(seed=0)
-    sim = env.unwrapped.sim
-    start = down_angle(sim.sync_data(0).site_xmat[sim.model.site(sim.robot.tip_site).id].reshape(3, 3))
+    start = down_angle(env.unwrapped.sim.tip_rotation(0))
     assert angles.shape == (3,)
     np.testing.assert_allclose(angles, start, atol=1.0)  # the servo sags a little under gravity
     assert 10 < start < 20  # the Panda's start pose: 14 deg

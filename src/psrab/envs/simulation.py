@@ -325,6 +325,10 @@ class PandaSimulation:
         mujoco.mj_forward(self.model, data)
         return data
 
+    def tip_rotation(self, index: int = 0) -> np.ndarray:
+        """Env ``index``'s tip-site rotation (3, 3), columns the hand's axes in the world (via :meth:`sync_data`)."""
+        return self.sync_data(index).site_xmat[self.model.site(self.robot.tip_site).id].reshape(3, 3)
+
     def close(self) -> None:
         """Stop the physics thread pool."""
         if self._pool is not None:

@@ -35,9 +35,8 @@ def final_down_angles(
     angles = np.full(episodes, np.nan)
 
     def note_ended(sim: Any, info: dict[str, Any], ended: np.ndarray) -> None:
-        site = sim.model.site(sim.robot.tip_site).id
         for i in np.flatnonzero(ended):
-            angles[i] = down_angle(sim.sync_data(i).site_xmat[site].reshape(3, 3))
+            angles[i] = down_angle(sim.tip_rotation(i))
 
     greedy_episodes(config, policy, episodes, note_ended, first_seed)
     return angles
