@@ -158,11 +158,14 @@ def main() -> None:
     ceilings = {}
     for nthread in (1, 2):
         for num_envs in (64, 256):
-            ceilings[num_envs, nthread] = raw_mujoco(num_envs, nthread, seconds)
-            add(f"raw MuJoCo rollout, B={num_envs}, {nthread} thread(s)", ceilings[num_envs, nthread], "ceiling")
-            batched = batched_env(num_envs, nthread, seconds)
-            share = batched / ceilings[num_envs, nthread]
-            add(f"batched + bias, B={num_envs}, {nthread} thread(s)", batched, f"{share:.0%} of its ceiling")
+            ceiling = batched = 0.0
+            for _ in range(3):  # alternated, best of 3: the share is what a noisy machine still measures
+                ceiling = max(ceiling, raw_mujoco(num_envs, nthread, seconds))
+                batched = max(batched, batched_env(num_envs, nthread, seconds))
+            ceilings[num_envs, nthread] = ceiling
+            add(f"raw MuJoCo rollout, B={num_envs}, {nthread} thread(s)", ceiling, "ceiling, best of 3")
+            share = batched / ceiling
+            add(f"batched + bias, B={num_envs}, {nthread} thread(s)", batched, f"{share:.0%} of its ceiling, best of 3")
     theirs = panda_gym(seconds)
     if theirs is not None:
         add("panda-gym PandaReachJoints-v3", theirs, f"psrab + bias is {biased / theirs:.1f}x this")

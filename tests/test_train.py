@@ -247,3 +247,32 @@ def test_acting_while_updating_uses_the_actor_of_one_update_earlier_and_resumes_
     for name, value in reference_arrays.items():
         np.testing.assert_array_equal(value, resumed_arrays[name], err_msg=name)
     assert without_time(rows(reference)) == without_time(rows(resumed))
+
+
+@pytest.mark.parametrize(("ratio", "per_advance"), [(0.25, [1, 1, 1]), (0.3, [2, 1, 1]), (1.5, [6, 6, 6])])
+def test_updates_per_transition_sets_the_updates_of_each_step(tmp_path, ratio, per_advance):
+    from psrab.run.environment import make_env
+    from psrab.run.train import TD3Learner
+
+    config = tiny("td3", tmp_path)
+    config = replace(
+        config, td3=dataclasses.replace(config.td3, warmup_steps=40, batch_size=16, updates_per_transition=ratio)
+    )
+    learner = TD3Learner(config, make_env(config, config.num_envs))
+    for _ in range(9):  # 36 transitions of the random warm-up: no updates
+        learner.advance()
+    assert int(learner.state.step) == 0
+    counts = []
+    for _ in per_advance:  # 4 workers at 40, 44, 48 steps: floor(r * steps) - floor(r * (steps - 4)) updates
+        before = int(learner.state.step)
+        learner.advance()
+        counts.append(int(learner.state.step) - before)
+    assert counts == per_advance
+
+
+@pytest.mark.parametrize("ratio", [0.0, -1.0, float("nan"), float("inf")])
+def test_an_impossible_replay_ratio_is_refused(ratio):
+    from psrab.learn.td3 import TD3Config
+
+    with pytest.raises(ValueError, match=f"updates_per_transition must be finite and > 0, got {ratio}"):
+        TD3Config(updates_per_transition=ratio)

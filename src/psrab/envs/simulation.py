@@ -19,7 +19,7 @@ from mujoco import rollout
 
 from psrab.bias.objectives import ReferencePose
 from psrab.envs.task import StepReadings, Task, TaskOutcome
-from psrab.robot.kinematics import ArmKinematics
+from psrab.robot.kinematics import ArmKinematics, as_slice
 from psrab.robot.scene import TABLE_CONTACT_SENSOR, arm_contact_sensor, torque_sensor
 
 CONTROL_DT = 0.05
@@ -28,13 +28,6 @@ MAX_JOINT_SPEED = 50.0
 """A joint faster than this (rad/s) marks the simulation unstable."""
 
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
-
-
-def _as_slice(indices: list[int]) -> slice | np.ndarray:
-    """Consecutive indices as a slice (cheap to index with on every step), others as an index array."""
-    if indices == list(range(indices[0], indices[0] + len(indices))):
-        return slice(indices[0], indices[0] + len(indices))
-    return np.array(indices)
 
 
 def _actuator_of(model: mujoco.MjModel, joint: int) -> int:
@@ -96,9 +89,9 @@ class PandaSimulation:
         self._tau = model.sensor(torque_sensor(0)).adr[0] + np.arange(robot.dof)
         self._table_contact = model.sensor(TABLE_CONTACT_SENSOR).adr[0]
         self._arm_table_contact = [model.sensor(arm_contact_sensor(body)).adr[0] for body in robot.arm_contact_bodies]
-        self._arm_actuators = _as_slice([_actuator_of(model, joint) for joint in arm])
+        self._arm_actuators = as_slice([_actuator_of(model, joint) for joint in arm])
         self._finger_actuators = (
-            None if gripper is None else _as_slice([model.actuator(n).id for n in gripper.finger_actuators])
+            None if gripper is None else as_slice([model.actuator(n).id for n in gripper.finger_actuators])
         )
         B = self.num_envs
         self._control_spec = mujoco.mjtState.mjSTATE_CTRL

@@ -56,6 +56,9 @@ class TD3Config:
     """Adam step size of the twin critics (one optimiser over both)."""
     batch_size: int = 100
     """Transitions per gradient update."""
+    updates_per_transition: float = 1.0
+    """Gradient updates per collected transition once the warm-up is over (the replay ratio; paper: 1). With B env
+    workers each step of all of them brings ``floor(r * steps) - floor(r * (steps - B))`` updates."""
     gamma: float = 0.99
     """Discount factor."""
     tau: float = 0.001
@@ -105,6 +108,8 @@ class TD3Config:
         object.__setattr__(self, "hidden_sizes", hidden_layer_sizes(self.hidden_sizes, "td3.hidden_sizes"))
         if self.policy_delay < 1:
             raise ValueError(f"policy_delay must be >= 1, got {self.policy_delay}")
+        if not (np.isfinite(self.updates_per_transition) and self.updates_per_transition > 0):
+            raise ValueError(f"updates_per_transition must be finite and > 0, got {self.updates_per_transition}")
         if not 0.0 <= self.gamma <= 1.0:
             raise ValueError(f"gamma must be in [0, 1], got {self.gamma}")
         if not 0.0 < self.tau <= 1.0:

@@ -7,11 +7,21 @@ how configurations are batched: env i of a batch gets bit-for-bit what a single 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import mujoco
 import numpy as np
 
 from psrab.robot.description import Robot
 from psrab.robot.panda import PANDA
+
+
+def as_slice(indices: Sequence[int] | np.ndarray) -> slice | np.ndarray:
+    """Consecutive indices as a slice (cheaper to index with on every step), others as an index array."""
+    indices = np.asarray(indices, dtype=int)
+    start = int(indices[0])
+    consecutive = np.array_equal(indices, np.arange(start, start + len(indices)))
+    return slice(start, start + len(indices)) if consecutive else indices
 
 
 class ArmKinematics:
@@ -27,8 +37,8 @@ class ArmKinematics:
         self.dof = robot.dof
         self._model, self._data = model, mujoco.MjData(model)
         self._site = model.site(robot.tip_site).id
-        self._qpos_adr = model.jnt_qposadr[joints]
-        self._dof_adr = model.jnt_dofadr[joints]
+        self._qpos = as_slice(model.jnt_qposadr[joints])
+        self._dofs = as_slice(model.jnt_dofadr[joints])
 
     def tip_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Tip position and its linear-velocity Jacobian J_v.
@@ -42,17 +52,16 @@ class ArmKinematics:
         n = self.dof
         if q.shape[-1:] != (n,):
             raise ValueError(f"joint positions must have shape (..., {n}), got shape {q.shape}")
-        model, data = self._model, self._data
+        model, data, site, qpos = self._model, self._data, self._site, self._qpos
         flat = q.reshape(-1, n)
-        tips, jacobians = np.empty((len(flat), 3)), np.empty((len(flat), 3, n))
-        jacp = np.zeros((3, model.nv))
-        for i, qi in enumerate(flat):
-            data.qpos[self._qpos_adr] = qi
+        tips, jacobians = np.empty((len(flat), 3)), np.empty((len(flat), 3, model.nv))
+        for qi, tip, jacobian in zip(flat, tips, jacobians, strict=True):  # per env: as few Python steps as can be
+            data.qpos[qpos] = qi
             mujoco.mj_kinematics(model, data)
             mujoco.mj_comPos(model, data)
-            mujoco.mj_jacSite(model, data, jacp, None, self._site)
-            tips[i] = data.site_xpos[self._site]
-            jacobians[i] = jacp[:, self._dof_adr]
+            mujoco.mj_jacSite(model, data, jacobian, None, site)
+            tip[:] = data.site_xpos[site]
+        jacobians = jacobians[:, :, self._dofs]
         return tips.reshape(*q.shape[:-1], 3), jacobians.reshape(*q.shape[:-1], 3, n)
 
     def tip_position(self, q: np.ndarray) -> np.ndarray:

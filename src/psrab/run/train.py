@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import json
+import math
 import sys
 import time
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -155,18 +156,20 @@ class TD3Learner:
         )
 
     def advance(self) -> EpisodeResults:
-        """Step all workers once, update the critics once per transition; return the episodes that ended."""
+        """Step all workers once, then ``td3.updates_per_transition`` updates per new transition; return the episodes
+        that ended."""
         td3 = self.config.td3
         exploring = max(self.collector.env_steps - td3.warmup_steps, 0)
         epsilon = epsilon_schedule(
             exploring, max(self.total_steps - td3.warmup_steps, 1), td3.epsilon_start, td3.epsilon_end
         )
         completed = self.collector.step(self.acting_actor if self._updates else self.state.actor, epsilon)
-        if self.buffer.size >= max(self.warmup_size, td3.batch_size):
-            batches = self.buffer.sample(self.rng, td3.batch_size, num_batches=self.collector.num_envs)
+        updates = self._updates_due()
+        if updates and self.buffer.size >= max(self.warmup_size, td3.batch_size):
+            batches = self.buffer.sample(self.rng, td3.batch_size, num_batches=updates)
             demos = None
             if td3.bc_weight:
-                demos = self.buffer.sample(self.rng, td3.batch_size, self.collector.num_envs, protected_only=True)
+                demos = self.buffer.sample(self.rng, td3.batch_size, updates, protected_only=True)
             if self._updates is None:
                 self.state, _ = td3_update_steps(self.state, batches, td3, demos)
             else:
@@ -181,6 +184,12 @@ class TD3Learner:
                 **{f"any_{k}": v for k, v in completed.any_info.items()},
             }
         ]
+
+    def _updates_due(self) -> int:
+        """Updates for the step just taken: ``floor(r * steps) - floor(r * (steps - B))`` at r updates per transition
+        (B for r = 1), a function of the step count alone, so a resumed run updates exactly as an uninterrupted one."""
+        ratio, steps = self.config.td3.updates_per_transition, self.collector.env_steps
+        return math.floor(ratio * steps) - math.floor(ratio * (steps - self.collector.num_envs))
 
     def policy(self) -> Policy:
         sizes = (self.obs_dim, *self.config.td3.hidden_sizes, self.act_dim)
