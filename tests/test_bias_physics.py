@@ -137,6 +137,24 @@ def test_a_capped_bias_keeps_its_direction_within_the_cap_and_the_limits(seed, m
     np.testing.assert_allclose(np.abs(shortened[binding]).max(axis=1), max_speed)
 
 
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([np.inf, 0.3]))
+def test_one_bias_is_bit_identical_alone_and_in_a_batch(seed, max_speed):
+    """One env's bias runs on Python floats, a batch's on arrays: each env gets the same bits either way."""
+    from psrab.bias import bias_scale
+
+    rng = np.random.default_rng(seed)
+    jacobian, gradient = rng.normal(0, 0.3, (16, 3, 7)), rng.normal(0, 1, (16, 7))
+    jacobian[:4] *= 0.01  # damped poses too
+    actions = rng.uniform(-2.5, 2.5, (16, 8))
+    bias = bias_action(jacobian, gradient, step_size=1.7)
+    scale = bias_scale(actions, bias, max_speed=max_speed)
+    for i in range(16):
+        np.testing.assert_array_equal(bias_action(jacobian[i], gradient[i], step_size=1.7), bias[i])
+        assert bias_scale(actions[i], bias[i], max_speed=max_speed) == scale[i]
+    assert np.mean(scale < 1) > 0.2
+
+
 def test_bias_scale_with_a_cap_by_hand():
     from psrab.bias import bias_scale
 

@@ -30,11 +30,16 @@ Entries = list[list[Any]]
 """A matrix as nested lists of entries, each a float or an array over the batch (all of one shape)."""
 
 
-def _entries(J: np.ndarray) -> Entries:
+def matrix_entries(J: np.ndarray) -> Entries:
     """J (..., 3, n) as 3 rows of n entries: Python floats for one matrix, arrays of shape (...) for a batch."""
     if J.ndim == 2:
         return J.tolist()
     return [[J[..., i, k] for k in range(J.shape[-1])] for i in range(3)]
+
+
+def vector_entries(v: np.ndarray) -> list[Any]:
+    """v (..., n) as its n entries: Python floats for one vector, arrays of shape (...) for a batch."""
+    return v.tolist() if v.ndim == 1 else [v[..., k] for k in range(v.shape[-1])]
 
 
 def _dot(a: list[Any], b: list[Any]) -> Any:
@@ -83,14 +88,14 @@ def _check_jacobian(J: np.ndarray) -> np.ndarray:
 
 def _inverse_gram(J: np.ndarray, threshold: float, max_damping: float) -> np.ndarray:
     """(J J^T + lambda^2 I)^-1, shape (..., 3, 3)."""
-    (a00, a01, a02, a11, a12, a22), det, _ = _damped_inverse_gram(_entries(J), threshold, max_damping)
+    (a00, a01, a02, a11, a12, a22), det, _ = _damped_inverse_gram(matrix_entries(J), threshold, max_damping)
     rows = [[a00, a01, a02], [a01, a11, a12], [a02, a12, a22]]
     return np.moveaxis(np.array(rows, dtype=float), (0, 1), (-2, -1)) / np.asarray(det)[..., None, None]
 
 
 def damping(J: np.ndarray, threshold: float = SINGULAR_THRESHOLD, max_damping: float = MAX_DAMPING) -> np.ndarray:
     """The squared damping lambda^2 for each Jacobian: shape (...) for J of shape (..., 3, n)."""
-    return np.asarray(_damped_inverse_gram(_entries(_check_jacobian(J)), threshold, max_damping)[2], dtype=float)
+    return np.asarray(_damped_inverse_gram(matrix_entries(_check_jacobian(J)), threshold, max_damping)[2], dtype=float)
 
 
 def damped_pinv(J: np.ndarray, threshold: float = SINGULAR_THRESHOLD, max_damping: float = MAX_DAMPING) -> np.ndarray:
@@ -111,6 +116,26 @@ def nullspace_projector(
     return np.eye(J.shape[-1]) - damped_pinv(J, threshold, max_damping) @ J
 
 
+def checked_entries(J: np.ndarray, v: np.ndarray) -> tuple[Entries, list[Any]]:
+    """J (..., 3, n) and vectors v (..., n), checked and broadcast to one batch shape, as their entries (the
+    input of :func:`projection_entries`)."""
+    J = _check_jacobian(J)
+    v = np.asarray(v, dtype=float)
+    if J.shape[:-2] != v.shape[:-1]:
+        batch = np.broadcast_shapes(J.shape[:-2], v.shape[:-1])
+        J, v = np.broadcast_to(J, (*batch, *J.shape[-2:])), np.broadcast_to(v, (*batch, J.shape[-1]))
+    return matrix_entries(J), vector_entries(v)
+
+
+def projection_entries(rows: Entries, vector: list[Any], threshold: float, max_damping: float) -> list[Any]:
+    """The n entries of N v, v - J^T (J J^T + lambda^2 I)^-1 J v, for J given by its 3 ``rows`` and v by its entries
+    (floats for one, arrays for a batch; see :func:`checked_entries`)."""
+    (a00, a01, a02, a11, a12, a22), det, _ = _damped_inverse_gram(rows, threshold, max_damping)
+    Jv = [_dot(row, vector) for row in rows]
+    x = [_dot(adjugate_row, Jv) / det for adjugate_row in ([a00, a01, a02], [a01, a11, a12], [a02, a12, a22])]
+    return [vk - (rows[0][k] * x[0] + rows[1][k] * x[1] + rows[2][k] * x[2]) for k, vk in enumerate(vector)]
+
+
 def project_onto_nullspace(
     J: np.ndarray, v: np.ndarray, threshold: float = SINGULAR_THRESHOLD, max_damping: float = MAX_DAMPING
 ) -> np.ndarray:
@@ -119,15 +144,6 @@ def project_onto_nullspace(
     Returns:
         shape ``broadcast(J.shape[:-2], v.shape[:-1]) + (n,)``; each vector's result is the same in any batch.
     """
-    J = _check_jacobian(J)
-    v = np.asarray(v, dtype=float)
-    if J.shape[:-2] != v.shape[:-1]:
-        batch = np.broadcast_shapes(J.shape[:-2], v.shape[:-1])
-        J, v = np.broadcast_to(J, (*batch, *J.shape[-2:])), np.broadcast_to(v, (*batch, J.shape[-1]))
-    rows = _entries(J)
-    vector = v.tolist() if v.ndim == 1 else [v[..., k] for k in range(v.shape[-1])]
-    (a00, a01, a02, a11, a12, a22), det, _ = _damped_inverse_gram(rows, threshold, max_damping)
-    Jv = [_dot(row, vector) for row in rows]
-    x = [_dot(adjugate_row, Jv) / det for adjugate_row in ([a00, a01, a02], [a01, a11, a12], [a02, a12, a22])]
-    projected = [vk - (rows[0][k] * x[0] + rows[1][k] * x[1] + rows[2][k] * x[2]) for k, vk in enumerate(vector)]
-    return np.array(projected, dtype=float) if v.ndim == 1 else np.stack(projected, axis=-1)
+    rows, vector = checked_entries(J, v)
+    projected = projection_entries(rows, vector, threshold, max_damping)
+    return np.array(projected, dtype=float) if isinstance(projected[0], float) else np.stack(projected, axis=-1)

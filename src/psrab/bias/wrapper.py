@@ -28,14 +28,20 @@ it is slow, it is the paper's bias unchanged.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium.vector import VectorWrapper
 
-from psrab.bias.nullspace import MAX_DAMPING, SINGULAR_THRESHOLD, project_onto_nullspace
+from psrab.bias.nullspace import (
+    MAX_DAMPING,
+    SINGULAR_THRESHOLD,
+    checked_entries,
+    projection_entries,
+    vector_entries,
+)
 from psrab.bias.objectives import JointLimitAvoidance, ObstacleClearance, ReferencePose, SecondaryObjective
 from psrab.robot.description import Robot
 from psrab.robot.panda import PANDA
@@ -68,10 +74,8 @@ def bias_action(
         shape (..., action_size): n joint-velocity entries in action units, then a zero gripper entry if
         ``robot`` has a gripper.
     """
-    joint_velocity = -step_size * project_onto_nullspace(jacobian, gradient, threshold, max_damping)
-    bias = np.zeros((*joint_velocity.shape[:-1], robot.action_size))
-    bias[..., : robot.dof] = joint_velocity / robot.action_scale
-    return bias
+    rows, gradient_entries = checked_entries(jacobian, gradient)
+    return _as_action(1.0, _bias_entries(rows, gradient_entries, step_size, threshold, max_damping, robot), robot)
 
 
 def bias_scale(actions: np.ndarray, bias: np.ndarray, robot: Robot = PANDA, max_speed: float = np.inf) -> np.ndarray:
@@ -87,13 +91,66 @@ def bias_scale(actions: np.ndarray, bias: np.ndarray, robot: Robot = PANDA, max_
         s, shape (...). The executed joint velocity ``clip(a) + s b`` then needs no clipping, so the bias stays
         exactly in the nullspace of J_v; a policy action beyond a limit is clipped as without the bias.
     """
-    limit = robot.qd_max / robot.action_scale
-    policy = np.minimum(np.maximum(actions[..., : robot.dof], -limit), limit)
-    push = bias[..., : robot.dof]
-    room = np.where(push > 0, limit - policy, limit + policy)  # distance to the limit the bias heads for
-    room = np.minimum(room, max_speed / robot.action_scale)
-    magnitude = np.abs(push)
-    return np.divide(room, magnitude, out=np.ones_like(room), where=magnitude > room).min(axis=-1)
+    actions, bias = np.broadcast_arrays(np.asarray(actions, dtype=float), np.asarray(bias, dtype=float))
+    return np.asarray(_scale_entries(vector_entries(actions), vector_entries(bias), robot, max_speed), dtype=float)
+
+
+# One env's bias is computed on Python floats, a batch's on arrays over the batch, entry by entry with the same
+# operations (see psrab.bias.nullspace), so env i of a batch gets bit for bit what a single env gets, and one env
+# pays for no numpy call per entry.
+
+
+def _bias_entries(
+    rows: list[list[Any]], gradient: list[Any], step_size: float, threshold: float, max_damping: float, robot: Robot
+) -> list[Any]:
+    """The n joint entries of b = -alpha N grad L / action_scale, from J_v's rows and grad L's entries."""
+    projected = projection_entries(rows, gradient, threshold, max_damping)
+    return [-step_size * p / robot.action_scale for p in projected]
+
+
+def _scale_entries(actions: list[Any], bias: list[Any], robot: Robot, max_speed: float) -> Any:
+    """:func:`bias_scale` on entries: the policy's ``actions`` (n or more; the gripper's is not read) and the bias's
+    n joint entries."""
+    ops = _FLOAT_OPS if isinstance(bias[0], float) else _ARRAY_OPS
+    n = robot.dof
+    cap = max_speed / robot.action_scale
+    scale: Any = 1.0
+    for action, push, limit in zip(actions[:n], bias[:n], (robot.qd_max / robot.action_scale).tolist(), strict=True):
+        policy = ops.minimum(ops.maximum(action, -limit), limit)
+        room = ops.minimum(ops.select(push > 0, limit - policy, limit + policy), cap)  # to the limit the bias heads for
+        scale = ops.minimum(scale, ops.shortened(room, abs(push)))
+    return scale
+
+
+class _Ops(NamedTuple):
+    """The operations of :func:`_scale_entries` on Python floats (one env) or on arrays over a batch."""
+
+    minimum: Callable[[Any, Any], Any]
+    maximum: Callable[[Any, Any], Any]
+    select: Callable[[Any, Any, Any], Any]
+    shortened: Callable[[Any, Any], Any]
+    """room / |b| where |b| > room, else 1."""
+
+
+_FLOAT_OPS = _Ops(
+    min, max, lambda condition, a, b: a if condition else b, lambda room, size: room / size if size > room else 1.0
+)
+_ARRAY_OPS = _Ops(
+    np.minimum,
+    np.maximum,
+    np.where,
+    lambda room, size: np.divide(room, size, out=np.ones_like(size), where=size > room),
+)
+
+
+def _as_action(scale: Any, bias: list[Any], robot: Robot) -> np.ndarray:
+    """The action (..., action_size) ``scale * b``: the n joint entries of ``bias``, then zeros (the gripper)."""
+    joints = [scale * push for push in bias]
+    if isinstance(joints[0], float):
+        return np.array(joints + [0.0] * (robot.action_size - robot.dof))
+    action = np.zeros((*np.shape(joints[0]), robot.action_size))
+    action[..., : robot.dof] = np.stack(joints, axis=-1)
+    return action
 
 
 def _same_as_env_l1(objective: SecondaryObjective, sim: Any) -> SecondaryObjective:
@@ -157,10 +214,10 @@ class _Bias:
     def step(self, env_step: Callable[[np.ndarray], tuple], actions: np.ndarray) -> tuple:
         robot = self.sim.robot
         actions = robot.check_actions(actions, self.batch_shape)
-        jacobian, gradient = self.sim.jacobian[self.index], self.gradient[self.index]
-        bias = bias_action(jacobian, gradient, self.step_size, **self.projector, robot=robot)
-        scale = bias_scale(actions, bias, robot, self.max_speed)
-        bias = scale[..., None] * bias
+        rows, gradient = checked_entries(self.sim.jacobian[self.index], self.gradient[self.index])
+        push = _bias_entries(rows, gradient, self.step_size, **self.projector, robot=robot)
+        scale = _scale_entries(vector_entries(actions), push, robot, self.max_speed)
+        bias = _as_action(scale, push, robot)
         obs, reward, terminated, truncated, info = env_step(actions + bias)
         info["bias"] = bias
         info["bias_scale"] = scale
