@@ -17,7 +17,8 @@ batch.
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -49,8 +50,35 @@ def _dot(a: list[Any], b: list[Any]) -> Any:
     return total
 
 
+def entries_to_array(entries: list[Any]) -> np.ndarray:
+    """n entries (floats, or arrays of shape (...)) as one array (..., n)."""
+    return np.stack(entries, axis=-1) if isinstance(entries[0], np.ndarray) else np.array(entries, dtype=float)
+
+
+class EntryOps(NamedTuple):
+    """The elementwise operations beyond ``+ - * /`` on entries: on Python floats for one matrix or vector, on
+    arrays for a batch (the same IEEE results either way)."""
+
+    minimum: Callable[[Any, Any], Any]
+    maximum: Callable[[Any, Any], Any]
+    select: Callable[[Any, Any, Any], Any]
+    """``select(condition, a, b)``: a where the condition holds, else b."""
+    fraction: Callable[[Any, Any], Any]
+    """``fraction(a, b)``: a / b where b > a, else 1."""
+
+
+_FLOAT_OPS = EntryOps(min, max, lambda condition, a, b: a if condition else b, lambda a, b: a / b if b > a else 1.0)
+_ARRAY_OPS = EntryOps(np.minimum, np.maximum, np.where, lambda a, b: np.divide(a, b, out=np.ones_like(b), where=b > a))
+
+
+def entry_ops(entry: Any) -> EntryOps:
+    """The operations for entries like ``entry`` (a float, or an array over the batch)."""
+    return _ARRAY_OPS if isinstance(entry, np.ndarray) else _FLOAT_OPS
+
+
 def _clip_unit(x: Any) -> Any:
-    return min(max(x, 0.0), 1.0) if isinstance(x, float) else np.clip(x, 0.0, 1.0)
+    ops = entry_ops(x)
+    return ops.minimum(ops.maximum(x, 0.0), 1.0)
 
 
 def _damped_inverse_gram(rows: Entries, threshold: float, max_damping: float) -> tuple[list[Any], Any, Any]:
@@ -145,5 +173,4 @@ def project_onto_nullspace(
         shape ``broadcast(J.shape[:-2], v.shape[:-1]) + (n,)``; each vector's result is the same in any batch.
     """
     rows, vector = checked_entries(J, v)
-    projected = projection_entries(rows, vector, threshold, max_damping)
-    return np.array(projected, dtype=float) if isinstance(projected[0], float) else np.stack(projected, axis=-1)
+    return entries_to_array(projection_entries(rows, vector, threshold, max_damping))

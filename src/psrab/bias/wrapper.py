@@ -28,7 +28,7 @@ it is slow, it is the paper's bias unchanged.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, NamedTuple
+from typing import Any
 
 import gymnasium as gym
 import mujoco
@@ -39,6 +39,8 @@ from psrab.bias.nullspace import (
     MAX_DAMPING,
     SINGULAR_THRESHOLD,
     checked_entries,
+    entries_to_array,
+    entry_ops,
     projection_entries,
     vector_entries,
 )
@@ -111,45 +113,22 @@ def _bias_entries(
 def _scale_entries(actions: list[Any], bias: list[Any], robot: Robot, max_speed: float) -> Any:
     """:func:`bias_scale` on entries: the policy's ``actions`` (n or more; the gripper's is not read) and the bias's
     n joint entries."""
-    ops = _FLOAT_OPS if isinstance(bias[0], float) else _ARRAY_OPS
+    ops = entry_ops(bias[0])
     n = robot.dof
     cap = max_speed / robot.action_scale
     scale: Any = 1.0
     for action, push, limit in zip(actions[:n], bias[:n], (robot.qd_max / robot.action_scale).tolist(), strict=True):
         policy = ops.minimum(ops.maximum(action, -limit), limit)
         room = ops.minimum(ops.select(push > 0, limit - policy, limit + policy), cap)  # to the limit the bias heads for
-        scale = ops.minimum(scale, ops.shortened(room, abs(push)))
+        scale = ops.minimum(scale, ops.fraction(room, abs(push)))  # the share of the push that fits
     return scale
-
-
-class _Ops(NamedTuple):
-    """The operations of :func:`_scale_entries` on Python floats (one env) or on arrays over a batch."""
-
-    minimum: Callable[[Any, Any], Any]
-    maximum: Callable[[Any, Any], Any]
-    select: Callable[[Any, Any, Any], Any]
-    shortened: Callable[[Any, Any], Any]
-    """room / |b| where |b| > room, else 1."""
-
-
-_FLOAT_OPS = _Ops(
-    min, max, lambda condition, a, b: a if condition else b, lambda room, size: room / size if size > room else 1.0
-)
-_ARRAY_OPS = _Ops(
-    np.minimum,
-    np.maximum,
-    np.where,
-    lambda room, size: np.divide(room, size, out=np.ones_like(size), where=size > room),
-)
 
 
 def _as_action(scale: Any, bias: list[Any], robot: Robot) -> np.ndarray:
     """The action (..., action_size) ``scale * b``: the n joint entries of ``bias``, then zeros (the gripper)."""
-    joints = [scale * push for push in bias]
-    if isinstance(joints[0], float):
-        return np.array(joints + [0.0] * (robot.action_size - robot.dof))
-    action = np.zeros((*np.shape(joints[0]), robot.action_size))
-    action[..., : robot.dof] = np.stack(joints, axis=-1)
+    joints = entries_to_array([scale * push for push in bias])
+    action = np.zeros((*joints.shape[:-1], robot.action_size))
+    action[..., : robot.dof] = joints
     return action
 
 
