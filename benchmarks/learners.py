@@ -354,7 +354,10 @@ def measure_es(generations: int) -> dict[int, dict[str, float]]:
         for (module, name), timed in patches.items():
             setattr(module, name, timed)
         for nthread in (1, 2):
-            config = TrainConfig(algorithm="es", task=TASK, num_envs=ES_ENVS, nthread=nthread, es=ES_CONFIG)
+            config = TrainConfig(
+                # seed=nthread: the two learners must not share noise (openai_es keeps the latest)
+                algorithm="es", task=TASK, seed=nthread, num_envs=ES_ENVS, nthread=nthread, es=ES_CONFIG
+            )
             envs.append(train.make_env(config, ES_ENVS))
             learners[nthread] = train.ESLearner(config, TimedEnv(envs[-1], clock))
             learners[nthread].advance()  # compile

@@ -41,7 +41,10 @@ def test_ask_is_mirrored_and_noise_comes_from_seeds() -> None:
     np.testing.assert_allclose(pop[0] + pop[1], 2 * theta, atol=1e-6)
     np.testing.assert_allclose(pop[2] + pop[3], 2 * theta, atol=1e-6)
     noise = np.asarray(pair_noise(11, 0, [0, 1], theta.size))
-    np.testing.assert_allclose(pop[[0, 2]], theta + TINY.sigma * noise, atol=1e-6)
+    sigma_noise = np.float32(TINY.sigma) * noise  # float32, each operation rounded on its own
+    np.testing.assert_array_equal(pop[[0, 2]], theta + sigma_noise)  # exactly theta +- sigma eps
+    np.testing.assert_array_equal(pop[[1, 3]], theta - sigma_noise)
+    np.testing.assert_array_equal(pair_noise(11, 0, [1, 0], theta.size), noise[::-1])  # any order, any part
     assert abs(noise.std() - 1) < 0.2 and not np.allclose(noise[0], noise[1])
     # a worker given one spec regenerates the same parameters
     np.testing.assert_array_equal(np.asarray(offspring_params(state, specs.select([3]), TINY))[0], pop[3])

@@ -129,39 +129,50 @@ def es_init(key: jax.Array, obs_dim: int, act_dim: int, config: ESConfig, base_s
     return ESState(theta, jnp.zeros_like(theta), 0, int(base_seed), observations)
 
 
-def _generation_key(base_seed: int, generation: int) -> jax.Array:
-    return jax.random.fold_in(jax.random.PRNGKey(base_seed), generation)
-
-
 @functools.partial(jax.jit, static_argnames=("n_params",))
-def _pair_noise_batch(generation_key: jax.Array, pairs: jax.Array, n_params: int) -> jax.Array:
+def _pair_noise_batch(base_seed: jax.Array, generation: jax.Array, pairs: jax.Array, n_params: int) -> jax.Array:
+    generation_key = jax.random.fold_in(jax.random.PRNGKey(base_seed), generation)
     return jax.vmap(lambda k: jax.random.normal(jax.random.fold_in(generation_key, k), (n_params,)))(pairs)
 
 
-_last_noise: dict[tuple[int, int, bytes, int], jax.Array] = {}
-"""The latest :func:`pair_noise` result: :func:`offspring_params` and :func:`tell` ask for the same noise in turn."""
+_NOISE_KEPT = 2
+"""Generations whose noise :func:`pair_noise` keeps: the current one and the next, which
+:func:`offspring_params` prefetches."""
+
+_kept_noise: dict[tuple[int, int, int], tuple[npt.NDArray[np.uint32], jax.Array]] = {}
+"""``(base_seed, generation, n_params) -> (pairs, noise)`` of the latest :func:`pair_noise` results, oldest first."""
 
 
 def pair_noise(base_seed: int, generation: int, pairs: npt.ArrayLike, n_params: int) -> jax.Array:
     """Standard-normal noise eps_k of pairs ``k`` in generation ``t``, regenerated from the integers.
 
     The key of pair k is ``fold_in(fold_in(PRNGKey(base_seed), t), k)`` (JAX threefry: the same numbers
-    on every machine and backend). The latest result is kept, so asking again for the same noise (as the update
-    does after the evaluation) costs nothing.
+    on every machine and backend). The results of the last two generations are kept, so asking again for the
+    same noise or part of it (as the update does after the evaluation, or a worker for its share) costs no
+    regeneration. JAX dispatches the regeneration and returns at once: the numbers are computed in the
+    background until they are first used.
 
     Args:
-        pairs: pair indices, ``(K,)`` ints.
+        pairs: distinct pair indices, ``(K,)`` ints.
         n_params: length of theta.
 
     Returns:
-        ``(K, n_params)`` float32.
+        ``(K, n_params)`` float32, row i the noise of ``pairs[i]``.
     """
     pairs = np.asarray(pairs, np.uint32)
-    key = (int(base_seed), int(generation), pairs.tobytes(), int(n_params))
-    if key not in _last_noise:
-        _last_noise.clear()
-        _last_noise[key] = _pair_noise_batch(_generation_key(base_seed, generation), jnp.asarray(pairs), int(n_params))
-    return _last_noise[key]
+    key = (int(base_seed), int(generation), int(n_params))
+    kept = _kept_noise.get(key)
+    if kept is None or not np.isin(pairs, kept[0]).all():
+        order = np.unique(pairs)
+        noise = _pair_noise_batch(np.uint32(base_seed), np.uint32(generation), jnp.asarray(order), int(n_params))
+        kept = (order, noise)
+        _kept_noise.pop(key, None)
+        _kept_noise[key] = kept
+        while len(_kept_noise) > _NOISE_KEPT:
+            del _kept_noise[next(iter(_kept_noise))]
+    kept_pairs, noise = kept
+    rows = np.searchsorted(kept_pairs, pairs)
+    return noise if np.array_equal(rows, np.arange(kept_pairs.size)) else noise[jnp.asarray(rows)]
 
 
 def ask(state: ESState, config: ESConfig) -> OffspringSpecs:
@@ -183,9 +194,18 @@ def offspring_params(state: ESState, specs: OffspringSpecs, config: ESConfig) ->
         raise ValueError(f"specs are for generation {specs.generation}, state is at {state.generation}")
     pairs, inverse = np.unique(specs.pair, return_inverse=True)
     noise = pair_noise(state.base_seed, specs.generation, pairs, state.theta.shape[0])  # each pair once
-    if pairs.size < specs.pair.size:  # mirrored offspring share their pair's noise
-        noise = noise[jnp.asarray(inverse)]
-    return state.theta[None, :] + config.sigma * jnp.asarray(specs.sign)[:, None] * noise
+    return _perturbed(state.theta, noise, jnp.asarray(inverse), jnp.asarray(specs.sign), config.sigma)
+
+
+@functools.partial(jax.jit, static_argnames=("sigma",))
+def _perturbed(theta: jax.Array, noise: jax.Array, rows: jax.Array, sign: jax.Array, sigma: float) -> jax.Array:
+    """``theta + sign[i] * (sigma * noise[rows[i]])`` for each offspring i: ``(P, n_params)``.
+
+    ``sigma * noise`` is rounded on its own, before the sum (the barrier keeps XLA from fusing the two into
+    one multiply-add, which rounds differently), so mirrored offspring are exactly ``theta +- sigma eps``.
+    """
+    scaled = jax.lax.optimization_barrier(sigma * noise)
+    return theta[None, :] + sign[:, None] * scaled[rows]
 
 
 def acting_params(state: ESState, flat_params: jax.Array, layer_sizes: tuple[int, ...]) -> jax.Array:
