@@ -135,22 +135,16 @@ def _pair_noise_batch(base_seed: jax.Array, generation: jax.Array, pairs: jax.Ar
     return jax.vmap(lambda k: jax.random.normal(jax.random.fold_in(generation_key, k), (n_params,)))(pairs)
 
 
-_NOISE_KEPT = 2
-"""Generations whose noise :func:`pair_noise` keeps: the current one and the next, which
-:func:`offspring_params` prefetches."""
-
 _kept_noise: dict[tuple[int, int, int], tuple[npt.NDArray[np.uint32], jax.Array]] = {}
-"""``(base_seed, generation, n_params) -> (pairs, noise)`` of the latest :func:`pair_noise` results, oldest first."""
+"""``(base_seed, generation, n_params) -> (pairs, noise)``: the latest generation :func:`pair_noise` made."""
 
 
 def pair_noise(base_seed: int, generation: int, pairs: npt.ArrayLike, n_params: int) -> jax.Array:
     """Standard-normal noise eps_k of pairs ``k`` in generation ``t``, regenerated from the integers.
 
     The key of pair k is ``fold_in(fold_in(PRNGKey(base_seed), t), k)`` (JAX threefry: the same numbers
-    on every machine and backend). The results of the last two generations are kept, so asking again for the
-    same noise or part of it (as the update does after the evaluation, or a worker for its share) costs no
-    regeneration. JAX dispatches the regeneration and returns at once: the numbers are computed in the
-    background until they are first used.
+    on every machine and backend). The latest result is kept, so asking again for the same noise or part of it
+    (as the update does after the evaluation) costs no regeneration.
 
     Args:
         pairs: distinct pair indices, ``(K,)`` ints.
@@ -166,10 +160,8 @@ def pair_noise(base_seed: int, generation: int, pairs: npt.ArrayLike, n_params: 
         order = np.unique(pairs)
         noise = _pair_noise_batch(np.uint32(base_seed), np.uint32(generation), jnp.asarray(order), int(n_params))
         kept = (order, noise)
-        _kept_noise.pop(key, None)
+        _kept_noise.clear()
         _kept_noise[key] = kept
-        while len(_kept_noise) > _NOISE_KEPT:
-            del _kept_noise[next(iter(_kept_noise))]
     kept_pairs, noise = kept
     rows = np.searchsorted(kept_pairs, pairs)
     return noise if np.array_equal(rows, np.arange(kept_pairs.size)) else noise[jnp.asarray(rows)]
