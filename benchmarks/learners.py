@@ -354,8 +354,8 @@ def measure_es(generations: int) -> dict[int, dict[str, float]]:
         for (module, name), timed in patches.items():
             setattr(module, name, timed)
         for nthread in (1, 2):
+            # Each learner its own seed: the second must not find the first's noise ready (openai_es keeps it).
             config = TrainConfig(
-                # seed=nthread: the two learners must not share noise (openai_es keeps the latest)
                 algorithm="es", task=TASK, seed=nthread, num_envs=ES_ENVS, nthread=nthread, es=ES_CONFIG
             )
             envs.append(train.make_env(config, ES_ENVS))

@@ -105,7 +105,13 @@ def test_a_demonstrator_leaving_the_tilt_to_the_bias_grasps_under_it_and_from_th
 def test_behaviour_cloning_keeps_the_demonstrations_through_a_full_buffer():
     config = preset("quick", "td3", "reach")
     td3 = dataclasses.replace(
-        config.td3, hidden_sizes=(16, 16), demo_episodes=2, bc_weight=1.0, buffer_capacity=200, warmup_steps=20
+        config.td3,
+        hidden_sizes=(16, 16),
+        batch_size=16,
+        demo_episodes=2,
+        bc_weight=1.0,
+        buffer_capacity=200,
+        warmup_steps=20,
     )
     config = replace(config, num_envs=2, nthread=0, td3=td3)
     learner = TD3Learner(config, make_env(config, 2))

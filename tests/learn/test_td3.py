@@ -190,6 +190,8 @@ def test_config_validation() -> None:
         TD3Config(policy_delay=0)
     with pytest.raises(ValueError, match="tau"):
         TD3Config(tau=0.0)
+    with pytest.raises(ValueError, match=r"batch_size 256 exceeds buffer_capacity 200: .* never update"):
+        TD3Config(batch_size=256, buffer_capacity=200)
     from_list = TD3Config(hidden_sizes=[16, 16])  # e.g. from a CLI: stored as a tuple, hashable for jit
     assert from_list.hidden_sizes == (16, 16)
     assert hash(from_list) == hash(TD3Config(hidden_sizes=(16, 16)))

@@ -133,6 +133,11 @@ class TD3Config:
                 "batch_size and buffer_capacity must be >= 1 and warmup_steps >= 0, got "
                 f"{self.batch_size}, {self.buffer_capacity}, {self.warmup_steps}"
             )
+        if self.batch_size > self.buffer_capacity:
+            raise ValueError(
+                f"batch_size {self.batch_size} exceeds buffer_capacity {self.buffer_capacity}: the buffer could never "
+                "fill a batch, so TD3 would never update"
+            )
 
 
 class TD3State(NamedTuple):

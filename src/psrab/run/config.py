@@ -2,7 +2,8 @@
 
 ``paper`` holds every value METHOD.md gives (the authors' code where the paper is silent, *ours*
 where both are). ``quick`` learns the reach task on 2 CPU cores in minutes; each field it changes is
-listed in ``QUICK_CHANGES`` with its reason, and the README prints that table.
+listed in ``QUICK_CHANGES`` (and, for TD3 on some tasks, in ``QUICK_TASK_CHANGES``) with its reason, and the
+README prints those tables.
 """
 
 from __future__ import annotations
@@ -187,6 +188,26 @@ QUICK_CHANGES: dict[str, tuple[Any, str]] = {
 _QUICK_EPISODES = {"td3": (1_600, 160), "es": (12_800, 1_280)}
 """(total_episodes, validation interval) of ``quick`` per algorithm."""
 
+QUICK_REACH_CHANGES: dict[str, tuple[Any, str]] = {
+    "td3.hidden_sizes": (
+        (64, 64),
+        "with the three below, validation success first reached 0.9 after 29-42 s of training (5 seeds, the bias on) "
+        "against 123 s with 256-256 at batch 100 and gamma 0.99 (seed 0): a step costs 0.9-1.1 ms against 2.25 and "
+        "0.9 comes after 32-38k steps against 58k (docs/results/td3-time-to-result.md)",
+    ),
+    "td3.batch_size": (256, "64-64 at batch 100 levelled off at 0.7-0.8 success (seed 0)"),
+    "td3.gamma": (
+        0.95,
+        "64-64 at batch 256 with gamma 0.99 ended at 0.91, 0.80 and 0.34 success (seeds 0-2); with 0.95 and the "
+        "shorter warm-up at 0.98-1.00",
+    ),
+    "td3.warmup_steps": (
+        1_000,
+        "with gamma 0.95 (256-256, seed 0), 0.9 success after 35k steps against 42k with the 4000-step warm-up",
+    ),
+}
+"""What ``quick`` changes on top of ``QUICK_CHANGES`` for TD3 on reach (the README's first command), and why."""
+
 QUICK_PICK_AND_LIFT_CHANGES: dict[str, tuple[Any, str]] = {
     "total_episodes": (6_000, "600k env steps, ~50 min per run beside a second one on 2 cores (success from 30-60k)"),
     "validation.interval_episodes": (300, "a curve of 20 points"),
@@ -228,6 +249,9 @@ QUICK_PICK_AND_LIFT_CHANGES: dict[str, tuple[Any, str]] = {
 }
 """What ``quick`` changes on top of ``QUICK_CHANGES`` for TD3 on pick-and-lift, and why."""
 
+QUICK_TASK_CHANGES = {"reach": QUICK_REACH_CHANGES, "pick-and-lift": QUICK_PICK_AND_LIFT_CHANGES}
+"""The TD3 changes of ``quick`` on top of ``QUICK_CHANGES`` per task (none on the others)."""
+
 
 def preset(name: str, algorithm: str, task: str) -> TrainConfig:
     """The defaults of preset ``name`` (``paper`` or ``quick``) for an algorithm and task."""
@@ -251,8 +275,8 @@ def preset(name: str, algorithm: str, task: str) -> TrainConfig:
         return paper
     total, interval = _QUICK_EPISODES[algorithm]
     changes = {**QUICK_CHANGES, "total_episodes": (total, ""), "validation.interval_episodes": (interval, "")}
-    if task == "pick-and-lift" and algorithm == "td3":
-        changes.update(QUICK_PICK_AND_LIFT_CHANGES)
+    if algorithm == "td3":
+        changes.update(QUICK_TASK_CHANGES.get(task, {}))
     return replace(
         paper,
         preset="quick",
