@@ -115,7 +115,7 @@ def _flat(tree) -> np.ndarray:
 
 
 def test_policy_delay_and_polyak() -> None:
-    config = TD3Config(hidden_sizes=(16, 16), policy_delay=3, tau=0.5, warmup_steps=0, buffer_capacity=10)
+    config = TD3Config(hidden_sizes=(16, 16), policy_delay=3, tau=0.5, warmup_steps=0, buffer_capacity=100)
     state = td3_init(jax.random.PRNGKey(0), OBS, ACT, config)
     np.testing.assert_array_equal(_flat(state.actor), _flat(state.actor_target))
     history = [state]
