@@ -249,7 +249,10 @@ QUICK_PICK_AND_LIFT_CHANGES: dict[str, tuple[Any, str]] = {
 }
 """What ``quick`` changes on top of ``QUICK_CHANGES`` for TD3 on pick-and-lift, and why."""
 
-QUICK_TASK_CHANGES = {"reach": QUICK_REACH_CHANGES, "pick-and-lift": QUICK_PICK_AND_LIFT_CHANGES}
+QUICK_TASK_CHANGES: dict[str, dict[str, tuple[Any, str]]] = {
+    "reach": QUICK_REACH_CHANGES,
+    "pick-and-lift": QUICK_PICK_AND_LIFT_CHANGES,
+}
 """The TD3 changes of ``quick`` on top of ``QUICK_CHANGES`` per task (none on the others)."""
 
 
