@@ -36,7 +36,7 @@ from psrab.learn.networks import num_mlp_params
 from psrab.learn.openai_es import ESConfig
 from psrab.learn.replay import Batch
 from psrab.learn.td3 import TD3Config, td3_init, td3_update, td3_update_steps
-from psrab.run.config import TrainConfig
+from psrab.run.config import TrainConfig, preset
 
 TASK, OBS_DIM, ACT_DIM = "reach", 27, 8
 """psrab/PandaReach-v0: 27 observations, 8 actions (7 joint velocities and the gripper)."""
@@ -44,8 +44,12 @@ LEARNING_STARTS = 1000
 """Random-policy transitions before the first update, for both TD3s (psrab: warmup_steps)."""
 TD3_WORKERS = 20
 """psrab's TD3 collection workers (paper preset num_envs)."""
-ES_CONFIG = ESConfig(population_size=32, episodes_per_offspring=2)
-"""A smaller, paper-shaped generation: P = 32 offspring x N = 2 episodes, [400, 300] tanh policy."""
+ES_CONFIGS = {
+    "[400, 300]": ESConfig(population_size=32, episodes_per_offspring=2),
+    "[64, 64] (quick)": preset("quick", "es", TASK).es,
+}
+"""The generations measured: a smaller, paper-shaped one (P = 32 offspring x N = 2 episodes, the paper's [400, 300]
+tanh policy) and the ``quick`` preset's (the same P and N, [64, 64], running-normalised observations)."""
 ES_ENVS = 64
 """ES evaluation batch (paper preset num_envs): P x N = 64 episodes of 40 steps in one chunk."""
 
@@ -333,7 +337,7 @@ class TimedEnv:
         return out
 
 
-def measure_es(generations: int) -> dict[int, dict[str, float]]:
+def measure_es(generations: int, es_config: ESConfig) -> dict[int, dict[str, float]]:
     """Fastest generation of :class:`psrab.run.train.ESLearner` with 1 and 2 physics threads, split by category.
 
     Simulation: ``env.step`` / ``env.reset``. Inference: ``population_apply`` (each step) and
@@ -356,7 +360,7 @@ def measure_es(generations: int) -> dict[int, dict[str, float]]:
         for nthread in (1, 2):
             # Each learner its own seed: the second must not find the first's noise ready (openai_es keeps it).
             config = TrainConfig(
-                algorithm="es", task=TASK, seed=nthread, num_envs=ES_ENVS, nthread=nthread, es=ES_CONFIG
+                algorithm="es", task=TASK, seed=nthread, num_envs=ES_ENVS, nthread=nthread, es=es_config
             )
             envs.append(train.make_env(config, ES_ENVS))
             learners[nthread] = train.ESLearner(config, TimedEnv(envs[-1], clock))
@@ -459,7 +463,7 @@ def main() -> None:
         close()
 
     print("measuring ES generations ...", flush=True)
-    es = measure_es(args.generations)
+    es = {name: measure_es(args.generations, es_config) for name, es_config in ES_CONFIGS.items()}
 
     rows: list[tuple[str, str, str, str, str, str]] = []
     rows.append(
@@ -514,7 +518,7 @@ def main() -> None:
                     verdict(ratio >= TARGET_PEER[library]),
                 )
             )
-    for nthread, split in es.items():
+    for name, nthread, split in ((name, n, split) for name, splits in es.items() for n, split in splits.items()):
         total = split["total"]
         overhead = 1.0 - split.get("simulation", 0.0) / total
         parts = ", ".join(
@@ -522,7 +526,7 @@ def main() -> None:
         )
         rows.append(
             (
-                f"ES generation, {nthread} worker(s)",
+                f"ES generation, {name}, {nthread} worker(s)",
                 f"{total:.3f} s",
                 parts,
                 f"{overhead:.0%} overhead",
@@ -565,23 +569,24 @@ def main() -> None:
             f"model.train; both are bound by the same {flops['update'] / 1e6:.0f} MFLOP of matrix products per step."
         )
     notes.append(
-        f"ES: P = {ES_CONFIG.population_size} offspring x N = {ES_CONFIG.episodes_per_offspring} episodes of 40 steps "
-        f"on {ES_ENVS} envs (one chunk), reach without bias, [{', '.join(map(str, ES_CONFIG.hidden_sizes))}] tanh "
-        f"policy, psrab.run.train.ESLearner.advance; fastest of {args.generations} generation(s) per worker count. "
-        "simulation = env.step/reset, inference = population_apply + unflatten_population, update = ask + "
-        "offspring_params + tell, other = the rest (episode bookkeeping); overhead = 1 - simulation share."
+        f"ES: P = 32 offspring x N = 2 episodes of 40 steps on {ES_ENVS} envs (one chunk), reach without bias, "
+        f"tanh policies of the hidden sizes named, psrab.run.train.ESLearner.advance; fastest of {args.generations} "
+        "generation(s) per worker count. simulation = env.step/reset, inference = population_apply + "
+        "unflatten_population, update = ask + offspring_params + tell, other = the rest (episode bookkeeping); "
+        "overhead = 1 - simulation share."
     )
-    policy_bytes = 4 * num_mlp_params((OBS_DIM, *ES_CONFIG.hidden_sizes, ACT_DIM))
-    weights = ES_CONFIG.population_size * policy_bytes
-    read_seconds = weights / read_bandwidth(weights)
-    for nthread, split in es.items():
-        steps = max(split["inference_steps"], 1)
-        per_step = split["inference"] / steps  # the one unflatten_population spread over the steps
-        notes.append(
-            f"ES inference, {nthread} worker(s): {per_step * 1e3:.2f} ms per policy step of the {ES_ENVS} envs "
-            f"({steps} steps); reading the {ES_CONFIG.population_size} offspring's weights once "
-            f"({weights / 1e6:.0f} MB) takes {read_seconds * 1e3:.2f} ms in a jitted sum."
-        )
+    for name, es_config in ES_CONFIGS.items():
+        policy_bytes = 4 * num_mlp_params((OBS_DIM, *es_config.hidden_sizes, ACT_DIM))
+        weights = es_config.population_size * policy_bytes
+        read_seconds = weights / read_bandwidth(weights)
+        for nthread, split in es[name].items():
+            steps = max(split["inference_steps"], 1)
+            per_step = split["inference"] / steps  # the one unflatten_population spread over the steps
+            notes.append(
+                f"ES inference, {name}, {nthread} worker(s): {per_step * 1e3:.2f} ms per policy step of the "
+                f"{ES_ENVS} envs ({steps} steps); reading the {es_config.population_size} offspring's weights once "
+                f"({weights / 1e6:.1f} MB) takes {read_seconds * 1e3:.2f} ms in a jitted sum."
+            )
     missed = [row[0] for row in rows if row[5] == "**missed**"]
     if missed:
         notes.append("MISSED targets: " + "; ".join(missed) + ".")

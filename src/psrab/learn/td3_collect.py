@@ -26,6 +26,14 @@ from psrab.learn.td3 import exploration_action, random_action
 from psrab.learn.vector_env import ANY_INFO_KEYS, FINAL_INFO_KEYS, EpisodeInfoTracker, LockstepVectorEnv, reset_ended
 
 
+@jax.jit
+def _split_key(key: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """``jax.random.split(key)`` as (next key, subkey), in one jitted call: eagerly, the split and the unpacking of
+    its result cost ~0.15 ms, a few percent of a one-env training step. The same keys either way (integer ops)."""
+    next_key, subkey = jax.random.split(key)
+    return next_key, subkey
+
+
 @dataclasses.dataclass
 class CompletedEpisodes:
     """Episodes that ended during one :meth:`TD3Collector.step`; every array has shape ``(E,)``."""
@@ -131,7 +139,7 @@ class TD3Collector:
         if self._obs is None:
             self._start_all()
         assert self._obs is not None
-        self._key, action_key = jax.random.split(self._key)
+        self._key, action_key = _split_key(self._key)
         shape = (self.num_envs, self.buffer.act_dim)
         if self.buffer.size < self.warmup_steps:
             action = np.asarray(random_action(action_key, shape))
