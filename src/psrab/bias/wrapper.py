@@ -94,7 +94,8 @@ def bias_scale(actions: np.ndarray, bias: np.ndarray, robot: Robot = PANDA, max_
         exactly in the nullspace of J_v; a policy action beyond a limit is clipped as without the bias.
     """
     actions, bias = np.broadcast_arrays(np.asarray(actions, dtype=float), np.asarray(bias, dtype=float))
-    return np.asarray(_scale_entries(vector_entries(actions), vector_entries(bias), robot, max_speed), dtype=float)
+    limits, cap = _action_limits(robot, max_speed)
+    return np.asarray(_scale_entries(vector_entries(actions), vector_entries(bias), limits, cap), dtype=float)
 
 
 # One env's bias is computed on Python floats, a batch's on arrays over the batch, entry by entry with the same
@@ -110,14 +111,18 @@ def _bias_entries(
     return [-step_size * p / robot.action_scale for p in projected]
 
 
-def _scale_entries(actions: list[Any], bias: list[Any], robot: Robot, max_speed: float) -> Any:
-    """:func:`bias_scale` on entries: the policy's ``actions`` (n or more; the gripper's is not read) and the bias's
-    n joint entries."""
+def _action_limits(robot: Robot, max_speed: float) -> tuple[list[float], float]:
+    """The joint speed limits qd_max (n floats) and the bias's cap ``max_speed``, in action units."""
+    return (robot.qd_max / robot.action_scale).tolist(), max_speed / robot.action_scale
+
+
+def _scale_entries(actions: list[Any], bias: list[Any], limits: list[float], cap: float) -> Any:
+    """:func:`bias_scale` on entries: the policy's ``actions`` and the bias's (n or more each; a gripper's is not
+    read), and the n limits and the cap of :func:`_action_limits`."""
     ops = entry_ops(bias[0])
-    n = robot.dof
-    cap = max_speed / robot.action_scale
+    n = len(limits)
     scale: Any = 1.0
-    for action, push, limit in zip(actions[:n], bias[:n], (robot.qd_max / robot.action_scale).tolist(), strict=True):
+    for action, push, limit in zip(actions[:n], bias[:n], limits, strict=True):
         policy = ops.minimum(ops.maximum(action, -limit), limit)
         room = ops.minimum(ops.select(push > 0, limit - policy, limit + policy), cap)  # to the limit the bias heads for
         scale = ops.minimum(scale, ops.fraction(room, abs(push)))  # the share of the push that fits
@@ -172,6 +177,7 @@ class _Bias:
         self.log_loss = bool(log_loss)
         self.max_speed = float(max_speed)
         self.projector = projector
+        self.limits, self.cap = _action_limits(sim.robot, self.max_speed)
         self.batch_shape = (sim.num_envs,) if batched else ()
         self.index: int | slice = slice(None) if batched else 0
         self.gradient = np.zeros(0)
@@ -195,7 +201,7 @@ class _Bias:
         actions = robot.check_actions(actions, self.batch_shape)
         rows, gradient = checked_entries(self.sim.jacobian[self.index], self.gradient[self.index])
         push = _bias_entries(rows, gradient, self.step_size, **self.projector, robot=robot)
-        scale = _scale_entries(vector_entries(actions), push, robot, self.max_speed)
+        scale = _scale_entries(vector_entries(actions), push, self.limits, self.cap)
         bias = _as_action(scale, push, robot)
         obs, reward, terminated, truncated, info = env_step(actions + bias)
         info["bias"] = bias
