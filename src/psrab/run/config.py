@@ -209,7 +209,10 @@ QUICK_REACH_CHANGES: dict[str, tuple[Any, str]] = {
 """What ``quick`` changes on top of ``QUICK_CHANGES`` for TD3 on reach (the README's first command), and why."""
 
 QUICK_PICK_AND_LIFT_CHANGES: dict[str, tuple[Any, str]] = {
-    "total_episodes": (6_000, "600k env steps, ~50 min per run beside a second one on 2 cores (success from 30-60k)"),
+    "total_episodes": (
+        6_000,
+        "600k env steps, ~20 min per run beside a second one on 2 cores (300k: 510-670 s; success from 30-60k)",
+    ),
     "validation.interval_episodes": (300, "a curve of 20 points"),
     "validation.episodes": (50, "100-step episodes: 50 greedy episodes cost 5k steps per point"),
     "td3.policy_delay": (
@@ -220,6 +223,14 @@ QUICK_PICK_AND_LIFT_CHANGES: dict[str, tuple[Any, str]] = {
         0.95,
         "measured: with 0.99 the critic overestimated 85x (Q 3400 for returns ~40 after 110k steps), with 0.95 6x",
     ),
+    "td3.hidden_sizes": (
+        (64, 64),
+        "with batch 256, 3 seeds per condition: 300k steps in 510-670 s against 1240-1780 s with 256-256 at batch "
+        "100; with the bias, validation success 0.9 first after 290-560 s against 450-1610 s; final success 0.83 "
+        "with the bias and 0.74 without against 0.75 and 0.77, table contact 1% and 43% against 3% and 15% "
+        "(docs/results/pick-and-lift)",
+    ),
+    "td3.batch_size": (256, "as on reach: 64-64 networks learn at batch 256, not at 100"),
     "td3.buffer_capacity": (
         500_000,
         "the 100k demonstration transitions, kept for good, and the agent's newest 400k",
