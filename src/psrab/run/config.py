@@ -211,7 +211,7 @@ QUICK_REACH_CHANGES: dict[str, tuple[Any, str]] = {
 QUICK_PICK_AND_LIFT_CHANGES: dict[str, tuple[Any, str]] = {
     "total_episodes": (
         6_000,
-        "600k env steps, ~20 min per run beside a second one on 2 cores (300k: 510-670 s; success from 30-60k)",
+        "600k env steps, ~20-35 min per run beside a second one on 2 cores (300k: 627-1028 s; success from 30-60k)",
     ),
     "validation.interval_episodes": (300, "a curve of 20 points"),
     "validation.episodes": (50, "100-step episodes: 50 greedy episodes cost 5k steps per point"),
@@ -225,10 +225,10 @@ QUICK_PICK_AND_LIFT_CHANGES: dict[str, tuple[Any, str]] = {
     ),
     "td3.hidden_sizes": (
         (64, 64),
-        "with batch 256, 3 seeds per condition: 300k steps in 510-670 s against 1240-1780 s with 256-256 at batch "
-        "100; with the bias, validation success 0.9 first after 290-560 s against 450-1610 s; final success 0.83 "
-        "with the bias and 0.74 without against 0.75 and 0.77, table contact 1% and 43% against 3% and 15% "
-        "(docs/results/pick-and-lift)",
+        "with batch 256: a step costs 1.93 ms against 4.27 ms with 256-256 at batch 100; 3 seeds per condition at "
+        "300k steps, with the bias validation success 0.9 first after 120-270k steps (327-867 s) against 90-270k "
+        "(448-1611 s); final success 0.83 with the bias and 0.74 without against 0.75 and 0.77, table contact 1% "
+        "and 43% against 3% and 15% (docs/results/pick-and-lift)",
     ),
     "td3.batch_size": (256, "as on reach: 64-64 networks learn at batch 256, not at 100"),
     "td3.buffer_capacity": (
