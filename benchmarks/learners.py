@@ -568,9 +568,12 @@ def main() -> None:
             f"{PEER_NAMES[library]} spends {rates[f'{library}_1'] * seconds:.0%} of its 1-env training time in "
             f"model.train; both are bound by the same {flops['update'] / 1e6:.0f} MFLOP of matrix products per step."
         )
+    es_shapes = "; ".join(
+        f"{name}: P = {c.population_size} x N = {c.episodes_per_offspring}" for name, c in ES_CONFIGS.items()
+    )
     notes.append(
-        f"ES: P = 32 offspring x N = 2 episodes of 40 steps on {ES_ENVS} envs (one chunk), reach without bias, "
-        f"tanh policies of the hidden sizes named, psrab.run.train.ESLearner.advance; fastest of {args.generations} "
+        f"ES: {es_shapes} episodes of 40 steps on {ES_ENVS} envs (one chunk), reach without bias, tanh "
+        f"policies of the hidden sizes named, psrab.run.train.ESLearner.advance; fastest of {args.generations} "
         "generation(s) per worker count. simulation = env.step/reset, inference = population_apply + "
         "unflatten_population, update = ask + offspring_params + tell, other = the rest (episode bookkeeping); "
         "overhead = 1 - simulation share."
