@@ -175,9 +175,8 @@ class _Bias:
         self.objective = _same_as_env_l1(self.objective, sim)
         self.step_size = float(step_size)
         self.log_loss = bool(log_loss)
-        self.max_speed = float(max_speed)
         self.projector = projector
-        self.limits, self.cap = _action_limits(sim.robot, self.max_speed)
+        self.limits, self.cap = _action_limits(sim.robot, float(max_speed))
         self.batch_shape = (sim.num_envs,) if batched else ()
         self.index: int | slice = slice(None) if batched else 0
         self.gradient = np.zeros(0)
