@@ -21,9 +21,9 @@ from mujoco import rollout
 
 import psrab  # noqa: F401  (registers the environments)
 from psrab.bias import BatchedRedundantActionBias, RedundantActionBias, ReferencePose, bias_action
-from psrab.envs import BatchedPandaEnv
+from psrab.envs import BatchedArmEnv
 from psrab.envs.reach import ReachTask
-from psrab.envs.simulation import PandaSimulation
+from psrab.envs.simulation import ArmSimulation
 
 
 def rate(step, seconds: float, per_call: int = 1) -> float:
@@ -99,7 +99,7 @@ class TimedPool:
 def batched_env(num_envs: int, nthread: int, seconds: float) -> tuple[float, float]:
     """Env-steps/s of the batched env with the bias, and the share of its wall time in its own physics
     (the rollout of the states and actions it really steps, where the start-pose ceiling repeats one easy segment)."""
-    env = BatchedRedundantActionBias(BatchedPandaEnv("reach", num_envs, nthread=nthread))
+    env = BatchedRedundantActionBias(BatchedArmEnv("reach", num_envs, nthread=nthread))
     sim = env.unwrapped.sim
     sim._pool = pool = TimedPool(sim._pool)
     env.reset(seed=0)
@@ -121,7 +121,7 @@ def batched_env(num_envs: int, nthread: int, seconds: float) -> tuple[float, flo
 
 def raw_mujoco(num_envs: int, nthread: int, seconds: float) -> float:
     """The ceiling: the same model's physics, 10 substeps a control step, nothing else."""
-    sim = PandaSimulation(ReachTask(), num_envs=1)
+    sim = ArmSimulation(ReachTask(), num_envs=1)
     sim.reset([{"target": np.array([0.5, 0.0, 0.3])}])
     model, substeps = sim.model, sim.substeps
     if num_envs == 1:
@@ -158,7 +158,7 @@ def raw_mujoco(num_envs: int, nthread: int, seconds: float) -> float:
 
 def bias_microseconds(num_envs: int, seconds: float) -> float:
     """Microseconds per env of the batched bias: objective, damped pseudo-inverse, projection."""
-    sim = PandaSimulation(ReachTask(), num_envs=num_envs)
+    sim = ArmSimulation(ReachTask(), num_envs=num_envs)
     rng = np.random.default_rng(0)
     sim.reset([ReachTask().sample(rng) for _ in range(num_envs)])
     objective = ReferencePose()

@@ -8,7 +8,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from psrab.bias import BatchedRedundantActionBias, RedundantActionBias
-from psrab.envs import ENV_IDS, BatchedPandaEnv, make_task
+from psrab.envs import ENV_IDS, BatchedArmEnv, make_task
 from psrab.envs.registration import ROBOT_ENV_IDS
 from psrab.envs.task import distance_reward
 from psrab.robot import PANDA
@@ -48,7 +48,7 @@ def test_spaces_and_info_keys(task):
 
 @pytest.mark.parametrize(("robot", "task"), sorted(ROBOT_ENV_IDS))
 def test_observation_layout_names_every_entry_once(robot, task):
-    env = BatchedPandaEnv(task, num_envs=2, robot=robot)
+    env = BatchedArmEnv(task, num_envs=2, robot=robot)
     env.reset(seed=0)
     sim, layout = env.sim, env.sim.observation_layout
     starts = [where.start for where in layout.values()]
@@ -131,7 +131,7 @@ def test_same_seed_same_trajectory(task):
 def test_batched_equals_single_envs(task, nthread):
     seeds, steps = [11, 12, 13], 12
     actions = np.random.default_rng(0).uniform(-1, 1, (steps, len(seeds), 8))
-    batched = BatchedRedundantActionBias(BatchedPandaEnv(task, len(seeds), nthread=nthread), OBJECTIVE_OF[task])
+    batched = BatchedRedundantActionBias(BatchedArmEnv(task, len(seeds), nthread=nthread), OBJECTIVE_OF[task])
     batch_obs = [batched.reset(seed=seeds)[0]]
     batch_info = []
     for t in range(steps):
@@ -150,7 +150,7 @@ def test_batched_equals_single_envs(task, nthread):
 
 
 def test_batched_reset_mask_restarts_only_selected_envs():
-    env = BatchedPandaEnv("reach", 3, nthread=0)
+    env = BatchedArmEnv("reach", 3, nthread=0)
     env.reset(seed=[1, 2, 3])
     for _ in range(40):
         _, _, _, truncated, _ = env.step(np.zeros((3, 8)))

@@ -15,7 +15,7 @@ from finite_differences import central_difference
 from test_train import tiny
 
 from psrab.bias import RedundantActionBias
-from psrab.envs import BatchedPandaEnv, make_task
+from psrab.envs import BatchedArmEnv, make_task
 from psrab.envs.registration import env_id
 from psrab.envs.scripted import JacobianReacher
 from psrab.robot import IIWA14, PANDA, ROBOTS, Robot, get_robot
@@ -99,7 +99,7 @@ def test_zero_action_with_the_bias_keeps_the_tip_while_l1_falls(robot):
 
 
 def test_jacobian_reacher_solves_iiwa_reach():
-    env = BatchedPandaEnv("reach", 100, nthread=2, robot="iiwa14")
+    env = BatchedArmEnv("reach", 100, nthread=2, robot="iiwa14")
     try:
         env.reset(seed=0)
         controller, success = JacobianReacher(), np.zeros(100, dtype=bool)

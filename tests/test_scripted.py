@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import psrab  # noqa: F401  (registers the environments)
-from psrab.envs import BatchedPandaEnv, make_task
+from psrab.envs import BatchedArmEnv, make_task
 from psrab.envs.pick_and_lift import CUBE_HALF_SIZE
 from psrab.envs.scripted import JacobianReacher, ScriptedPickAndLift, joint_action
 
@@ -24,7 +24,7 @@ EPISODES = 100
 def run_batch(task: str, controller, episodes: int = EPISODES, seed: int = 0) -> dict[str, np.ndarray]:
     """Run ``episodes`` full episodes of ``task`` in one batch: per-episode success, first success step and
     action bound, and per-step (T, B) rewards, success and (pick-and-lift) grasp flags and cube heights."""
-    env = BatchedPandaEnv(task, episodes, nthread=2)
+    env = BatchedArmEnv(task, episodes, nthread=2)
     try:
         env.reset(seed=seed)
         success = np.zeros(episodes, dtype=bool)
@@ -158,7 +158,7 @@ def test_controllers_drive_single_registered_envs(env_id, controller, seeds):
 
 def test_single_and_batched_controllers_agree():
     """A batched call equals the single-env calls of the same states (the controllers keep no state)."""
-    batch = BatchedPandaEnv("pick-and-lift", 3, nthread=0)
+    batch = BatchedArmEnv("pick-and-lift", 3, nthread=0)
     batch.reset(seed=5)
     controller = ScriptedPickAndLift()
     for _ in range(30):
@@ -178,7 +178,7 @@ def test_attach_grasp_welds_the_cube_to_the_hand_until_the_gripper_opens():
     """RLBench's grasp (``grasp="attach"``): the scripted controller still solves the task; a welded cube keeps
     its pose in the hand under violent random joint motion, and falls when the gripper opens; a batch of envs,
     each with its own weld pose, replays the single envs exactly."""
-    batch = BatchedPandaEnv(make_task("pick-and-lift", grasp="attach"), 30, nthread=2)
+    batch = BatchedArmEnv(make_task("pick-and-lift", grasp="attach"), 30, nthread=2)
     batch.reset(seed=0)
     controller, success = ScriptedPickAndLift(), np.zeros(30, bool)
     for _ in range(100):
@@ -207,7 +207,7 @@ def test_attach_grasp_welds_the_cube_to_the_hand_until_the_gripper_opens():
     assert not sim.attached[0] and not info["grasped"]
     assert info["cube_position"][2] < CUBE_HALF_SIZE + 0.002  # released: back on the table
 
-    batch = BatchedPandaEnv(make_task("pick-and-lift", grasp="attach"), 3, nthread=0)
+    batch = BatchedArmEnv(make_task("pick-and-lift", grasp="attach"), 3, nthread=0)
     batch.reset(seed=5)
     singles = [gym.make("psrab/PandaPickAndLift-v0", grasp="attach") for _ in range(3)]
     for i, single in enumerate(singles):

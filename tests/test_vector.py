@@ -9,14 +9,14 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from psrab.bias import BatchedRedundantActionBias, ReferencePose
-from psrab.envs import ENV_IDS, BatchedPandaEnv
+from psrab.envs import ENV_IDS, BatchedArmEnv
 
 
 @pytest.mark.parametrize("task", sorted(ENV_IDS))
 def test_make_vec_gives_the_batched_env_with_gymnasium_conventions(task):
     envs = gym.make_vec(ENV_IDS[task], num_envs=3, nthread=2)
     single = gym.make(ENV_IDS[task])
-    assert isinstance(envs, BatchedPandaEnv) and envs.num_envs == 3 and envs.task.name == task
+    assert isinstance(envs, BatchedArmEnv) and envs.num_envs == 3 and envs.task.name == task
     assert len(envs.sim.datas) == 2  # nthread reached the simulation
     assert envs.metadata["autoreset_mode"] == AutoresetMode.DISABLED
     assert envs.single_observation_space == single.observation_space
@@ -33,7 +33,7 @@ def test_make_vec_gives_the_batched_env_with_gymnasium_conventions(task):
 @pytest.mark.parametrize("bias", [None, "reference"])
 def test_make_vec_follows_the_batched_env_step_for_step(bias):
     made = gym.make_vec(ENV_IDS["reach"], num_envs=4, nthread=2, bias=bias, bias_step_size=0.5)
-    direct = BatchedPandaEnv("reach", 4, nthread=2)
+    direct = BatchedArmEnv("reach", 4, nthread=2)
     if bias is not None:
         direct = BatchedRedundantActionBias(direct, ReferencePose(), step_size=0.5)
     assert type(made) is type(direct)

@@ -165,7 +165,7 @@ class _Bias:
     ):
         sim = getattr(env.unwrapped, "sim", None)
         if not all(hasattr(sim, name) for name in ("arm_q", "jacobian", "l1", "model", "num_envs", "robot")):
-            raise TypeError(f"the redundant action bias needs a psrab env (PandaEnv or BatchedPandaEnv), got {sim!r}")
+            raise TypeError(f"the redundant action bias needs a psrab env (ArmEnv or BatchedArmEnv), got {sim!r}")
         if not (np.isfinite(step_size) and step_size >= 0):
             raise ValueError(f"step_size (alpha) must be finite and >= 0, got {step_size}")
         if not max_speed > 0:
@@ -261,7 +261,7 @@ class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
 
 class BatchedRedundantActionBias(VectorWrapper):
-    """The batched form: executes ``a + s b`` for every env of a ``BatchedPandaEnv`` at once.
+    """The batched form: executes ``a + s b`` for every env of a ``BatchedArmEnv`` at once.
 
     ``infos["bias"]`` is (B, action_size), ``infos["bias_scale"]`` and ``infos["secondary_loss"]`` (B,).
     Arguments as ``RedundantActionBias``.

@@ -16,14 +16,14 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from psrab.envs.panda_env import step_info
+from psrab.envs.arm_env import step_info
 from psrab.envs.registration import make_task
-from psrab.envs.simulation import PandaSimulation
+from psrab.envs.simulation import ArmSimulation
 from psrab.envs.task import Task
 from psrab.robot.description import Robot
 
 
-class BatchedPandaEnv(VectorEnv):
+class BatchedArmEnv(VectorEnv):
     """B episodes of one task on one robot.
 
     Args:
@@ -45,7 +45,7 @@ class BatchedPandaEnv(VectorEnv):
         robot: str | Robot = "panda",
     ):
         self.task = make_task(task, robot) if isinstance(task, str) else task
-        self.sim = PandaSimulation(self.task, num_envs=num_envs, nthread=nthread, reference_pose=reference_pose)
+        self.sim = ArmSimulation(self.task, num_envs=num_envs, nthread=nthread, reference_pose=reference_pose)
         self.num_envs = self.sim.num_envs
         self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, (self.sim.observation_size,), np.float32)
         self.single_action_space = gym.spaces.Box(-1.0, 1.0, (self.task.robot.action_size,), np.float32)

@@ -7,7 +7,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from psrab.envs.panda_env import PandaEnv
+from psrab.envs.arm_env import ArmEnv
 from psrab.envs.task import StepReadings, Task, TaskOutcome, add_marker, distance_reward
 from psrab.robot import PANDA, Robot, get_robot
 
@@ -141,7 +141,7 @@ class PickAndLiftTask(Task):
         data.mocap_pos[self._target_marker] = layout["target"]
 
 
-class PandaPickAndLiftEnv(PandaEnv):
+class PickAndLiftEnv(ArmEnv):
     """## Description
     The Panda grasps a 5 cm, 0.125 kg cube lying on the table and lifts it to a target point 0.248 m
     above the table (RLBench ``pick_and_lift``; PSRAB, CoRL 2021, sec. 5). The cube spawns uniformly in

@@ -7,7 +7,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from psrab.envs.panda_env import PandaEnv
+from psrab.envs.arm_env import ArmEnv
 from psrab.envs.task import StepReadings, Task, TaskOutcome, add_marker, distance_reward, in_cylinder
 from psrab.robot import Robot, get_robot
 
@@ -53,7 +53,7 @@ class ReachTask(Task):
         data.mocap_pos[self._target_marker] = layout["target"]
 
 
-class PandaReachEnv(PandaEnv):
+class ReachEnv(ArmEnv):
     """## Description
     The Panda reaches for a target sphere (5 cm) placed uniformly in RLBench's reach_target box in
     front of the robot: x 0.27..0.77 m, y -0.35..0.35 m, z 0.05..0.5 m above the table. PSRAB, CoRL 2021,

@@ -7,7 +7,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from psrab.envs.panda_env import PandaEnv
+from psrab.envs.arm_env import ArmEnv
 from psrab.envs.pick_and_lift import add_contact_sensor
 from psrab.envs.reach import ReachTask
 from psrab.envs.task import StepReadings, TaskOutcome
@@ -53,7 +53,7 @@ class ReachObstacleTask(ReachTask):
         return outcome
 
 
-class PandaReachObstacleEnv(PandaEnv):
+class ReachObstacleEnv(ArmEnv):
     """## Description
     PandaReach with a static sphere (0.3 m diameter, centre (0.37, 0.11, 0.65) m) in the workspace that
     the observation does not show and the reward ignores (PSRAB, CoRL 2021, Fig. 6: with the obstacle

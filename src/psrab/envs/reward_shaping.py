@@ -18,7 +18,7 @@ class L1RewardPenalty(VectorWrapper):
     """Subtracts ``penalty * L1`` from every reward of a batched psrab env (L1 in rad^2).
 
     Args:
-        env: a ``BatchedPandaEnv`` (possibly wrapped).
+        env: a ``BatchedArmEnv`` (possibly wrapped).
         penalty: weight of L1 in the reward, >= 0.
     """
 

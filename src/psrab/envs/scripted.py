@@ -7,9 +7,9 @@
   resolved-rate controller brings the hand above the cube pointing down with the fingers across two
   faces, descends, closes, and lifts the cube to the target.
 
-Both read the simulator state directly (``env.unwrapped.sim``, a ``PandaSimulation``) rather than the
+Both read the simulator state directly (``env.unwrapped.sim``, a ``ArmSimulation``) rather than the
 observation, and both are batched: called with a single env they return one action of shape (8,),
-called with a ``BatchedPandaEnv`` or a ``PandaSimulation`` they return actions of shape (B, 8) (for the
+called with a ``BatchedArmEnv`` or a ``ArmSimulation`` they return actions of shape (B, 8) (for the
 Panda; (..., action_size) in general: n joint velocities, and the gripper entry if the robot has one). Every
 action lies in [-1, 1]: when a joint velocity would exceed ``max_speed`` the whole joint-velocity
 vector is scaled down (keeping the direction of the tip motion), never clipped entry by entry.
@@ -24,7 +24,7 @@ import numpy as np
 from gymnasium.vector import VectorEnv
 
 from psrab.envs.pick_and_lift import CUBE_HALF_SIZE
-from psrab.envs.simulation import PandaSimulation
+from psrab.envs.simulation import ArmSimulation
 from psrab.robot import PANDA, Robot
 
 OPEN, CLOSE = -1.0, 1.0
@@ -35,20 +35,20 @@ NEAR_RAMP = 0.05
 """Width (m) over which ``ScriptedPickAndLift``'s hand tilt for cubes near the base ramps up to its maximum."""
 
 
-def simulation_of(env: Any) -> tuple[PandaSimulation, bool]:
-    """The ``PandaSimulation`` behind ``env`` and whether actions are batched (B, action_size) or single.
+def simulation_of(env: Any) -> tuple[ArmSimulation, bool]:
+    """The ``ArmSimulation`` behind ``env`` and whether actions are batched (B, action_size) or single.
 
-    ``env``: a ``PandaSimulation``, a ``BatchedPandaEnv`` (or other ``VectorEnv`` with ``.sim``), or a
+    ``env``: a ``ArmSimulation``, a ``BatchedArmEnv`` (or other ``VectorEnv`` with ``.sim``), or a
     single Panda env, possibly wrapped (``gymnasium.make`` returns wrappers; ``.unwrapped.sim`` is used).
     """
-    if isinstance(env, PandaSimulation):
+    if isinstance(env, ArmSimulation):
         return env, True
     batched = isinstance(env, VectorEnv)
     sim = getattr(env, "sim", None)
     if sim is None:
         sim = getattr(getattr(env, "unwrapped", None), "sim", None)
-    if not isinstance(sim, PandaSimulation):
-        raise TypeError(f"expected a Panda env or PandaSimulation, got {type(env).__name__}")
+    if not isinstance(sim, ArmSimulation):
+        raise TypeError(f"expected a Panda env or ArmSimulation, got {type(env).__name__}")
     return sim, batched
 
 
@@ -114,8 +114,8 @@ class JacobianReacher:
     def __call__(self, env: Any) -> np.ndarray:
         """The action for ``env``'s current state: shape (action_size,) for a single env, (B, action_size) batched.
 
-        ``env``: a (wrapped) reach or reach-obstacle env of any robot, a ``BatchedPandaEnv`` of one, or their
-        ``PandaSimulation``; the target is read from the episode layout (it is also the observation's last 3).
+        ``env``: a (wrapped) reach or reach-obstacle env of any robot, a ``BatchedArmEnv`` of one, or their
+        ``ArmSimulation``; the target is read from the episode layout (it is also the observation's last 3).
         """
         sim, batched = simulation_of(env)
         actions = self.action(sim.tip, sim.jacobian, sim.layout["target"], sim.robot)
@@ -218,14 +218,14 @@ class ScriptedPickAndLift:
         self.tilt_gain = None if tilt_gain is None else float(tilt_gain)
         self._model: mujoco.MjModel | None = None
 
-    def _bind(self, sim: PandaSimulation) -> None:
+    def _bind(self, sim: ArmSimulation) -> None:
         model = sim.model
         self._model, self._data = model, mujoco.MjData(model)
         self._site = model.site(sim.robot.tip_site).id
         self._cube = int(model.jnt_qposadr[model.joint("cube").id])
         self._jacp, self._jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
 
-    def tip_frames(self, sim: PandaSimulation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def tip_frames(self, sim: ArmSimulation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Tip positions (B, 3) in m, rotations (B, 3, 3) and 6-D Jacobians (B, 6, n) (linear rows first)."""
         if self._model is not sim.model:
             self._bind(sim)
@@ -275,7 +275,7 @@ class ScriptedPickAndLift:
     def __call__(self, env: Any) -> np.ndarray:
         """The action for ``env``'s current state: shape (8,) for a single env, (B, 8) when batched.
 
-        ``env``: a (wrapped) PandaPickAndLift env, a ``BatchedPandaEnv`` of it, or its ``PandaSimulation``.
+        ``env``: a (wrapped) PandaPickAndLift env, a ``BatchedArmEnv`` of it, or its ``ArmSimulation``.
         The cube pose and target are read from the simulator state (they are also ``obs[24:34]``).
         """
         sim, batched = simulation_of(env)

@@ -1,6 +1,6 @@
 """A batch of episodes of one task on one robot, stepped in MuJoCo's native threads (``mujoco.rollout``).
 
-``PandaSimulation`` owns B physics states of one compiled scene: the task's robot (``task.robot``, the
+``ArmSimulation`` owns B physics states of one compiled scene: the task's robot (``task.robot``, the
 Panda by default, any ``psrab.robot.Robot``) on the table with the task's objects. A control step (dt = 0.05 s, 20 Hz)
 holds the commanded joint and finger velocities for ``substeps`` physics steps, run for the whole
 batch by ``mujoco.rollout`` (with ``nthread`` threads, or on the calling thread when 0); the
@@ -43,7 +43,7 @@ def build_model(task: Task) -> mujoco.MjModel:
     return spec.compile()
 
 
-class PandaSimulation:
+class ArmSimulation:
     """B episodes of one task: physics, kinematics, observations and rewards, batched.
 
     Args:

@@ -1,7 +1,7 @@
 """Vector entry points: ``gymnasium.make_vec(id, num_envs=B, **kwargs)`` gives the batched env of the task.
 
 Each registered id names one of the functions below as its ``vector_entry_point``, so Gymnasium's
-default vectorisation mode builds a :class:`~psrab.envs.batched.BatchedPandaEnv` (B episodes stepped
+default vectorisation mode builds a :class:`~psrab.envs.batched.BatchedArmEnv` (B episodes stepped
 together in MuJoCo's native threads) rather than B Python copies, optionally wrapped in the batched
 redundant action bias::
 
@@ -20,7 +20,7 @@ from gymnasium.vector import VectorEnv
 
 from psrab.bias.objectives import ReferencePose, SecondaryObjective
 from psrab.bias.wrapper import BatchedRedundantActionBias, make_objective
-from psrab.envs.batched import BatchedPandaEnv
+from psrab.envs.batched import BatchedArmEnv
 from psrab.envs.registration import make_task
 from psrab.robot import Robot, get_robot
 
@@ -54,10 +54,10 @@ def make_batched_env(
         task_options: the task's own options, as for ``gymnasium.make`` (pick-and-lift's ``grasp``).
 
     Returns:
-        a ``BatchedPandaEnv``, inside a ``BatchedRedundantActionBias`` when biased.
+        a ``BatchedArmEnv``, inside a ``BatchedRedundantActionBias`` when biased.
     """
     robot = get_robot(robot)
-    env = BatchedPandaEnv(
+    env = BatchedArmEnv(
         make_task(task, robot, **task_options), num_envs, nthread=nthread, reference_pose=reference_pose
     )
     if bias is None or bias == "none":

@@ -25,7 +25,7 @@ ANY_INFO_KEYS = ("is_success", "grasped", "table_contact", "arm_table_contact", 
 
 class LockstepVectorEnv(Protocol):
     """What the learners use of a batched env: a ``gymnasium.vector.VectorEnv`` with autoreset disabled
-    (see the module docstring), e.g. ``psrab.envs.BatchedPandaEnv`` in its wrappers."""
+    (see the module docstring), e.g. ``psrab.envs.BatchedArmEnv`` in its wrappers."""
 
     num_envs: int
     """B, the episodes stepped together."""

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from psrab.envs import BatchedPandaEnv, make_task
+from psrab.envs import BatchedArmEnv, make_task
 from psrab.run.config import TrainConfig
 from psrab.run.environment import task_options
 from psrab.run.seeds import VALIDATION_SEED
@@ -28,7 +28,7 @@ def cube_distances(config: TrainConfig, episodes: int, first_seed: int = VALIDAT
     with task seeds ``first_seed + i`` (default: the validation seeds, whose order ``final_episodes.npz`` keeps)."""
     if config.task != "pick-and-lift":
         raise ValueError(f"cube distances need the pick-and-lift task, not {config.task!r}")
-    env = BatchedPandaEnv(make_task(config.task, config.robot, **task_options(config)), episodes)
+    env = BatchedArmEnv(make_task(config.task, config.robot, **task_options(config)), episodes)
     env.reset(seed=list(range(first_seed, first_seed + episodes)))
     distances = distances_from_base(env.sim)
     env.close()
@@ -37,7 +37,7 @@ def cube_distances(config: TrainConfig, episodes: int, first_seed: int = VALIDAT
 
 def distances_from_base(sim: Any) -> np.ndarray:
     """Horizontal distances (m, shape (B,)) of each env's cube from the robot base, in the current layouts of a
-    pick-and-lift ``PandaSimulation`` (the base stands at the world origin)."""
+    pick-and-lift ``ArmSimulation`` (the base stands at the world origin)."""
     return np.linalg.norm(np.asarray(sim.layout["cube"])[:, :2], axis=1)
 
 

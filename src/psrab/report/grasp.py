@@ -28,7 +28,7 @@ def approach_tilt(rotation: np.ndarray) -> np.ndarray:
 
 def note_first_grasp_tilts(sim: Any, grasped: np.ndarray, tilts: np.ndarray) -> None:
     """Fill ``tilts[i]`` (degrees; NaN while env i has not grasped) with env i's approach tilt where it grasps for
-    the first time at this step (``grasped``: (B,) bool, ``info["grasped"]``) of a pick-and-lift ``PandaSimulation``."""
+    the first time at this step (``grasped``: (B,) bool, ``info["grasped"]``) of a pick-and-lift ``ArmSimulation``."""
     for i in np.flatnonzero(np.asarray(grasped) & np.isnan(tilts)):
         tilts[i] = approach_tilt(sim.tip_rotation(i))
 

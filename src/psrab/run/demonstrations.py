@@ -70,7 +70,7 @@ def add_demonstrations(
     """Add the transitions of ``episodes`` successful scripted episodes of ``task`` to ``buffer``.
 
     Args:
-        env: the run's batched env (a ``VectorEnv`` over a ``BatchedPandaEnv``, autoreset disabled).
+        env: the run's batched env (a ``VectorEnv`` over a ``BatchedArmEnv``, autoreset disabled).
         buffer: the replay buffer; gets ``episodes * episode_steps`` transitions, episode after episode.
         task: the task name (a key of ``CONTROLLERS``).
         episodes: successful episodes wanted.

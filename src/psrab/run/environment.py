@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium.vector import VectorEnv
 
 from psrab.bias import BatchedRedundantActionBias, ReferencePose, SecondaryObjective, make_objective
-from psrab.envs import BatchedPandaEnv, make_task
+from psrab.envs import BatchedArmEnv, make_task
 from psrab.envs.reward_shaping import L1RewardPenalty
 from psrab.run.config import TrainConfig
 
@@ -39,7 +39,7 @@ def make_env(config: TrainConfig, num_envs: int, shaped: bool = True) -> VectorE
     Training uses the shaped env; validation and final evaluations use ``shaped=False``, so that every run's
     returns are the task reward, comparable between shaped and unshaped runs.
     """
-    env = BatchedPandaEnv(
+    env = BatchedArmEnv(
         make_task(config.task, config.robot, **task_options(config)),
         num_envs,
         nthread=config.nthread,

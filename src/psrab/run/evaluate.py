@@ -47,7 +47,7 @@ def greedy_episodes(
 ) -> None:
     """Run ``episodes`` greedy episodes of the run's task and bias at once, episode i on task seed ``first_seed + i``
     (default: the validation seeds, the same layouts for every run). After every step,
-    ``on_step(sim, info, ended)`` sees the batched ``PandaSimulation`` (in the state after the step), the step's
+    ``on_step(sim, info, ended)`` sees the batched ``ArmSimulation`` (in the state after the step), the step's
     ``info`` and which episodes ended at that step ((episodes,) bool)."""
     env = make_env(config, episodes, shaped=False)
     obs, _ = env.reset(seed=list(range(first_seed, first_seed + episodes)))

@@ -1,4 +1,4 @@
-"""The single Gymnasium environment of a task on a robot (the Panda or another): one ``PandaSimulation``."""
+"""The single Gymnasium environment of a task on a robot (the Panda or another): one ``ArmSimulation``."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 
 from psrab.envs.live_viewer import LiveViewer
-from psrab.envs.simulation import PandaSimulation
+from psrab.envs.simulation import ArmSimulation
 from psrab.envs.task import Task, TaskOutcome
 
 
@@ -19,7 +19,7 @@ def step_info(outcome: TaskOutcome, readings: dict[str, np.ndarray], index: Any 
     return {key: np.array(value[index]) if np.ndim(value[index]) else value[index] for key, value in entries.items()}
 
 
-class PandaEnv(gym.Env):
+class ArmEnv(gym.Env):
     """A task on its robot (``task.robot``) as a Gymnasium environment; see the task classes' docstrings.
 
     ``model`` and ``data`` are MuJoCo's (``data`` holds the current qpos/qvel; its derived quantities
@@ -40,7 +40,7 @@ class PandaEnv(gym.Env):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.task = task
-        self.sim = PandaSimulation(task, num_envs=1, reference_pose=reference_pose)
+        self.sim = ArmSimulation(task, num_envs=1, reference_pose=reference_pose)
         self.render_mode = render_mode
         self.width, self.height, self.camera = width, height, camera
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.sim.observation_size,), np.float32)
