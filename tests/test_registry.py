@@ -1,4 +1,5 @@
-"""Registry smoke test: every registered psrab id is made, reset and stepped with zeros, single and batched."""
+"""Registry smoke test: every registered psrab id is made, reset and stepped with zeros, single and batched; the
+robot-neutral ids on every robot that can do their task."""
 
 from __future__ import annotations
 
@@ -7,13 +8,37 @@ import numpy as np
 import pytest
 
 import psrab  # noqa: F401  (registers the environments)
-from psrab.envs.registration import ROBOT_ENV_IDS
+from psrab.envs.registration import ENV_IDS, ROBOT_ENV_IDS
+from psrab.robot import IIWA14, PANDA
 
 PSRAB_IDS = sorted(env_id for env_id in gym.registry if env_id.startswith("psrab/"))
 
 
-def test_every_robot_and_task_is_registered_and_nothing_else():
-    assert sorted(ROBOT_ENV_IDS.values()) == PSRAB_IDS
+def test_every_task_and_every_robot_alias_is_registered_and_nothing_else():
+    assert sorted(ENV_IDS.values()) == ["psrab/PickAndLift-v0", "psrab/Reach-v0", "psrab/ReachObstacle-v0"]
+    assert sorted([*ENV_IDS.values(), *ROBOT_ENV_IDS.values()]) == PSRAB_IDS
+
+
+@pytest.mark.parametrize(("robot", "task"), sorted(ROBOT_ENV_IDS))
+@pytest.mark.parametrize("make", [gym.make, lambda id_, **kwargs: gym.make_vec(id_, num_envs=2, **kwargs)])
+def test_the_neutral_id_takes_the_robot_by_name_or_description_and_matches_its_alias(make, robot, task):
+    by_name = make(ENV_IDS[task], robot=robot)
+    by_description = make(ENV_IDS[task], robot={"panda": PANDA, "iiwa14": IIWA14}[robot])
+    alias = make(ROBOT_ENV_IDS[robot, task])
+    try:
+        assert by_name.unwrapped.task.robot.name == by_description.unwrapped.task.robot.name == robot
+        results = [env.reset(seed=3)[0] for env in (by_name, by_description, alias)]
+        for obs in results[1:]:
+            np.testing.assert_array_equal(obs, results[0])
+    finally:
+        for env in (by_name, by_description, alias):
+            env.close()
+
+
+def test_the_neutral_ids_default_to_the_panda():
+    env = gym.make(ENV_IDS["reach"])
+    assert env.unwrapped.task.robot is PANDA
+    env.close()
 
 
 @pytest.mark.parametrize("env_id", PSRAB_IDS)

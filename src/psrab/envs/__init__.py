@@ -1,4 +1,6 @@
-"""The environments: every task on every robot that can do it (``psrab/PandaReach-v0``, ``psrab/IiwaReach-v0``, ...)."""
+"""The environments: every task under a robot-neutral id that takes ``robot=`` (``psrab/Reach-v0``,
+``psrab/PickAndLift-v0``, ``psrab/ReachObstacle-v0``), and the shipped robots' aliases (``psrab/PandaReach-v0``,
+``psrab/IiwaReach-v0``, ...)."""
 
 from psrab.envs.arm_env import ArmEnv
 from psrab.envs.batched import BatchedArmEnv

@@ -1,9 +1,10 @@
 """Task names, robots, Gymnasium ids and their registration (``import psrab`` registers the ids).
 
-Every task is registered for every robot that can do it: ``psrab/<Robot><Task>-v0``, e.g.
-``psrab/PandaReach-v0`` or ``psrab/IiwaReach-v0`` (pick-and-lift needs a gripper, so the iiwa has none).
-Any id also takes ``robot=`` (a name or a ``psrab.robot.Robot``): ``gymnasium.make("psrab/PandaReach-v0",
-robot=my_arm)`` runs reach on a user's arm.
+Every task has one robot-neutral id, ``psrab/<Task>-v0`` (``psrab/Reach-v0``, ``psrab/PickAndLift-v0``,
+``psrab/ReachObstacle-v0``), that takes ``robot=`` (a name in ``psrab.robot.ROBOTS`` or a ``psrab.robot.Robot``;
+default the Panda): ``gymnasium.make("psrab/Reach-v0", robot="iiwa14")`` or ``robot=my_arm``. Each shipped robot
+also has an alias per task it can do, ``psrab/<Robot><Task>-v0`` (``psrab/PandaReach-v0``, ``psrab/IiwaReach-v0``;
+pick-and-lift needs a gripper, so the iiwa has none), which is the neutral id with that robot as its default.
 """
 
 from __future__ import annotations
@@ -20,8 +21,8 @@ from psrab.robot import ROBOTS, Robot, get_robot
 
 
 class _TaskEntry(NamedTuple):
-    """How one task is registered with Gymnasium: its ids are ``psrab/<Robot.id_name><TaskId>-v0``, the task's
-    name in CamelCase (``pick-and-lift``: ``PickAndLift``)."""
+    """How one task is registered with Gymnasium: its ids are ``psrab/<TaskId>-v0`` and the aliases
+    ``psrab/<Robot.id_name><TaskId>-v0``, with the task's name in CamelCase (``pick-and-lift``: ``PickAndLift``)."""
 
     task: type[Task]
     """The task; its ``name`` (e.g. ``"pick-and-lift"``) is the task's name everywhere in psrab."""
@@ -49,22 +50,23 @@ def robot_tasks(robot: str | Robot) -> list[str]:
     return [task for task in TASKS if robot.gripper is not None or task not in GRIPPER_TASKS]
 
 
-def env_id(task: str, robot: str = "panda") -> str:
-    """The Gymnasium id of ``task`` on ``robot`` (a name in ``psrab.robot.ROBOTS``)."""
+def env_id(task: str, robot: str | None = None) -> str:
+    """The Gymnasium id of ``task``: the robot-neutral ``psrab/<Task>-v0`` when ``robot`` is None, else the alias
+    ``psrab/<Robot><Task>-v0`` of ``robot`` (a name in ``psrab.robot.ROBOTS``)."""
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; choose one of {sorted(TASKS)}")
-    if task not in robot_tasks(robot):
+    if robot is not None and task not in robot_tasks(robot):
         raise ValueError(f"{robot} cannot do {task!r} (it has no gripper); its tasks are {robot_tasks(robot)}")
     task_id = "".join(word.capitalize() for word in task.split("-"))
-    return f"psrab/{get_robot(robot).id_name}{task_id}-v0"
+    return f"psrab/{'' if robot is None else get_robot(robot).id_name}{task_id}-v0"
 
 
 ENV_IDS: dict[str, str] = {task: env_id(task) for task in TASKS}
-"""The Panda's ids by task."""
+"""The robot-neutral ids by task (each takes ``robot=``, default the Panda)."""
 ROBOT_ENV_IDS: dict[tuple[str, str], str] = {
     (robot, task): env_id(task, robot) for robot in ROBOTS for task in robot_tasks(robot)
 }
-"""Every registered id, by (robot, task)."""
+"""The robots' aliases by (robot, task)."""
 
 
 def make_task(name: str, robot: str | Robot = "panda", **options: Any) -> Task:
@@ -76,14 +78,16 @@ def make_task(name: str, robot: str | Robot = "panda", **options: Any) -> Task:
 
 
 def register_envs() -> None:
-    """Register every (robot, task) environment with Gymnasium (idempotent); ``gym.make_vec`` gives the batched
-    env."""
-    for (robot, task), id_ in ROBOT_ENV_IDS.items():
+    """Register every task's robot-neutral id and every (robot, task) alias with Gymnasium (idempotent);
+    ``gym.make_vec`` gives the batched env."""
+    registrations = [(id_, task, {}) for task, id_ in ENV_IDS.items()]
+    registrations += [(id_, task, {"robot": robot}) for (robot, task), id_ in ROBOT_ENV_IDS.items()]
+    for id_, task, kwargs in registrations:
         if id_ not in gym.registry:
             gym.register(
                 id_,
                 entry_point=_ENTRIES[task].entry_point,
                 vector_entry_point=_ENTRIES[task].vector_entry_point,
                 max_episode_steps=None,
-                kwargs={"robot": robot},
+                kwargs=kwargs,
             )
