@@ -24,6 +24,7 @@ from psrab.bias import BatchedRedundantActionBias, RedundantActionBias, Referenc
 from psrab.envs import BatchedArmEnv
 from psrab.envs.reach import ReachTask
 from psrab.envs.simulation import ArmSimulation
+from psrab.robot import PANDA
 
 
 def rate(step, seconds: float, per_call: int = 1) -> float:
@@ -121,7 +122,7 @@ def batched_env(num_envs: int, nthread: int, seconds: float) -> tuple[float, flo
 
 def raw_mujoco(num_envs: int, nthread: int, seconds: float) -> float:
     """The ceiling: the same model's physics, 10 substeps a control step, nothing else."""
-    sim = ArmSimulation(ReachTask(), num_envs=1)
+    sim = ArmSimulation(ReachTask(PANDA), num_envs=1)
     sim.reset([{"target": np.array([0.5, 0.0, 0.3])}])
     model, substeps = sim.model, sim.substeps
     if num_envs == 1:
@@ -158,9 +159,9 @@ def raw_mujoco(num_envs: int, nthread: int, seconds: float) -> float:
 
 def bias_microseconds(num_envs: int, seconds: float) -> float:
     """Microseconds per env of the batched bias: objective, damped pseudo-inverse, projection."""
-    sim = ArmSimulation(ReachTask(), num_envs=num_envs)
+    sim = ArmSimulation(ReachTask(PANDA), num_envs=num_envs)
     rng = np.random.default_rng(0)
-    sim.reset([ReachTask().sample(rng) for _ in range(num_envs)])
+    sim.reset([ReachTask(PANDA).sample(rng) for _ in range(num_envs)])
     objective = ReferencePose()
 
     def step():

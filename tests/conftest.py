@@ -24,12 +24,12 @@ from psrab.run.policy import Policy
 
 @pytest.fixture(scope="session")
 def reach_model() -> mujoco.MjModel:
-    return build_model(make_task("reach"))
+    return build_model(make_task("reach", PANDA))
 
 
 @pytest.fixture(scope="session")
 def obstacle_model() -> mujoco.MjModel:
-    return build_model(make_task("reach-obstacle"))
+    return build_model(make_task("reach-obstacle", PANDA))
 
 
 @pytest.fixture
@@ -42,7 +42,7 @@ def make_run(tmp_path):
         folder = tmp_path / name
         folder.mkdir()
         (folder / "config.json").write_text(json.dumps(to_dict(config)))
-        sizes = (PANDA.observation_size + make_task(task).observation_size, 16, 16, PANDA.action_size)
+        sizes = (PANDA.observation_size + make_task(task, PANDA).observation_size, 16, 16, PANDA.action_size)
         flat = np.random.default_rng(seed).normal(0.0, 0.3, num_mlp_params(sizes)).astype(np.float32)
         Policy(flat, sizes, "relu").save(folder / "policy.npz", {"task": task})
         return folder

@@ -26,7 +26,7 @@ def test_cube_distances_are_those_of_each_seeds_own_episode():
     distances = cube_distances(config, 5, first_seed=77)
     assert distances.shape == (5,)
     # The episode of seed 79 alone, in another env: the same cube, so the same distance.
-    env = BatchedArmEnv(make_task("pick-and-lift", grasp=config.grasp), 1)
+    env = BatchedArmEnv(make_task("pick-and-lift", config.robot, grasp=config.grasp), 1)
     env.reset(seed=[79])
     cube = np.asarray(env.sim.layout["cube"])[0]
     assert distances[2] == pytest.approx(np.hypot(cube[0], cube[1]), abs=1e-12)

@@ -79,7 +79,7 @@ def test_reach_observation_scaling_and_reward_by_hand():
 
 
 def test_reach_success_cylinder():
-    task = make_task("reach")
+    task = make_task("reach", PANDA)
     from psrab.envs.reach import SUCCESS_HALF_HEIGHT, SUCCESS_RADIUS
 
     assert (SUCCESS_RADIUS, SUCCESS_HALF_HEIGHT) == (0.05, 0.04)
@@ -185,7 +185,7 @@ def test_bad_actions_are_refused_and_leave_the_state_untouched(action, message, 
 
 def test_unknown_names_are_refused():
     with pytest.raises(ValueError, match=r"unknown task 'push'; choose one of \['pick-and-lift', 'reach'"):
-        make_task("push")
+        make_task("push", PANDA)
     with pytest.raises(ValueError, match="unknown secondary objective"):
         RedundantActionBias(gym.make("psrab/PandaReach-v0"), "upright")
     with pytest.raises(ValueError, match="render_mode"):

@@ -16,7 +16,7 @@ Q_MIN, Q_MAX = PANDA.q_min, PANDA.q_max
 joint_positions = arrays(np.float64, 7, elements=st.floats(0, 1)).map(lambda u: Q_MIN + u * (Q_MAX - Q_MIN))
 
 MODEL = PANDA.load_model()
-KINEMATICS = ArmKinematics(MODEL)
+KINEMATICS = ArmKinematics(MODEL, PANDA)
 DATA = mujoco.MjData(MODEL)
 TIP = MODEL.site("tip").id
 

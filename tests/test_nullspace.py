@@ -21,7 +21,7 @@ from psrab.robot import PANDA
 from psrab.robot.kinematics import ArmKinematics
 
 Q_MIN, Q_MAX = PANDA.q_min, PANDA.q_max
-KINEMATICS = ArmKinematics(PANDA.load_model())
+KINEMATICS = ArmKinematics(PANDA.load_model(), PANDA)
 joint_positions = arrays(np.float64, 7, elements=st.floats(0, 1)).map(lambda u: Q_MIN + u * (Q_MAX - Q_MIN))
 # Straight-arm poses: joint 4 at its limit closest to stretched, the wrist folded straight too.
 singular_poses = st.tuples(st.floats(-2.8, 2.8), st.floats(-1.7, 1.7), st.floats(-2.8, 2.8), st.floats(-2.8, 2.8)).map(

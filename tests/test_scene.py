@@ -75,7 +75,7 @@ def test_look_at_points_the_camera_at_the_target():
 
 
 def test_the_stage_changes_no_physics():
-    task = make_task("pick-and-lift")
+    task = make_task("pick-and-lift", PANDA)
     bare = mujoco.MjSpec.from_file(str(PANDA.mjcf))
     task.build_scene(bare)
     models = [bare.compile(), build_model(task)]

@@ -178,7 +178,7 @@ def test_attach_grasp_welds_the_cube_to_the_hand_until_the_gripper_opens():
     """RLBench's grasp (``grasp="attach"``): the scripted controller still solves the task; a welded cube keeps
     its pose in the hand under violent random joint motion, and falls when the gripper opens; a batch of envs,
     each with its own weld pose, replays the single envs exactly."""
-    batch = BatchedArmEnv(make_task("pick-and-lift", grasp="attach"), 30, nthread=2)
+    batch = BatchedArmEnv(make_task("pick-and-lift", "panda", grasp="attach"), 30, nthread=2)
     batch.reset(seed=0)
     controller, success = ScriptedPickAndLift(), np.zeros(30, bool)
     for _ in range(100):
@@ -207,7 +207,7 @@ def test_attach_grasp_welds_the_cube_to_the_hand_until_the_gripper_opens():
     assert not sim.attached[0] and not info["grasped"]
     assert info["cube_position"][2] < CUBE_HALF_SIZE + 0.002  # released: back on the table
 
-    batch = BatchedArmEnv(make_task("pick-and-lift", grasp="attach"), 3, nthread=0)
+    batch = BatchedArmEnv(make_task("pick-and-lift", "panda", grasp="attach"), 3, nthread=0)
     batch.reset(seed=5)
     singles = [gym.make("psrab/PandaPickAndLift-v0", grasp="attach") for _ in range(3)]
     for i, single in enumerate(singles):
@@ -221,7 +221,7 @@ def test_attach_grasp_welds_the_cube_to_the_hand_until_the_gripper_opens():
 
 def test_unknown_grasp_is_refused():
     with pytest.raises(ValueError, match=r"unknown grasp 'glue'; choose one of \['friction', 'attach'\]"):
-        make_task("pick-and-lift", grasp="glue")
+        make_task("pick-and-lift", "panda", grasp="glue")
     from psrab.run.config import preset, replace
 
     with pytest.raises(ValueError, match="grasp = 'attach' applies to pick-and-lift only, not to 'reach'"):

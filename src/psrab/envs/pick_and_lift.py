@@ -9,7 +9,7 @@ import numpy as np
 
 from psrab.envs.arm_env import ArmEnv
 from psrab.envs.task import StepReadings, Task, TaskOutcome, add_marker, distance_reward
-from psrab.robot import PANDA, Robot, get_robot
+from psrab.robot import Robot, get_robot
 
 CUBE_HALF_SIZE = 0.025
 CUBE_MASS = 0.125
@@ -51,7 +51,7 @@ class PickAndLiftTask(Task):
     observation_parts = (("cube_pose", 7), ("target", 3), ("grasped", 1))
     needs_gripper = True
 
-    def __init__(self, robot: Robot = PANDA, grasp: str = "friction"):
+    def __init__(self, robot: Robot, grasp: str = "friction"):
         if robot.gripper is None:
             raise ValueError(
                 f"pick-and-lift needs a robot with a gripper; {robot.name} has none (it does reach and reach-obstacle)"

@@ -69,7 +69,7 @@ ROBOT_ENV_IDS: dict[tuple[str, str], str] = {
 """The robots' aliases by (robot, task)."""
 
 
-def make_task(name: str, robot: str | Robot = "panda", **options: Any) -> Task:
+def make_task(name: str, robot: str | Robot, **options: Any) -> Task:
     """The task called ``name`` (one of ``TASKS``) on ``robot`` (a name in ``psrab.robot.ROBOTS`` or a ``Robot``),
     with its ``options`` (``grasp`` for pick-and-lift)."""
     if name not in TASKS:

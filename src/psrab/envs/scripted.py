@@ -25,7 +25,7 @@ from gymnasium.vector import VectorEnv
 
 from psrab.envs.pick_and_lift import CUBE_HALF_SIZE
 from psrab.envs.simulation import ArmSimulation
-from psrab.robot import PANDA, Robot
+from psrab.robot import Robot
 
 OPEN, CLOSE = -1.0, 1.0
 """Gripper commands (the last action entry): open when <= 0, close when > 0."""
@@ -103,7 +103,7 @@ class JacobianReacher:
             raise ValueError(f"need gain > 0, damping >= 0, 0 < max_speed <= 1; got {gain}, {damping}, {max_speed}")
         self.gain, self.damping, self.max_speed = float(gain), float(damping), float(max_speed)
 
-    def action(self, tip: np.ndarray, jacobian: np.ndarray, target: np.ndarray, robot: Robot = PANDA) -> np.ndarray:
+    def action(self, tip: np.ndarray, jacobian: np.ndarray, target: np.ndarray, robot: Robot) -> np.ndarray:
         """Actions (..., action_size) of ``robot`` for tips (..., 3) (m), their Jacobians J_v (..., 3, n) (m/rad)
         and targets (..., 3) (m)."""
         velocity = self.gain * (np.asarray(target, dtype=float) - tip)
@@ -264,7 +264,7 @@ class ScriptedPickAndLift:
         z_axis /= np.linalg.norm(z_axis, axis=1, keepdims=True)
         return np.stack([np.cross(y_axis, z_axis), y_axis, z_axis], axis=-1)
 
-    def limit_avoidance(self, q: np.ndarray, robot: Robot = PANDA) -> np.ndarray:
+    def limit_avoidance(self, q: np.ndarray, robot: Robot) -> np.ndarray:
         """Joint velocities (B, n) (rad/s) pushing joints within ``LIMIT_MARGIN`` of a limit back inside it,
         plus a weak pull towards the robot's start pose (RLBench's for the Panda); from joint positions q (B, n)
         in rad."""

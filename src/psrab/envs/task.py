@@ -16,7 +16,6 @@ import mujoco
 import numpy as np
 
 from psrab.robot.description import Robot
-from psrab.robot.panda import PANDA
 
 DISTANCE_REWARD_SCALE = 0.1
 """lambda of r_d (PSRAB authors)."""
@@ -88,7 +87,7 @@ class Task(ABC):
     """One task on a robot's scene (subclasses: reach, pick-and-lift, reach with an obstacle).
 
     Args:
-        robot: the arm that does the task (default the Panda).
+        robot: the arm that does the task.
     """
 
     name: ClassVar[str]
@@ -109,7 +108,7 @@ class Task(ABC):
         if "observation_parts" in cls.__dict__:
             cls.observation_size = sum(size for _, size in cls.observation_parts)
 
-    def __init__(self, robot: Robot = PANDA):
+    def __init__(self, robot: Robot):
         self.robot = robot
 
     @abstractmethod

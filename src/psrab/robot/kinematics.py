@@ -13,7 +13,6 @@ import mujoco
 import numpy as np
 
 from psrab.robot.description import Robot
-from psrab.robot.panda import PANDA
 
 
 def as_slice(indices: Sequence[int] | np.ndarray) -> slice | np.ndarray:
@@ -29,10 +28,10 @@ class ArmKinematics:
 
     Args:
         model: a compiled model holding the robot (``robot.load_model()``, with or without task objects).
-        robot: the arm's description (default the Panda).
+        robot: the arm's description.
     """
 
-    def __init__(self, model: mujoco.MjModel, robot: Robot = PANDA):
+    def __init__(self, model: mujoco.MjModel, robot: Robot):
         joints = [model.joint(name).id for name in robot.arm_joints]
         self.dof = robot.dof
         self._model, self._data = model, mujoco.MjData(model)
