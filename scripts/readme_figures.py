@@ -24,7 +24,10 @@ from psrab.run.seeds import VALIDATION_SEED
 from psrab.run.video import annotate
 
 RAW = Path("docs/results/raw/fig2-reach")
-CONDITIONS = {"no bias": "td3-reach-none-pen0-seed{}", "with the bias (L1, alpha = 1)": "td3-reach-reference-pen0-seed{}"}
+CONDITIONS = {
+    "no bias": "td3-reach-none-pen0-seed{}",
+    "with the bias (L1, alpha = 1)": "td3-reach-reference-pen0-seed{}",
+}
 SEEDS = range(5)
 CANDIDATE_SEEDS = 20
 """Validation seeds searched for the picture: the first where both policies succeed and the L1 ratio is nearest
