@@ -73,6 +73,43 @@ def test_interrupted_and_resumed_run_ends_bit_identical(tmp_path, algorithm):
     assert without_time(rows(reference)) == without_time(rows(resumed))
 
 
+def tiny_pick_and_lift(runs_dir) -> TrainConfig:
+    """TD3 on pick-and-lift with 4 scripted demonstrations at the head of the buffer; two rounds of 4 episodes."""
+    config = preset("quick", "td3", "pick-and-lift")
+    td3 = dataclasses.replace(
+        config.td3, hidden_sizes=(16, 16), warmup_steps=100, buffer_capacity=2000, batch_size=32, demo_episodes=4
+    )
+    return replace(
+        config,
+        runs_dir=str(runs_dir),
+        num_envs=4,
+        nthread=0,
+        total_episodes=8,
+        validation=ValidationConfig(interval_episodes=4, episodes=4),
+        td3=td3,
+    )
+
+
+def test_a_run_killed_between_its_first_validation_and_its_first_checkpoint_resumes_with_its_demonstrations(
+    tmp_path,
+):
+    reference = train(tiny_pick_and_lift(tmp_path / "whole"), show_progress=False)
+    killed = train(tiny_pick_and_lift(tmp_path / "cut"), show_progress=False, stop_after=1)
+    (killed / "checkpoint.npz").unlink()  # as if killed after the row at 0 episodes, before the checkpoint
+    header, first_row, *_ = (killed / "metrics.csv").read_text().splitlines(keepends=True)
+    (killed / "metrics.csv").write_text(header + first_row)
+    resumed = train(tiny_pick_and_lift(tmp_path / "cut"), resume=True, show_progress=False)
+    reference_arrays, _ = load_checkpoint(reference / "checkpoint.npz")
+    resumed_arrays, _ = load_checkpoint(resumed / "checkpoint.npz")
+    assert reference_arrays.keys() == resumed_arrays.keys()
+    for name, value in reference_arrays.items():  # the demonstrations at the head of the buffer above all
+        np.testing.assert_array_equal(value, resumed_arrays[name], err_msg=name)
+    np.testing.assert_array_equal(
+        Policy.load(reference / "policy.npz")[0].flat, Policy.load(resumed / "policy.npz")[0].flat
+    )
+    assert without_time(rows(reference)) == without_time(rows(resumed))
+
+
 def test_sigkill_at_a_random_point_then_resume_matches(tmp_path):
     config = tiny("es", tmp_path / "whole", total_episodes=96)
     reference = train(config, show_progress=False)

@@ -339,10 +339,12 @@ def train(
     env = make_env(config, config.num_envs)
     validation_env = make_env(config, min(config.num_envs, max(config.validation.episodes, 1)), shaped=False)
     learner = _build_learner(config, env)
-    wall_time = _restore_checkpoint(config, run_dir, learner) if resume else 0.0
-    log = MetricsLog(run_dir, "episodes", keep_until=learner.episodes if resume else None)
-    run = _Run(config, run_dir, learner, validation_env, log, wall_time)
-    if not log.rows:
+    wall_time = _restore_checkpoint(config, run_dir, learner) if resume else None
+    # Without a checkpoint (a fresh run, or one killed before its first) nothing is kept: the run starts over,
+    # its demonstrations included, and its metrics rows are rewritten.
+    log = MetricsLog(run_dir, "episodes", keep_until=None if wall_time is None else learner.episodes)
+    run = _Run(config, run_dir, learner, validation_env, log, 0.0 if wall_time is None else wall_time)
+    if wall_time is None:
         run.start()
 
     # Collect and update until a validation is due; validate and checkpoint; until the total is reached.
@@ -416,12 +418,12 @@ def _build_learner(config: TrainConfig, env: VectorEnv) -> TD3Learner | ESLearne
     return TD3Learner(config, env) if config.algorithm == "td3" else ESLearner(config, env)
 
 
-def _restore_checkpoint(config: TrainConfig, run_dir: Path, learner: Learner) -> float:
+def _restore_checkpoint(config: TrainConfig, run_dir: Path, learner: Learner) -> float | None:
     """Continue ``learner`` from the run's checkpoint, if it has one (a run killed before its first has none);
-    return the training wall time (s) it recorded (0 without one)."""
+    return the training wall time (s) it recorded (None without one)."""
     path = run_dir / CHECKPOINT_FILE
     if not path.exists():
-        return 0.0
+        return None
     arrays, header = load_checkpoint(path, checkpoint_expectation(config, learner))
     learner.restore(arrays, header)
     return float(header["wall_time_s"])
