@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -10,8 +12,9 @@ from gymnasium.utils.env_checker import check_env
 from psrab.bias import BatchedRedundantActionBias, RedundantActionBias
 from psrab.envs import ENV_IDS, BatchedArmEnv, make_task
 from psrab.envs.registration import ROBOT_ENV_IDS
+from psrab.envs.space_docs import space_sections
 from psrab.envs.task import distance_reward
-from psrab.robot import PANDA
+from psrab.robot import PANDA, get_robot
 
 FINGER_OPEN, OBSERVATION_Q_SCALE, START_POSE = PANDA.gripper.open_width, PANDA.observation_q_scale, PANDA.start_pose
 
@@ -44,6 +47,32 @@ def test_spaces_and_info_keys(task):
         assert key in info
     assert any(key.startswith("reward_") for key in info)
     assert not terminated and not truncated
+
+
+def documented_spaces(doc: str, robot: str) -> tuple[int, int, list[int]]:
+    """From an env docstring's space sections, ``robot``'s action size, observation size and part sizes."""
+    section = doc.split("## Action Space")[1].split("## Rewards")[0]
+    text = " ".join(section.split())  # the paragraphs unwrapped, stripped
+    action = re.search(rf"{robot}: ``Box\(-1, 1, \((\d+),\)\)``", text)
+    observation = re.search(rf"{robot}: ``Box\(-inf, inf, \((\d+),\)\)``: (.*?)\.(?= \w+: ``Box| Another|$)", text)
+    assert action and observation, f"no space sections for {robot} in {section}"
+    parts = [int(size) for size in re.findall(r"\((\d+)\)(?:,|$)", observation.group(2))]
+    return int(action.group(1)), int(observation.group(1)), parts
+
+
+@pytest.mark.parametrize(("robot", "task"), sorted(ROBOT_ENV_IDS))
+def test_the_space_docstrings_give_the_real_sizes_for_every_robot(robot, task):
+    env = gym.make(ENV_IDS[task], robot=robot)
+    action_size, observation_size, parts = documented_spaces(type(env.unwrapped).__doc__, robot)
+    assert env.action_space.shape == (action_size,)
+    assert env.observation_space.shape == (observation_size,)
+    assert parts == [where.stop - where.start for where in env.unwrapped.sim.observation_layout.values()]
+    sections = space_sections(get_robot(robot), env.unwrapped.task)  # the same text for one robot, any robot
+    assert documented_spaces(sections.replace("``Box", f"{robot}: ``Box") + " ## Rewards", robot)[:2] == (
+        action_size,
+        observation_size,
+    )
+    env.close()
 
 
 @pytest.mark.parametrize(("robot", "task"), sorted(ROBOT_ENV_IDS))

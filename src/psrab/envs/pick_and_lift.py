@@ -1,4 +1,4 @@
-"""PandaPickAndLift: grasp a 5 cm cube from the table and lift it to a target point (PSRAB paper, sec. 5)."""
+"""PickAndLift: grasp a 5 cm cube from the table and lift it to a target point (PSRAB paper, sec. 5)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,10 @@ import mujoco
 import numpy as np
 
 from psrab.envs.arm_env import ArmEnv
+from psrab.envs.space_docs import document_spaces
 from psrab.envs.task import StepReadings, Task, TaskOutcome, add_marker, distance_reward
 from psrab.robot import Robot, get_robot
+from psrab.robot.description import ObservationPart
 
 CUBE_HALF_SIZE = 0.025
 CUBE_MASS = 0.125
@@ -48,7 +50,11 @@ class PickAndLiftTask(Task):
 
     name = "pick-and-lift"
     episode_steps = 100
-    observation_parts = (("cube_pose", 7), ("target", 3), ("grasped", 1))
+    observation_parts = (
+        ObservationPart("cube_pose", 7, "cube position in m and quaternion w x y z"),
+        ObservationPart("target", 3, "lift target position in m"),
+        ObservationPart("grasped", 1, "grasped flag"),
+    )
     needs_gripper = True
 
     def __init__(self, robot: Robot, grasp: str = "friction"):
@@ -143,18 +149,12 @@ class PickAndLiftTask(Task):
 
 class PickAndLiftEnv(ArmEnv):
     """## Description
-    The Panda grasps a 5 cm, 0.125 kg cube lying on the table and lifts it to a target point 0.248 m
-    above the table (RLBench ``pick_and_lift``; PSRAB, CoRL 2021, sec. 5). The cube spawns uniformly in
-    a 0.43 x 0.565 m area centred 0.445 m in front of the base, yaw uniform in +-45 deg; the target
-    point lies above an independently sampled spot of the same area.
+    The robot (default the Panda; it needs a gripper) grasps a 5 cm, 0.125 kg cube lying on the table and
+    lifts it to a target point 0.248 m above the table (RLBench ``pick_and_lift``; PSRAB, CoRL 2021, sec. 5).
+    The cube spawns uniformly in a 0.43 x 0.565 m area centred 0.445 m in front of the base, yaw uniform in
+    +-45 deg; the target point lies above an independently sampled spot of the same area.
 
-    ## Action Space
-    ``Box(-1, 1, (8,))``: joint velocities of joint1..joint7 in units of 1 rad/s (clipped to the
-    Panda's limits when executed), and the gripper command: close (fingers at 0.2 m/s, up to 20 N) when > 0.
-
-    ## Observation Space
-    ``Box(-inf, inf, (35,))``: the 24 robot terms of PandaReach (scaled q, qd, tau, fingers, open flag),
-    then the cube position (3, m), cube quaternion (4, w x y z), target position (3, m), grasped flag (1).
+    {spaces}
 
     ## Rewards
     ``r = r_d(tip, cube) + grasped (r_d(cube, target) + 1) + succ * 5`` with
@@ -175,14 +175,15 @@ class PickAndLiftEnv(ArmEnv):
     and adds 5, so success is the best state an agent can reach (tested over scripted episodes).
 
     ## Starting State
-    RLBench's start pose at rest, hand open, cube resting on the table.
+    The robot's start pose at rest (the Panda: RLBench's), hand open, cube resting on the table.
 
     ## Episode End
     Never terminates; truncated after 100 control steps (5 s), or early with ``info["sim_unstable"]``.
     ``is_success``: cube grasped (both pads touch it while the gripper closes) and within 0.05 m of the target.
 
     ## Arguments
-    ``render_mode`` ("rgb_array" or "human"), ``width``/``height``, ``camera``, ``reference_pose``, and
+    ``robot`` (default ``"panda"``), ``render_mode`` ("rgb_array" or "human"), ``width``/``height``, ``camera``,
+    ``reference_pose``, and
     ``grasp``: ``"friction"`` (default: the closed pads hold the cube by friction alone) or ``"attach"``
     (RLBench's grasp, which the paper's agents had: when the closing gripper touches the cube with both
     pads, a MuJoCo weld fixes the cube to the hand in its pose of that moment, until the gripper opens;
@@ -191,3 +192,6 @@ class PickAndLiftEnv(ArmEnv):
 
     def __init__(self, robot: str | Robot = "panda", grasp: str = "friction", **kwargs: Any):
         super().__init__(PickAndLiftTask(get_robot(robot), grasp), **kwargs)
+
+
+PickAndLiftEnv.__doc__ = document_spaces(PickAndLiftEnv.__doc__, PickAndLiftTask)

@@ -1,4 +1,4 @@
-"""PandaReach: bring the tip to a target sphere in RLBench's reach_target box (PSRAB paper, sec. 5)."""
+"""Reach: bring the tip to a target sphere in RLBench's reach_target box (PSRAB paper, sec. 5)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,10 @@ import mujoco
 import numpy as np
 
 from psrab.envs.arm_env import ArmEnv
+from psrab.envs.space_docs import document_spaces
 from psrab.envs.task import StepReadings, Task, TaskOutcome, add_marker, distance_reward, in_cylinder
 from psrab.robot import Robot, get_robot
+from psrab.robot.description import ObservationPart
 
 TARGET_LOW = np.array([0.27, -0.35, 0.05])
 TARGET_HIGH = np.array([0.77, 0.35, 0.5])
@@ -24,7 +26,7 @@ class ReachTask(Task):
 
     name = "reach"
     episode_steps = 40
-    observation_parts = (("target", 3),)
+    observation_parts = (ObservationPart("target", 3, "target position in m"),)
 
     def build_scene(self, spec: mujoco.MjSpec) -> None:
         add_marker(spec, "target", 0.025)
@@ -55,25 +57,19 @@ class ReachTask(Task):
 
 class ReachEnv(ArmEnv):
     """## Description
-    The Panda reaches for a target sphere (5 cm) placed uniformly in RLBench's reach_target box in
-    front of the robot: x 0.27..0.77 m, y -0.35..0.35 m, z 0.05..0.5 m above the table. PSRAB, CoRL 2021,
+    The robot (default the Panda) reaches for a target sphere (5 cm) placed uniformly in RLBench's reach_target
+    box in front of the robot: x 0.27..0.77 m, y -0.35..0.35 m, z 0.05..0.5 m above the table. PSRAB, CoRL 2021,
     sec. 5 (RLBench ``reach_target``).
 
-    ## Action Space
-    ``Box(-1, 1, (8,))``: joint velocities of joint1..joint7 in units of 1 rad/s, and the gripper
-    command (closes when > 0). Executed joint velocities are clipped to the Panda's limits (2.175 and
-    2.61 rad/s), so an action plus a bias may exceed 1.
-
-    ## Observation Space
-    ``Box(-inf, inf, (27,))``: q / max(|q_min|, |q_max|) (7), qd / qd_max (7), tau / tau_max (7), finger
-    positions / 0.04 m (2), gripper-open flag (1), target position in m (3).
+    {spaces}
 
     ## Rewards
     ``r = 0.1 min(1 / |p_tip - p_target|, 100)`` (paper eq. 13), at most 10 a step; ``info`` carries
     ``reward_distance``.
 
     ## Starting State
-    RLBench's start pose [0, 0.1745, 0, -0.8029, 0, 1.2217, 0.7854] rad at rest, hand open.
+    The robot's start pose at rest (the Panda: RLBench's [0, 0.1745, 0, -0.8029, 0, 1.2217, 0.7854] rad), hand
+    open.
 
     ## Episode End
     Never terminates; truncated after 40 control steps (2 s at 20 Hz), or early with
@@ -81,9 +77,13 @@ class ReachEnv(ArmEnv):
     radius 0.05 m and height +-0.04 m around the target.
 
     ## Arguments
-    ``render_mode`` ("rgb_array" or "human"), ``width``/``height`` of rendered frames,
+    ``robot`` (a name in ``psrab.robot.ROBOTS`` or a ``Robot``; default ``"panda"``), ``render_mode`` ("rgb_array"
+    or "human"), ``width``/``height`` of rendered frames,
     ``reference_pose`` (the q_ref of the L1 reported in ``info["secondary_loss"]``).
     """
 
     def __init__(self, robot: str | Robot = "panda", **kwargs: Any):
         super().__init__(ReachTask(get_robot(robot)), **kwargs)
+
+
+ReachEnv.__doc__ = document_spaces(ReachEnv.__doc__, ReachTask)

@@ -1,4 +1,4 @@
-"""PandaReachObstacle: reach with a static sphere the agent cannot see (PSRAB paper, Fig. 6)."""
+"""ReachObstacle: reach with a static sphere the agent cannot see (PSRAB paper, Fig. 6)."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import numpy as np
 from psrab.envs.arm_env import ArmEnv
 from psrab.envs.pick_and_lift import add_contact_sensor
 from psrab.envs.reach import ReachTask
+from psrab.envs.space_docs import document_spaces
 from psrab.envs.task import StepReadings, TaskOutcome
 from psrab.robot import Robot, get_robot
 
@@ -55,28 +56,27 @@ class ReachObstacleTask(ReachTask):
 
 class ReachObstacleEnv(ArmEnv):
     """## Description
-    PandaReach with a static sphere (0.3 m diameter, centre (0.37, 0.11, 0.65) m) in the workspace that
-    the observation does not show and the reward ignores (PSRAB, CoRL 2021, Fig. 6: with the obstacle
-    objective L2 the arm "ducks" under it). Joint 1 starts turned +1.2 rad from RLBench's start pose.
+    Reach with a static sphere (0.3 m diameter, centre (0.37, 0.11, 0.65) m) in the workspace that the
+    observation does not show (it is reach's) and the reward ignores (PSRAB, CoRL 2021, Fig. 6: with the
+    obstacle objective L2 the arm "ducks" under it). Joint 1 starts turned +1.2 rad from the robot's start pose.
 
-    ## Action Space
-    As PandaReach: ``Box(-1, 1, (8,))``, joint velocities in units of 1 rad/s and the gripper command.
-
-    ## Observation Space
-    As PandaReach: ``Box(-inf, inf, (27,))``; the obstacle is not observed.
+    {spaces}
 
     ## Rewards
-    As PandaReach: ``r = 0.1 min(1 / |p_tip - p_target|, 100)``.
+    As reach: ``r = 0.1 min(1 / |p_tip - p_target|, 100)``.
 
     ## Starting State
-    RLBench's start pose with joint 1 at +1.2 rad, at rest, hand open.
+    The robot's start pose (the Panda: RLBench's) with joint 1 turned +1.2 rad, at rest, hand open.
 
     ## Episode End
-    As PandaReach (40 steps). ``info["obstacle_contact"]`` tells whether any robot geom touched the sphere.
+    As reach (40 steps). ``info["obstacle_contact"]`` tells whether any robot geom touched the sphere.
 
     ## Arguments
-    ``render_mode``, ``width``/``height``, ``camera``, ``reference_pose``.
+    ``robot`` (default ``"panda"``), ``render_mode``, ``width``/``height``, ``camera``, ``reference_pose``.
     """
 
     def __init__(self, robot: str | Robot = "panda", **kwargs: Any):
         super().__init__(ReachObstacleTask(get_robot(robot)), **kwargs)
+
+
+ReachObstacleEnv.__doc__ = document_spaces(ReachObstacleEnv.__doc__, ReachObstacleTask)

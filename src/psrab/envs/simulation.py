@@ -278,7 +278,7 @@ class ArmSimulation:
         """Where each named part lies in an observation: the robot's parts (``robot.observation_parts``), then the
         task's (``task.observation_parts``), e.g. ``obs[..., sim.observation_layout["target"]]``."""
         layout, start = {}, 0
-        for name, size in (*self.robot.observation_parts, *self.task.observation_parts):
+        for name, size, _ in (*self.robot.observation_parts, *self.task.observation_parts):
             if name in layout:
                 raise ValueError(f"observation part {name!r} is named twice (robot and task parts must differ)")
             layout[name], start = slice(start, start + size), start + size
@@ -302,7 +302,7 @@ class ArmSimulation:
             parts.append(("fingers", qpos[:, self.finger_qpos_adr] / robot.gripper.open_width))
             parts.append(("gripper_open", self.gripper_open[:, None]))
         start = robot.observation_size
-        for name, _ in self.task.observation_parts:
+        for name, _, _ in self.task.observation_parts:
             where = self.observation_layout[name]
             parts.append((name, task_observation[:, where.start - start : where.stop - start]))
         return parts

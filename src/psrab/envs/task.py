@@ -15,7 +15,7 @@ from typing import Any, ClassVar
 import mujoco
 import numpy as np
 
-from psrab.robot.description import Robot
+from psrab.robot.description import ObservationPart, Robot
 
 DISTANCE_REWARD_SCALE = 0.1
 """lambda of r_d (PSRAB authors)."""
@@ -93,8 +93,8 @@ class Task(ABC):
     name: ClassVar[str]
     episode_steps: ClassVar[int]
     """Control steps per episode; episodes always run full length (PSRAB authors)."""
-    observation_parts: ClassVar[tuple[tuple[str, int], ...]]
-    """The task part xi of the observation, as (name, size) in the order of ``TaskOutcome.observation``."""
+    observation_parts: ClassVar[tuple[ObservationPart, ...]]
+    """The task part xi of the observation, in the order of ``TaskOutcome.observation``."""
     observation_size: ClassVar[int]
     """Length of the task part xi of the observation (the sizes of ``observation_parts``)."""
     needs_gripper: ClassVar[bool] = False
@@ -106,7 +106,7 @@ class Task(ABC):
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         if "observation_parts" in cls.__dict__:
-            cls.observation_size = sum(size for _, size in cls.observation_parts)
+            cls.observation_size = sum(part.size for part in cls.observation_parts)
 
     def __init__(self, robot: Robot):
         self.robot = robot

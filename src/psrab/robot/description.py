@@ -21,6 +21,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -30,6 +31,17 @@ from psrab.robot.stage import dress_stage
 
 MIN_ARM_JOINTS = 4
 """A 3-D tip task on fewer joints leaves no redundancy for the bias to use."""
+
+
+class ObservationPart(NamedTuple):
+    """One named piece of an observation (the robot's or a task's), in the order the pieces are joined."""
+
+    name: str
+    """Its key in ``ArmSimulation.observation_layout`` (e.g. ``"q"``, ``"target"``)."""
+    size: int
+    """Its number of entries."""
+    description: str
+    """What it holds, with its scale or unit (e.g. ``"target position in m"``); the env docstrings print it."""
 
 
 def _frozen(values: Sequence[float] | np.ndarray, size: int, what: str, positive: bool = False) -> np.ndarray:
@@ -135,18 +147,26 @@ class Robot:
         return self.dof + self.gripper_size
 
     @property
-    def observation_parts(self) -> tuple[tuple[str, int], ...]:
-        """The robot part of an observation, as (name, size) in order: ``q``, ``qd``, ``tau`` (n each), then with a
-        gripper ``fingers`` (finger positions) and ``gripper_open`` (the open flag)."""
-        parts = (("q", self.dof), ("qd", self.dof), ("tau", self.dof))
+    def observation_parts(self) -> tuple[ObservationPart, ...]:
+        """The robot part of an observation, in order: ``q``, ``qd``, ``tau`` (n each, scaled as PSRAB's authors
+        do), then with a gripper ``fingers`` (finger positions) and ``gripper_open`` (the open flag)."""
+        parts = (
+            ObservationPart("q", self.dof, "joint positions q / max(|q_min|, |q_max|)"),
+            ObservationPart("qd", self.dof, "joint velocities qd / qd_max"),
+            ObservationPart("tau", self.dof, "joint torques tau / tau_max"),
+        )
         if self.gripper is not None:
-            parts += (("fingers", len(self.gripper.finger_joints)), ("gripper_open", 1))
+            fingers = len(self.gripper.finger_joints)
+            parts += (
+                ObservationPart("fingers", fingers, f"finger positions / {self.gripper.open_width:g} m"),
+                ObservationPart("gripper_open", 1, "gripper-open flag, 1 open and 0 closing"),
+            )
         return parts
 
     @property
     def observation_size(self) -> int:
         """Length of the robot part of an observation (the sizes of ``observation_parts``)."""
-        return sum(size for _, size in self.observation_parts)
+        return sum(part.size for part in self.observation_parts)
 
     def describe_action(self) -> str:
         """What an action holds, for error messages."""
