@@ -1,4 +1,4 @@
-"""Seed-level statistics of the report, against hand-computed examples."""
+"""Seed-level statistics of the report, against hand-computed examples and properties."""
 
 from __future__ import annotations
 
@@ -6,18 +6,34 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from psrab.report.stats import seed_estimate, welch_test
 
 
-def test_t_interval_over_three_seeds_by_hand():
-    # mean 2, s = 1, t(0.975, df 2) = 4.302653: half-width 4.302653 / sqrt(3) = 2.484138
-    estimate = seed_estimate(np.array([1.0, 2.0, np.nan, 3.0]))  # a NaN (a run without the key) is left out
-    assert estimate.n == 3 and estimate.mean == 2.0
-    assert estimate.low == pytest.approx(2 - 2.484138, abs=1e-6)
-    assert estimate.high == pytest.approx(2 + 2.484138, abs=1e-6)
+def test_bootstrap_interval_by_hand():
+    # Two seeds: the resampled means are 0 (1/4), 0.5 (1/2) and 1 (1/4), so the 2.5% and 97.5% quantiles are 0, 1.
+    estimate = seed_estimate(np.array([0.0, np.nan, 1.0]))  # a NaN (a run without the key) is left out
+    assert (estimate.n, estimate.mean, estimate.low, estimate.high) == (2, 0.5, 0.0, 1.0)
+    assert str(seed_estimate(np.array([1.0, 1.0, 1.0]))) == "1.000 [1.000, 1.000]"
     single = seed_estimate(np.array([0.7]))
     assert single.n == 1 and math.isnan(single.low) and str(single) == "0.700"
+    assert seed_estimate(np.array([0.3, 0.9])) == seed_estimate(np.array([0.3, 0.9]))  # seeded: the same each time
+
+
+def test_a_rate_interval_stays_in_zero_one_where_a_t_interval_leaves_it():
+    # The published "0.830 [0.442, 1.218]" kind: per-seed rates near 1 with one low seed.
+    estimate = seed_estimate(np.array([0.99, 1.0, 0.5]))
+    assert 0.5 <= estimate.low <= estimate.mean <= estimate.high <= 1.0
+
+
+@given(st.lists(st.one_of(st.sampled_from([0.0, 1.0]), st.floats(0.0, 1.0, allow_nan=False)), min_size=2, max_size=12))
+@settings(max_examples=300, deadline=None)
+def test_every_rate_interval_lies_in_zero_one_and_holds_the_mean(rates):
+    estimate = seed_estimate(np.array(rates))
+    assert 0.0 <= estimate.low <= estimate.mean <= estimate.high <= 1.0
+    assert min(rates) - 1e-15 <= estimate.low and estimate.high <= max(rates) + 1e-15  # resampled means' rounding
 
 
 def test_welch_test_by_hand():

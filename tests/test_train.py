@@ -236,8 +236,8 @@ def test_a_shaped_run_is_validated_on_the_task_reward(tmp_path):
     run_dir = train(config, show_progress=False)
     policy, _ = Policy.load(run_dir / "policy.npz")
     last = rows(run_dir)[-1]
-    task_reward = validate(make_env(replace(config, l1_penalty=0.0), 4), policy, 4)
-    shaped = validate(make_env(config, 4), policy, 4)
+    task_reward = validate(make_env(replace(config, l1_penalty=0.0), 4), policy, 4, config.bias.objective)
+    shaped = validate(make_env(config, 4), policy, 4, config.bias.objective)
     assert float(last["val_episode_return"]) == pytest.approx(task_reward["episode_return"])
     # the shaped return is lower by the summed penalty (L1 > 0 at every step)
     assert shaped["episode_return"] < task_reward["episode_return"] - 1.0
@@ -313,3 +313,69 @@ def test_an_impossible_replay_ratio_is_refused(ratio):
 
     with pytest.raises(ValueError, match=f"updates_per_transition must be finite and > 0, got {ratio}"):
         TD3Config(updates_per_transition=ratio)
+
+
+def test_the_best_validated_policy_is_kept_beside_the_last_and_survives_a_resume(tmp_path):
+    from psrab.run.evaluate import evaluate_run
+
+    reference = train(tiny("td3", tmp_path / "whole"), show_progress=False)
+    table = rows(reference)
+    ranks = [(float(row["val_success_rate"]), float(row["val_episode_return"]), -k) for k, row in enumerate(table)]
+    best_row = table[ranks.index(max(ranks))]  # highest success, then highest return, then the earliest
+    best, header = Policy.load(reference / "policy_best.npz")
+    assert header["policy"] == "best" and header["ranked_from_episodes"] == 0
+    assert header["validation"] == {
+        "episodes": int(float(best_row["episodes"])),
+        "env_steps": int(float(best_row["env_steps"])),
+        "wall_time_s": float(best_row["wall_time_s"]),
+        "val_success_rate": float(best_row["val_success_rate"]),
+        "val_episode_return": float(best_row["val_episode_return"]),
+    }
+    assert Policy.load(reference / "policy.npz")[1]["validation"]["episodes"] == int(float(table[-1]["episodes"]))
+    # the parameters kept are the ones validated then: greedy episodes on the validation seeds repeat that row
+    again = evaluate_run(reference, episodes=4, policy="best")
+    assert again["episode_return"] == float(best_row["val_episode_return"])
+    assert (reference / "evaluation_best.json").exists() and not (reference / "evaluation.json").exists()
+
+    cut = tiny("td3", tmp_path / "cut")
+    train(cut, show_progress=False, stop_after=1)
+    resumed = train(cut, resume=True, show_progress=False)
+    resumed_best, resumed_header = Policy.load(resumed / "policy_best.npz")
+    np.testing.assert_array_equal(best.flat, resumed_best.flat)
+    assert {k: v for k, v in resumed_header["validation"].items() if k != "wall_time_s"} == {
+        k: v for k, v in header["validation"].items() if k != "wall_time_s"
+    }
+
+
+def test_a_checkpoint_from_before_best_policies_resumes_ranking_from_the_next_validation(tmp_path):
+    from psrab.run.checkpoint import save_checkpoint
+
+    config = tiny("es", tmp_path)
+    run_dir = train(config, show_progress=False, stop_after=1)
+    arrays, header = load_checkpoint(run_dir / "checkpoint.npz")
+    old_header = {k: v for k, v in header.items() if k not in ("best_validation", "ranked_from_episodes")}
+    save_checkpoint(run_dir / "checkpoint.npz", arrays, old_header)
+    (run_dir / "policy_best.npz").unlink()
+    train(config, resume=True, show_progress=False)
+    _, best_header = Policy.load(run_dir / "policy_best.npz")
+    assert best_header["ranked_from_episodes"] == 32  # the first validation after the checkpoint at 16 episodes
+    assert best_header["validation"]["episodes"] >= 32
+
+
+@pytest.mark.parametrize(
+    ("candidate", "best", "above"),
+    [
+        ((0.5, 10.0), None, True),
+        ((0.5, 10.0), (0.4, 20.0), True),  # success first
+        ((0.4, 20.0), (0.5, 10.0), False),
+        ((0.5, 12.0), (0.5, 10.0), True),  # at equal success, the return
+        ((0.5, 10.0), (0.5, 10.0), False),  # at equal both, the earlier stays
+    ],
+)
+def test_validations_rank_by_success_then_return_and_a_tie_keeps_the_earlier(candidate, best, above):
+    from psrab.run.best_policy import ranks_above
+
+    def record(values):
+        return None if values is None else {"val_success_rate": values[0], "val_episode_return": values[1]}
+
+    assert ranks_above(record(candidate), record(best)) is above

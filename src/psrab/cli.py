@@ -32,6 +32,7 @@ from psrab.run.config import (
     read_run_config,
     replace,
 )
+from psrab.run.seeds import VALIDATION_SEED
 
 
 class CommandParser(argparse.ArgumentParser):
@@ -144,7 +145,7 @@ def _render(argv: list[str]) -> None:
     )
     parser.add_argument("runs", type=Path, nargs="+", metavar="RUN", help="one run folder, or two to compare")
     parser.add_argument("--out", type=Path, default=Path("episode.mp4"))
-    parser.add_argument("--seed", type=int, default=1_000_000_000, help="task seed of the first episode")
+    parser.add_argument("--seed", type=int, default=VALIDATION_SEED, help="task seed of the first episode")
     parser.add_argument("--episodes", type=int, default=1)
     parser.add_argument("--width", type=int, default=480, help="width of one panel (px)")
     parser.add_argument("--height", type=int, default=360, help="height of a panel (px)")
@@ -162,7 +163,7 @@ def _view(argv: list[str]) -> None:
     )
     parser.add_argument("run", type=Path)
     parser.add_argument("--episodes", type=int, default=0, help="episodes to play (0: until the window is closed)")
-    parser.add_argument("--seed", type=int, default=1_000_000_000, help="task seed of the first episode")
+    parser.add_argument("--seed", type=int, default=VALIDATION_SEED, help="task seed of the first episode")
     parser.add_argument("--steps", type=int, default=0, help="stop after this many control steps (0: no limit)")
     args = parser.parse_args(argv)
     from psrab.run.view import view_run

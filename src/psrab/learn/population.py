@@ -18,9 +18,10 @@ import jax.numpy as jnp
 import numpy as np
 import numpy.typing as npt
 
+from psrab.learn.metrics import ANY_INFO_KEYS, FINAL_INFO_KEYS
 from psrab.learn.networks import Activation, MLPParams, actor_apply, unflatten_mlp
 from psrab.learn.observation_norm import ObservationMoments, episode_moments
-from psrab.learn.vector_env import ANY_INFO_KEYS, FINAL_INFO_KEYS, EpisodeInfoTracker, LockstepVectorEnv, reset_ended
+from psrab.learn.vector_env import EpisodeInfoTracker, LockstepVectorEnv, reset_ended
 
 
 @functools.partial(jax.jit, static_argnames=("layer_sizes",))

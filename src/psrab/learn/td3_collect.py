@@ -20,10 +20,11 @@ import jax
 import numpy as np
 import numpy.typing as npt
 
+from psrab.learn.metrics import ANY_INFO_KEYS, FINAL_INFO_KEYS
 from psrab.learn.networks import MLPParams
 from psrab.learn.replay import ReplayBuffer
 from psrab.learn.td3 import exploration_action, random_action
-from psrab.learn.vector_env import ANY_INFO_KEYS, FINAL_INFO_KEYS, EpisodeInfoTracker, LockstepVectorEnv, reset_ended
+from psrab.learn.vector_env import EpisodeInfoTracker, LockstepVectorEnv, reset_ended
 
 
 @jax.jit

@@ -17,11 +17,6 @@ from typing import Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
-FINAL_INFO_KEYS = ("is_success", "l1", "secondary_loss")
-"""Info keys whose value at an episode's last step the learners and validations record (when the env has them)."""
-ANY_INFO_KEYS = ("is_success", "grasped", "table_contact", "arm_table_contact", "obstacle_contact")
-"""Info keys recorded as "truthy at any step of the episode" (when the env has them)."""
-
 
 class LockstepVectorEnv(Protocol):
     """What the learners use of a batched env: a ``gymnasium.vector.VectorEnv`` with autoreset disabled
@@ -89,8 +84,8 @@ class EpisodeInfoTracker:
 
     Args:
         num_envs: B.
-        final_keys: e.g. :data:`FINAL_INFO_KEYS`.
-        any_keys: e.g. :data:`ANY_INFO_KEYS`.
+        final_keys: e.g. :data:`psrab.learn.metrics.FINAL_INFO_KEYS`.
+        any_keys: e.g. :data:`psrab.learn.metrics.ANY_INFO_KEYS`.
     """
 
     def __init__(self, num_envs: int, final_keys: Sequence[str], any_keys: Sequence[str]) -> None:

@@ -1,12 +1,19 @@
 """Confidence intervals and tests between conditions, over seeds (the unit of replication).
 
 Each run (one seed) gives one number per metric: the mean of its final greedy episodes. The episodes of
-one run share its policy, so they are not independent replications of the experiment; the seeds are. With
-n = 3-5 seeds a normal approximation is wrong, so intervals use Student's t with n - 1 degrees of freedom,
-and conditions are compared with Welch's t-test (unequal variances, Welch-Satterthwaite degrees of
-freedom), both from ``scipy.stats``. (rliable's stratified bootstrap and IQM, Agarwal et al. 2021, are
-made for many runs over many tasks; a bootstrap over 3-5 values per condition has too few distinct
-resamples to give a trustworthy interval.)
+one run share its policy, so they are not independent replications of the experiment; the seeds are, and
+episodes are never pooled as if independent.
+
+Intervals are 95% percentile bootstrap intervals over seeds (Efron and Tibshirani 1993, ch. 13; the per-run
+form of rliable's interval estimates, Agarwal et al. 2021): the seeds' values are resampled with replacement
+:data:`BOOTSTRAP_RESAMPLES` times from a fixed random seed (reports are deterministic) and the 2.5% and 97.5%
+quantiles of the resampled means are taken. Such an interval lies within the range of the seeds' values, so an
+interval on a rate stays within [0, 1] and copes with per-seed rates of exactly 0 or 1, where a Student-t
+interval leaves [0, 1] ("0.830 [0.442, 1.218]"). With 3-5 seeds it has few distinct resamples and is narrower
+than the spread a new seed could show: read it as the seeds' spread, not as a guarantee of coverage.
+
+Conditions are compared with Welch's t-test (unequal variances, Welch-Satterthwaite degrees of freedom,
+``scipy.stats``).
 """
 
 from __future__ import annotations
@@ -17,10 +24,20 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
+BOOTSTRAP_RESAMPLES = 10_000
+"""Resamples of the seeds per interval."""
+BOOTSTRAP_SEED = 0
+"""Seed of the resampling, so a report is the same every time it is written."""
+INTERVAL_TEXT = (
+    f"95% percentile bootstrap interval over the seeds, {BOOTSTRAP_RESAMPLES} resamples; it lies within the "
+    "range of the seeds' values, so a rate's stays within [0, 1]"
+)
+"""How the report names its intervals."""
+
 
 @dataclass(frozen=True)
 class Estimate:
-    """A mean over ``n`` seeds with its 95% Student-t confidence interval (NaN where n < 2)."""
+    """A mean over ``n`` seeds with its 95% percentile bootstrap interval (NaN where n < 2)."""
 
     mean: float
     low: float
@@ -50,15 +67,21 @@ def _finite(values: np.ndarray) -> np.ndarray:
 
 
 def seed_estimate(per_seed: np.ndarray) -> Estimate:
-    """Mean and 95% t interval of per-seed values (one per run; non-finite ones are left out)."""
+    """Mean and 95% percentile bootstrap interval of per-seed values (one per run; non-finite ones are left out).
+
+    The interval's ends are resampled means (order statistics of the bootstrap distribution, no interpolation),
+    so they lie within [min, max] of the values (up to the rounding of a mean) and a rate's within [0, 1].
+    """
     values = _finite(per_seed)
     if values.size == 0:
         return Estimate(math.nan, math.nan, math.nan, 0)
     mean = float(values.mean())
     if values.size == 1:
         return Estimate(mean, math.nan, math.nan, 1)
-    half = float(stats.t.ppf(0.975, values.size - 1)) * float(values.std(ddof=1)) / math.sqrt(values.size)
-    return Estimate(mean, mean - half, mean + half, int(values.size))
+    picks = np.random.default_rng(BOOTSTRAP_SEED).integers(0, values.size, (BOOTSTRAP_RESAMPLES, values.size))
+    means = values[picks].mean(axis=1)
+    low, high = np.quantile(means, (0.025, 0.975), method="inverted_cdf")
+    return Estimate(mean, float(low), float(high), int(values.size))
 
 
 def welch_test(a: np.ndarray, b: np.ndarray) -> WelchTest:

@@ -22,6 +22,7 @@ from psrab.learn.openai_es import ESConfig
 from psrab.learn.td3 import TD3Config
 from psrab.robot import ROBOTS, Robot, get_robot
 from psrab.run.demonstrations import check_demonstration_task
+from psrab.run.seeds import check_config_seeds
 
 # The names of tasks, robots and objectives are defined once, where they live (the registered tasks, the shipped
 # robots, the bias's objectives); these Literals are built from them so that tyro lists them as choices.
@@ -138,6 +139,7 @@ class TrainConfig:
                     f"TD3 runs its {self.num_envs} workers in whole rounds of episodes: {name} ({value}) "
                     "must be a multiple of num_envs"
                 )
+        check_config_seeds(self)
 
     @property
     def name(self) -> str:

@@ -14,27 +14,38 @@ from psrab.bias import RedundantActionBias
 from psrab.envs.registration import env_id
 from psrab.run.config import TrainConfig, read_run_config
 from psrab.run.environment import bias_options, make_env, run_objective, task_options
-from psrab.run.policy import Policy
+from psrab.run.policy import POLICY_FILES, Policy, PolicyChoice
 from psrab.run.seeds import VALIDATION_SEED
 from psrab.run.validation import validate
 
 
-def load_run(run_dir: str | Path) -> tuple[TrainConfig, Policy]:
-    """A finished run's configuration and final policy."""
+def load_run(run_dir: str | Path, policy: PolicyChoice = "last") -> tuple[TrainConfig, Policy]:
+    """A run's configuration and its ``policy``: ``last`` (the final one, once the run finished) or ``best`` (the
+    best validated one so far, :mod:`psrab.run.best_policy`)."""
     run_dir = Path(run_dir)
     config = read_run_config(run_dir)
-    if not (run_dir / "policy.npz").is_file():
-        raise FileNotFoundError(f"{run_dir} has no policy.npz yet: finish it with psrab train --resume {run_dir}")
-    return config, Policy.load(run_dir / "policy.npz")[0]
+    if policy not in POLICY_FILES:
+        raise ValueError(f"policy must be one of {', '.join(POLICY_FILES)}, got {policy!r}")
+    path = run_dir / POLICY_FILES[policy]
+    if not path.is_file():
+        if policy == "last":
+            raise FileNotFoundError(f"{run_dir} has no {path.name} yet: finish it with psrab train --resume {run_dir}")
+        raise FileNotFoundError(
+            f"{run_dir} has no {path.name}: it was trained before psrab kept the best validated policy; "
+            "use its last policy (--policy last)"
+        )
+    return config, Policy.load(path)[0]
 
 
-def evaluate_run(run_dir: str | Path, episodes: int = 100) -> dict[str, float]:
-    """Success, return, L1 and contact rates over ``episodes`` greedy episodes; also written to evaluation.json."""
-    config, policy = load_run(run_dir)
+def evaluate_run(run_dir: str | Path, episodes: int = 100, policy: PolicyChoice = "last") -> dict[str, float]:
+    """Success, return, L1 and contact rates of the run's ``last`` or ``best`` policy over ``episodes`` greedy
+    episodes on the validation seeds; also written to ``evaluation.json`` (``evaluation_best.json`` for ``best``)."""
+    config, greedy = load_run(run_dir, policy)
     env = make_env(config, min(config.num_envs, episodes), shaped=False)
-    metrics = {"episodes": episodes, **validate(env, policy, episodes)}
+    metrics = {"episodes": episodes, **validate(env, greedy, episodes, config.bias.objective)}
     env.close()
-    (Path(run_dir) / "evaluation.json").write_text(json.dumps(metrics, indent=2))
+    name = "evaluation.json" if policy == "last" else f"evaluation_{policy}.json"
+    (Path(run_dir) / name).write_text(json.dumps(metrics, indent=2))
     return metrics
 
 

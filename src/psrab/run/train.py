@@ -31,6 +31,7 @@ import jax.numpy as jnp
 import numpy as np
 from gymnasium.vector import VectorEnv
 
+from psrab.learn.metrics import METRICS
 from psrab.learn.networks import flatten_mlp, pytree_from_arrays, pytree_to_arrays
 from psrab.learn.openai_es import (
     OffspringEvaluator,
@@ -54,14 +55,15 @@ from psrab.learn.td3 import (
 )
 from psrab.learn.td3_collect import ExperienceCollector
 from psrab.run.backend import backend_of
+from psrab.run.best_policy import RANKING, ranks_above, validation_record
 from psrab.run.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from psrab.run.config import TrainConfig, read_run_config, replace, to_dict
 from psrab.run.demonstrations import add_demonstrations
 from psrab.run.environment import make_env
 from psrab.run.log import MetricsLog, progress_bar
-from psrab.run.policy import Policy
-from psrab.run.seeds import DEMONSTRATION_SEED_OFFSET, TRAINING_SEED_STRIDE
-from psrab.run.validation import METRICS, validate
+from psrab.run.policy import POLICY_FILES, Policy
+from psrab.run.seeds import demonstration_seeds, training_seeds
+from psrab.run.validation import validate
 
 CHECKPOINT_FILE = "checkpoint.npz"
 EpisodeResults = list[dict[str, np.ndarray]]
@@ -122,7 +124,7 @@ class TD3Learner:
             "seed": config.seed + 1,
             "warmup_steps": self.warmup_size,
             "exploration_noise": td3.exploration_noise,
-            "first_episode_seed": config.seed * TRAINING_SEED_STRIDE,
+            "first_episode_seed": training_seeds(config.seed).start,
         }
         backend = backend_of(config)
         self.collector: ExperienceCollector = backend.td3_collector(config, env, self.buffer, **collector_args)
@@ -149,7 +151,7 @@ class TD3Learner:
         only); return the scripted episodes run."""
         if not self.config.td3.demo_episodes:
             return 0
-        seed = self.config.seed * TRAINING_SEED_STRIDE + DEMONSTRATION_SEED_OFFSET
+        seed = demonstration_seeds(self.config.seed).start
         td3 = self.config.td3
         return add_demonstrations(
             self.env, self.buffer, self.config.task, td3.demo_episodes, seed, td3.demo_noise, td3.demo_tilt_gain
@@ -180,7 +182,7 @@ class TD3Learner:
         return [
             {
                 "returns": completed.returns,
-                **completed.final_info,
+                **{f"final_{k}": v for k, v in completed.final_info.items()},
                 **{f"any_{k}": v for k, v in completed.any_info.items()},
             }
         ]
@@ -241,7 +243,7 @@ class ESLearner:
     def task_seeds(self, generation: int) -> list[int]:
         """The N task seeds every offspring of ``generation`` is evaluated on."""
         n = self.config.es.episodes_per_offspring
-        first = self.config.seed * TRAINING_SEED_STRIDE + generation * n
+        first = training_seeds(self.config.seed).start + generation * n
         return list(range(first, first + n))
 
     def advance(self) -> EpisodeResults:
@@ -257,7 +259,7 @@ class ESLearner:
         return [
             {
                 "returns": evaluation.returns.ravel(),
-                **{k: v.ravel() for k, v in evaluation.final_info.items()},
+                **{f"final_{k}": v.ravel() for k, v in evaluation.final_info.items()},
                 **{f"any_{k}": v.ravel() for k, v in evaluation.any_info.items()},
             }
         ]
@@ -293,12 +295,7 @@ def _training_summary(results: EpisodeResults) -> dict[str, float]:
         values = [r[key] for r in results if key in r and len(r[key])]
         return float(np.nanmean(np.concatenate(values))) if values else float("nan")
 
-    return {
-        "train_success_rate": mean("any_is_success"),
-        "train_grasp_rate": mean("any_grasped"),
-        "train_episode_return": mean("returns"),
-        "train_l1": mean("l1"),
-    }
+    return {f"train_{entry.name}": mean(entry.key) for entry in METRICS if entry.training}
 
 
 def checkpoint_expectation(config: TrainConfig, learner: Learner) -> dict[str, Any]:
@@ -339,13 +336,15 @@ def train(
     env = make_env(config, config.num_envs)
     validation_env = make_env(config, min(config.num_envs, max(config.validation.episodes, 1)), shaped=False)
     learner = _build_learner(config, env)
-    wall_time = _restore_checkpoint(config, run_dir, learner) if resume else None
+    header = _restore_checkpoint(config, run_dir, learner) if resume else None
     # Without a checkpoint (a fresh run, or one killed before its first) nothing is kept: the run starts over,
     # its demonstrations included, and its metrics rows are rewritten.
-    log = MetricsLog(run_dir, "episodes", keep_until=None if wall_time is None else learner.episodes)
-    run = _Run(config, run_dir, learner, validation_env, log, 0.0 if wall_time is None else wall_time)
-    if wall_time is None:
+    log = MetricsLog(run_dir, "episodes", keep_until=None if header is None else learner.episodes)
+    run = _Run(config, run_dir, learner, validation_env, log)
+    if header is None:
         run.start()
+    else:
+        run.continue_from(header)
 
     # Collect and update until a validation is due; validate and checkpoint; until the total is reached.
     interval = config.validation.interval_episodes
@@ -375,11 +374,15 @@ def train(
     finally:
         bar.close()
         log.close()
-    # The final greedy policy.
-    learner.policy().save(
-        run_dir / "policy.npz", {"algorithm": config.algorithm, "task": config.task, "bias": config.bias.objective}
-    )
+    # The final greedy policy, with the record of its validation (the last row).
+    header = {**_policy_header(config), "policy": "last", "validation": validation_record(log.rows[-1])}
+    learner.policy().save(run_dir / POLICY_FILES["last"], header)
     return run_dir
+
+
+def _policy_header(config: TrainConfig) -> dict[str, Any]:
+    """What a saved policy's header says of the run it came from."""
+    return {"algorithm": config.algorithm, "task": config.task, "bias": config.bias.objective}
 
 
 def _resolve_run_folder(config: TrainConfig, resume: bool, extend_to: int | None) -> tuple[TrainConfig, Path]:
@@ -418,28 +421,40 @@ def _build_learner(config: TrainConfig, env: VectorEnv) -> TD3Learner | ESLearne
     return TD3Learner(config, env) if config.algorithm == "td3" else ESLearner(config, env)
 
 
-def _restore_checkpoint(config: TrainConfig, run_dir: Path, learner: Learner) -> float | None:
+def _restore_checkpoint(config: TrainConfig, run_dir: Path, learner: Learner) -> dict[str, Any] | None:
     """Continue ``learner`` from the run's checkpoint, if it has one (a run killed before its first has none);
-    return the training wall time (s) it recorded (None without one)."""
+    return the checkpoint's header (None without one)."""
     path = run_dir / CHECKPOINT_FILE
     if not path.exists():
         return None
     arrays, header = load_checkpoint(path, checkpoint_expectation(config, learner))
     learner.restore(arrays, header)
-    return float(header["wall_time_s"])
+    return header
 
 
 @dataclasses.dataclass
 class _Run:
-    """A run in progress: its learner, its training clock, its metrics log and its checkpoint."""
+    """A run in progress: its learner, its training clock, its metrics log, its best policy and its checkpoint."""
 
     config: TrainConfig
     run_dir: Path
     learner: Learner
     validation_env: VectorEnv
     log: MetricsLog
-    wall_time: float
+    wall_time: float = 0.0
     """Training wall time (s) over every call that ran this run: collection, updates, demonstrations."""
+    best: dict[str, float] | None = None
+    """The record of the best validation so far (:func:`psrab.run.best_policy.validation_record`); None before
+    the first."""
+    ranked_from_episodes: int | None = 0
+    """Training episodes of the first validation ranked for the best policy: 0, or for a run resumed from a
+    checkpoint older than best policies the first validation after the resume (None until it falls)."""
+
+    def continue_from(self, header: dict[str, Any]) -> None:
+        """Take the training clock and the best validation so far from a restored checkpoint's ``header``."""
+        self.wall_time = float(header["wall_time_s"])
+        self.best = header.get("best_validation")
+        self.ranked_from_episodes = header.get("ranked_from_episodes")
 
     def start(self) -> None:
         """A fresh run's first steps: the scripted demonstrations (if any), the validation at 0 episodes, the first
@@ -466,16 +481,36 @@ class _Run:
     def validate(self, results: EpisodeResults) -> None:
         """Log a row: the greedy policy's validation metrics and the training episodes' means since the last row."""
         learner = self.learner
-        metrics = validate(self.validation_env, learner.policy(), self.config.validation.episodes)
+        metrics = validate(
+            self.validation_env, learner.policy(), self.config.validation.episodes, self.config.bias.objective
+        )
         row = {"episodes": learner.episodes, "env_steps": learner.env_steps, "wall_time_s": self.wall_time}
-        row.update({f"val_{key}": metrics[key] for key in METRICS})
+        row.update({f"val_{key}": value for key, value in metrics.items()})
         row.update(_training_summary(results))
         self.log.log(row)
+        self._keep_if_best(validation_record(row))
+
+    def _keep_if_best(self, record: dict[str, float]) -> None:
+        """Write the greedy policy to ``policy_best.npz`` if its validation ``record`` ranks above the best so far."""
+        if self.ranked_from_episodes is None:
+            self.ranked_from_episodes = int(record["episodes"])
+        if not ranks_above(record, self.best):
+            return
+        header = {
+            **_policy_header(self.config),
+            "policy": "best",
+            "validation": record,
+            "ranked_by": RANKING,
+            "ranked_from_episodes": self.ranked_from_episodes,
+        }
+        self.learner.policy().save(self.run_dir / POLICY_FILES["best"], header)
+        self.best = record
 
     def checkpoint(self) -> None:
         """Write everything needed to continue the run from here."""
         arrays, header = self.learner.arrays()
         header.update(checkpoint_expectation(self.config, self.learner), wall_time_s=self.wall_time)
+        header.update(best_validation=self.best, ranked_from_episodes=self.ranked_from_episodes)
         save_checkpoint(self.run_dir / CHECKPOINT_FILE, arrays, header)
 
 

@@ -3,51 +3,42 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import get_args
 
 import jax.numpy as jnp
 import numpy as np
 from gymnasium.vector import VectorEnv
 
+from psrab.learn.metrics import METRICS, Metric
 from psrab.learn.population import PopulationEvaluation, evaluate_population
+from psrab.run.config import BiasName
 from psrab.run.policy import Policy
 from psrab.run.seeds import VALIDATION_SEED
 
-METRICS = (
-    "success_rate",
-    "final_success_rate",
-    "grasp_rate",
-    "episode_return",
-    "reward_per_step",
-    "l1",
-    "secondary_loss",
-    "table_contact_rate",
-    "arm_table_contact_rate",
-    "obstacle_contact_rate",
-)
-"""What a validation reports, each a mean over its episodes (NaN where the task lacks it)."""
 
+def episode_metrics(evaluation: PopulationEvaluation, objective: str) -> dict[str, float]:
+    """Each metric of :data:`psrab.learn.metrics.METRICS` (by name) as a mean over all episodes of an evaluation.
 
-def episode_metrics(evaluation: PopulationEvaluation) -> dict[str, float]:
-    """Means over all episodes of an evaluation: success at any step and at the last, a grasp at any step
-    (pick-and-lift), return,
-    reward per step, L1 and the objective's loss at the last step, shares with table contact (any robot geom,
-    and the hand or links without the finger pads) and obstacle contact."""
+    Args:
+        evaluation: the episodes (returns, lengths and info aggregates, each ``(1, episodes)``).
+        objective: the run's bias objective (``bias.objective``); a metric that belongs to another objective
+            (the obstacle's L2, the joint-limit loss) is NaN, as is one whose info key the task lacks.
+    """
+    if objective not in get_args(BiasName):
+        raise ValueError(f"objective must be one of {get_args(BiasName)}, got {objective!r}")
+    tables = {"any": evaluation.any_info, "final": evaluation.final_info}
 
-    def mean(table: dict[str, np.ndarray], key: str) -> float:
-        return float(np.nanmean(table[key])) if key in table else float("nan")
+    def mean(entry: Metric) -> float:
+        if entry.objective not in (None, objective):
+            return float("nan")
+        if entry.aggregation == "return":
+            return float(evaluation.returns.mean())
+        if entry.aggregation == "per_step":
+            return float((evaluation.returns / np.maximum(evaluation.lengths, 1)).mean())
+        table = tables[entry.aggregation]
+        return float(np.nanmean(table[entry.info_key])) if entry.info_key in table else float("nan")
 
-    return {
-        "success_rate": mean(evaluation.any_info, "is_success"),
-        "final_success_rate": mean(evaluation.final_info, "is_success"),
-        "grasp_rate": mean(evaluation.any_info, "grasped"),
-        "episode_return": float(evaluation.returns.mean()),
-        "reward_per_step": float((evaluation.returns / np.maximum(evaluation.lengths, 1)).mean()),
-        "l1": mean(evaluation.final_info, "l1"),
-        "secondary_loss": mean(evaluation.final_info, "secondary_loss"),
-        "table_contact_rate": mean(evaluation.any_info, "table_contact"),
-        "arm_table_contact_rate": mean(evaluation.any_info, "arm_table_contact"),
-        "obstacle_contact_rate": mean(evaluation.any_info, "obstacle_contact"),
-    }
+    return {entry.name: mean(entry) for entry in METRICS}
 
 
 def validation_episodes(
@@ -64,6 +55,9 @@ def validation_episodes(
     )
 
 
-def validate(env: VectorEnv, policy: Policy, episodes: int, seeds: Sequence[int] | None = None) -> dict[str, float]:
-    """Run ``episodes`` greedy episodes of ``policy`` on the batched ``env``; return :data:`METRICS`."""
-    return episode_metrics(validation_episodes(env, policy, episodes, seeds))
+def validate(
+    env: VectorEnv, policy: Policy, episodes: int, objective: str, seeds: Sequence[int] | None = None
+) -> dict[str, float]:
+    """Run ``episodes`` greedy episodes of ``policy`` on the batched ``env`` (its bias descends ``objective``);
+    return :func:`episode_metrics`."""
+    return episode_metrics(validation_episodes(env, policy, episodes, seeds), objective)

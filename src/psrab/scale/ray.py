@@ -13,7 +13,7 @@ concatenates them in offspring order, so the result is bit-identical to the loca
 depends only on its seed and its policy, not on the batch it ran in). After the driver's
 :func:`~psrab.learn.openai_es.tell`, :meth:`RayESEvaluator.sync` sends every worker the specs and
 fitnesses and the worker replays ``tell`` on its replica: parameter vectors cross the network only when
-a worker is created, replaced, or found out of step (a digest of theta and velocity travels with every
+a worker is created, replaced, or found out of step (a digest of the whole state travels with every
 evaluation request and is checked before the worker evaluates). A worker that dies during a generation
 (``RayActorError``) is replaced by a new actor holding the driver's current state, and exactly its share
 is evaluated again; the shares that finished are kept, so no episode is lost or counted twice.
@@ -24,8 +24,8 @@ buffer. Each :meth:`RayTD3Collector.step` broadcasts the actor parameters (numpy
 the object store) and the learner buffer's size (for the warm-up rule), gathers every worker's B_w new
 transitions and adds them to the learner's buffer in worker order. Worker 0 uses exactly the seeds of
 the local collector (so one worker reproduces the local run bit for bit); worker w > 0 draws its
-exploration key from ``SeedSequence([seed, w])`` and its episode seeds from its own block
-``first_episode_seed + w * (TRAINING_SEED_STRIDE // ray_workers)``. A worker that dies is replaced from
+exploration key from ``SeedSequence([seed, w])`` and its episode seeds from its own w-th of the run's training
+seeds (:func:`psrab.run.seeds.training_seeds`, clear of the demonstrations' seeds). A worker that dies is replaced from
 its state after its last completed step and that step is redone (its episodes in progress are dropped).
 """
 
@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import hashlib
 import os
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
@@ -44,6 +43,7 @@ import numpy.typing as npt
 import ray
 from ray.exceptions import RayActorError
 
+from psrab.learn.metrics import ANY_INFO_KEYS, FINAL_INFO_KEYS
 from psrab.learn.networks import MLPParams
 from psrab.learn.observation_norm import ObservationMoments
 from psrab.learn.openai_es import (
@@ -52,15 +52,15 @@ from psrab.learn.openai_es import (
     es_state_from_arrays,
     es_state_to_arrays,
     evaluate_offspring,
+    state_digest,
     tell,
 )
 from psrab.learn.population import PopulationEvaluation
 from psrab.learn.replay import ReplayBuffer
 from psrab.learn.td3_collect import CompletedEpisodes, TD3Collector
-from psrab.learn.vector_env import ANY_INFO_KEYS, FINAL_INFO_KEYS
 from psrab.run.config import TrainConfig
 from psrab.run.environment import make_env
-from psrab.run.seeds import TRAINING_SEED_STRIDE
+from psrab.run.seeds import worker_seed_offset
 
 ResultT = TypeVar("ResultT", PopulationEvaluation, CompletedEpisodes)
 
@@ -86,15 +86,6 @@ def connect(config: TrainConfig) -> None:
         ray.init(address=config.ray_address)
     else:
         ray.init(num_cpus=max(os.cpu_count() or 1, config.ray_workers), include_dashboard=False)
-
-
-def state_digest(state: ESState) -> str:
-    """Hex digest of theta, velocity, generation and base seed: equal digests = bit-identical states."""
-    arrays = es_state_to_arrays(state)
-    digest = hashlib.blake2b(digest_size=16)
-    for name in ("theta", "velocity", "generation", "base_seed"):
-        digest.update(np.ascontiguousarray(arrays[name]).tobytes())
-    return digest.hexdigest()
 
 
 def _check_workers(config: TrainConfig) -> int:
@@ -433,7 +424,6 @@ class RayTD3Collector:
         self.num_envs = int(config.num_envs)
         self.worker_envs = [len(a) for a in np.array_split(np.arange(self.num_envs), self.num_workers)]
         self.warmup_steps = int(config.td3.warmup_steps if warmup_steps is None else warmup_steps)
-        block = TRAINING_SEED_STRIDE // self.num_workers
         self._args = [
             {
                 "seed": int(seed) if w == 0 else int(np.random.SeedSequence([int(seed), w]).generate_state(1)[0]),
@@ -441,7 +431,7 @@ class RayTD3Collector:
                 "exploration_noise": float(
                     config.td3.exploration_noise if exploration_noise is None else exploration_noise
                 ),
-                "first_episode_seed": int(first_episode_seed) + w * block,
+                "first_episode_seed": int(first_episode_seed) + worker_seed_offset(w, self.num_workers),
                 "final_info_keys": tuple(final_info_keys),
                 "any_info_keys": tuple(any_info_keys),
             }
