@@ -8,10 +8,10 @@ pose, while the policy's action is limited to +-1 rad/s per joint: cubes near th
 the upright reference. Rows: for each demonstrator (steering the hand's whole orientation, or its yaw alone with
 the tilt steered at ``td3.demo_tilt_gain`` in the nullspace), no bias; the reference-pose bias (upright, or
 ``--reference-pose``) at several alphas; and at alpha 1 capped at several speeds (``bias.max_speed``). Each row
-runs the same episodes (task seeds 1000 + i), with the demonstrations' action noise. Columns: success, success
-by the cube's distance from the base, L1 at the end, the hand's approach tilt at the grasp (median and
-quartiles, degrees; > 0: from the robot's right) and the 90th percentile of the executed bias's largest joint
-entry (rad/s).
+runs the same episodes (the demonstrator's task seeds, ``psrab.run.seeds.DEMONSTRATOR_SEED + i``), with the
+demonstrations' action noise. Columns: success, success by the cube's distance from the base, L1 at the end,
+the hand's approach tilt at the grasp (median and quartiles, degrees; > 0: from the robot's right) and the 90th
+percentile of the executed bias's largest joint entry (rad/s).
 
     python benchmarks/demonstrator_under_bias.py [--episodes 200] [--alphas 1 0.5] [--max-speeds 0.5 0.3]
         [--tilt-gains 3] [--noise 0.1]

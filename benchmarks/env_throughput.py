@@ -162,11 +162,11 @@ def bias_microseconds(num_envs: int, seconds: float) -> float:
     sim = ArmSimulation(ReachTask(PANDA), num_envs=num_envs)
     rng = np.random.default_rng(0)
     sim.reset([ReachTask(PANDA).sample(rng) for _ in range(num_envs)])
-    objective = ReferencePose()
+    objective = ReferencePose(robot=PANDA)
 
     def step():
         _, gradient = objective(sim.arm_q)
-        bias_action(sim.jacobian, gradient)
+        bias_action(sim.jacobian, gradient, PANDA)
 
     return 1e6 / rate(step, seconds, num_envs)
 

@@ -35,7 +35,7 @@ def test_one_step_with_and_without_the_bias_reaches_almost_the_same_tip_position
         start = sim.state.copy()
         action = np.append(rng.uniform(-0.5, 0.5, 7), -1)
         _, gradient = sim.l1(sim.arm_q)
-        bias = bias_action(sim.jacobian, gradient)[0]
+        bias = bias_action(sim.jacobian, gradient, PANDA)[0]
         tips, joints = [], []
         for executed in (action, action + bias):
             sim.restore(start)
@@ -108,10 +108,10 @@ def test_bias_scale_keeps_every_joint_within_its_limit_and_shortens_only_the_bia
     bias = np.array([[0.5, -0.5, 0, 0, 0, 0, 0, 0], [1.0, 0, 0, 0, 0, 0, 0, 0], [-0.5, 0.1, 0, 0, 0, 0, 0, 0]])
     # Row 0 fits (s = 1). Row 1: 2.175 - 2.0 = 0.175 of room for a push of 1.0. Row 2: the policy's 3.0 is clipped to
     # 2.175 as without the bias, and the bias pulls back inside, so it fits too.
-    np.testing.assert_allclose(bias_scale(actions, bias), [1.0, 0.175, 1.0])
+    np.testing.assert_allclose(bias_scale(actions, bias, PANDA), [1.0, 0.175, 1.0])
     rng = np.random.default_rng(0)
     actions, bias = rng.uniform(-1, 1, (1000, 8)), rng.normal(0, 2, (1000, 8))
-    scale = bias_scale(actions, bias)
+    scale = bias_scale(actions, bias, PANDA)
     executed = actions[:, :7] + scale[:, None] * bias[:, :7]
     assert np.all((scale >= 0) & (scale <= 1)) and np.mean(scale < 1) > 0.3
     assert np.all(np.abs(executed) <= QD_MAX + 1e-12)
@@ -128,7 +128,7 @@ def test_a_capped_bias_keeps_its_direction_within_the_cap_and_the_limits(seed, m
 
     rng = np.random.default_rng(seed)
     actions, bias = rng.uniform(-1.2, 1.2, (64, 8)), rng.normal(0, 1.5, (64, 8))
-    capped, uncapped = bias_scale(actions, bias, max_speed=max_speed), bias_scale(actions, bias)
+    capped, uncapped = bias_scale(actions, bias, PANDA, max_speed=max_speed), bias_scale(actions, bias, PANDA)
     shortened = capped[:, None] * bias[:, :7]
     assert np.all(np.abs(shortened) <= max_speed + 1e-12)
     assert np.all(np.abs(np.clip(actions[:, :7], -QD_MAX, QD_MAX) + shortened) <= QD_MAX + 1e-12)
@@ -147,11 +147,11 @@ def test_one_bias_is_bit_identical_alone_and_in_a_batch(seed, max_speed):
     jacobian, gradient = rng.normal(0, 0.3, (16, 3, 7)), rng.normal(0, 1, (16, 7))
     jacobian[:4] *= 0.01  # damped poses too
     actions = rng.uniform(-2.5, 2.5, (16, 8))
-    bias = bias_action(jacobian, gradient, step_size=1.7)
-    scale = bias_scale(actions, bias, max_speed=max_speed)
+    bias = bias_action(jacobian, gradient, PANDA, step_size=1.7)
+    scale = bias_scale(actions, bias, PANDA, max_speed=max_speed)
     for i in range(16):
-        np.testing.assert_array_equal(bias_action(jacobian[i], gradient[i], step_size=1.7), bias[i])
-        assert bias_scale(actions[i], bias[i], max_speed=max_speed) == scale[i]
+        np.testing.assert_array_equal(bias_action(jacobian[i], gradient[i], PANDA, step_size=1.7), bias[i])
+        assert bias_scale(actions[i], bias[i], PANDA, max_speed=max_speed) == scale[i]
     assert np.mean(scale < 1) > 0.2
 
 
@@ -161,8 +161,8 @@ def test_bias_scale_with_a_cap_by_hand():
     actions = np.zeros((2, 8))
     bias = np.array([[0.8, -0.4, 0, 0, 0, 0, 0, 0], [0.2, 0.1, 0, 0, 0, 0, 0, 0]])
     # Row 0: the largest entry 0.8 rad/s is shortened to the cap 0.5 (s = 0.625); row 1 is slower than the cap.
-    np.testing.assert_allclose(bias_scale(actions, bias, max_speed=0.5), [0.625, 1.0])
-    np.testing.assert_allclose(bias_scale(actions, bias), [1.0, 1.0])
+    np.testing.assert_allclose(bias_scale(actions, bias, PANDA, max_speed=0.5), [0.625, 1.0])
+    np.testing.assert_allclose(bias_scale(actions, bias, PANDA), [1.0, 1.0])
 
 
 def test_a_capped_bias_in_the_physics_is_the_raw_bias_shortened_to_the_cap():
@@ -171,7 +171,7 @@ def test_a_capped_bias_in_the_physics_is_the_raw_bias_shortened_to_the_cap():
     env = RedundantActionBias(gym.make("psrab/PandaReach-v0"), "reference", step_size=1.0, max_speed=0.3)
     sim = env.unwrapped.sim
     env.reset(seed=0)
-    raw = bias_action(sim.jacobian, env.objective(sim.arm_q)[1])[0]
+    raw = bias_action(sim.jacobian, env.objective(sim.arm_q)[1], PANDA)[0]
     assert np.abs(raw[:7]).max() > 0.3
     _, _, _, _, info = env.step(np.zeros(8))
     np.testing.assert_allclose(np.abs(info["bias"][:7]).max(), 0.3)
@@ -194,7 +194,7 @@ def test_obstacle_bias_at_alpha_1_stays_in_the_nullspace_when_velocity_limits_bi
         for _ in range(15):
             action = np.append(rng.uniform(-1, 1, 7), -1)
             start = sim.state.copy()
-            raw = bias_action(sim.jacobian, env.objective(sim.arm_q)[1])[0]
+            raw = bias_action(sim.jacobian, env.objective(sim.arm_q)[1], PANDA)[0]
             tips = {}
             for name, executed in (("plain", action), ("clipped", action + raw)):
                 sim.restore(start)
@@ -257,3 +257,37 @@ def test_the_log_loss_obstacle_bias_at_alpha_1_clears_the_obstacle_without_bindi
     assert new_clearance > clearance
     assert drift < TIP_DRIFT_EPISODE
     assert min(scales) == 1.0
+
+
+def test_where_the_speed_limit_is_below_the_action_scale_the_executed_bias_stays_in_the_nullspace():
+    """An arm whose qd_max (0.4 rad/s) is below a unit action (1 rad/s): where the policy's action is beyond a limit
+    and the bias pulls back inside, the env executes exactly ``clip(a) + s b``. The executed joint velocities (the
+    simulator's ctrl) with and without the bias, from the same state, differ by ``info["bias"]``, in the nullspace."""
+    import dataclasses
+
+    from psrab.envs.arm_env import ArmEnv
+    from psrab.envs.registration import make_task
+
+    slow = dataclasses.replace(PANDA, name="slow-panda", qd_max=np.full(7, 0.4))
+    env = RedundantActionBias(ArmEnv(make_task("reach", slow)), "reference")
+    plain, sim = env.unwrapped, env.unwrapped.sim
+    arm = [plain.model.actuator(i).id for i in range(7)]
+    rng = np.random.default_rng(5)
+    env.reset(seed=2)
+    shortened = 0
+    for _ in range(20):
+        start, jacobian = sim.state.copy(), sim.jacobian[0].copy()
+        raw = bias_action(jacobian, env.objective(sim.arm_q[0])[1], slow)
+        action = np.append(rng.uniform(-0.3, 0.3, 7), -1)
+        action[:3] = -0.9 * np.sign(raw[:3])  # beyond the limit, the bias pulling back inside
+        plain.step(action)
+        unbiased = plain.data.ctrl[arm].copy()
+        sim.restore(start)
+        _, _, _, _, info = env.step(action)
+        executed = plain.data.ctrl[arm] - unbiased
+        assert np.all(np.abs(plain.data.ctrl[arm]) <= slow.qd_max)
+        np.testing.assert_allclose(executed, info["bias"][:7] * slow.action_scale, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(jacobian @ executed, 0.0, atol=1e-9)
+        assert info["bias_scale"] > 0 and np.abs(info["bias"][:3]).min() > 0
+        shortened += info["bias_scale"] < 1
+    assert shortened > 0

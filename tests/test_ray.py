@@ -157,8 +157,9 @@ def test_td3_collector_workers_feed_the_buffer_in_worker_order() -> None:
             rows = np.asarray(data[name]).reshape(steps, 4, -1)
             np.testing.assert_array_equal(rows[:, :2].reshape(-1, *np.shape(want[name])[1:]), want[name])
         # 40-step episodes: worker 0's first two end at step 39; worker 1's first two were dropped when it died
-        # at step 2, its replacement's (the next seeds of its block) end at step 41
-        assert seeds == [100, 101, 5_000_102, 5_000_103]
+        # at step 2, its replacement's (the next seeds of its block: the second half of the training seeds, below
+        # the demonstrations' at 5_000_000) end at step 41
+        assert seeds == [100, 101, 2_500_102, 2_500_103]
         state = collector.state_dict()
         assert state["key"].shape == (2, 2) and int(state["env_steps"]) == steps * 4
     finally:

@@ -11,7 +11,7 @@ import pytest
 from toy_envs import PointReach, point_reach_vector_env
 
 from psrab.learn.networks import actor_apply, num_mlp_params, unflatten_mlp
-from psrab.learn.observation_norm import MIN_STD, fold_into_first_layer
+from psrab.learn.observation_norm import MIN_STD, ObservationMoments, fold_into_first_layer
 from psrab.learn.openai_es import (
     ESConfig,
     ESState,
@@ -24,6 +24,7 @@ from psrab.learn.openai_es import (
     offspring_params,
     pair_noise,
     policy_layer_sizes,
+    state_digest,
     tell,
 )
 from psrab.learn.population import evaluate_population, population_act
@@ -172,6 +173,26 @@ def test_state_round_trip_keeps_the_observation_moments(tmp_path: Path) -> None:
     assert back.observations.count == state.observations.count == 4 * 25
     np.testing.assert_array_equal(back.observations.total, state.observations.total)
     np.testing.assert_array_equal(back.observations.total_squares, state.observations.total_squares)
+
+
+def test_state_digest_covers_every_part_of_the_state() -> None:
+    """Equal digests mean identical states: the observation moments count too (they change every action)."""
+    config = ESConfig(population_size=4, hidden_sizes=(5,), normalize_observations=True)
+    state = es_init(jax.random.PRNGKey(0), 4, 2, config, base_seed=9)
+    digest = state_digest(state)
+    assert digest == state_digest(es_state_from_arrays(es_state_to_arrays(state)))
+    one_more = ObservationMoments(1.0, np.zeros(4), np.zeros(4))
+    changed = [
+        state._replace(observations=state.observations + one_more),
+        state._replace(observations=state.observations + one_more._replace(count=0.0, total=np.full(4, 1e-300))),
+        state._replace(observations=None),
+        state._replace(theta=state.theta.at[0].add(1e-3)),
+        state._replace(velocity=state.velocity.at[-1].add(1e-3)),
+        state._replace(generation=1),
+        state._replace(base_seed=10),
+    ]
+    digests = [state_digest(other) for other in changed]
+    assert digest not in digests and len(set(digests)) == len(digests)
 
 
 def test_observation_moments_are_those_of_the_episodes_the_population_ran() -> None:

@@ -1,15 +1,16 @@
 """The redundant action bias: nullspace projector, secondary objectives and the wrappers."""
 
 from psrab.bias.nullspace import damped_pinv, nullspace_projector
-from psrab.bias.objectives import JointLimitAvoidance, ObstacleClearance, ReferencePose, SecondaryObjective
-from psrab.bias.wrapper import (
+from psrab.bias.objectives import (
     OBJECTIVES,
-    BatchedRedundantActionBias,
-    RedundantActionBias,
-    bias_action,
-    bias_scale,
+    JointLimitAvoidance,
+    ObstacleClearance,
+    ReferencePose,
+    RobotObjective,
+    SecondaryObjective,
     make_objective,
 )
+from psrab.bias.wrapper import BatchedRedundantActionBias, RedundantActionBias, bias_action, bias_scale
 
 __all__ = [
     "OBJECTIVES",
@@ -18,6 +19,7 @@ __all__ = [
     "ObstacleClearance",
     "RedundantActionBias",
     "ReferencePose",
+    "RobotObjective",
     "SecondaryObjective",
     "bias_action",
     "bias_scale",

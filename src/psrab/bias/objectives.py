@@ -1,35 +1,101 @@
 """Secondary objectives that the redundant action bias descends (PSRAB, CoRL 2021, eq. 11-12).
 
 Each objective maps joint positions ``q`` (rad, shape (..., n), n the robot's arm joints) to a loss
-(shape (...)) and its gradient d loss / d q (shape (..., n)); the robot (default the Panda) gives n, the
-limits and the default reference pose:
+(shape (...)) and its gradient d loss / d q (shape (..., n)); the robot gives n, the limits and the default
+reference pose:
 - ``ReferencePose`` (L1): 1/2 (q - q_ref)^T W (q - q_ref), distance to a reference posture;
 - ``ObstacleClearance`` (L2): sum over link geoms i and obstacles j of w_i / d_ij(q), with the
   simulator's geometric distances d_ij and their gradients through point Jacobians;
 - ``JointLimitAvoidance``: Liegeois' (1977) classic 1/(2n) sum ((q - q_mid) / (q_max - q_min))^2,
   beyond the paper.
+
+An objective built with ``robot=`` is bound to that robot: its arguments are checked against it at once. One
+built without a robot (``ReferencePose()``) is unbound: it only holds its arguments, and ``bind(robot)`` gives the
+bound objective (the bias wrappers bind it to their env's robot, so the same ``ReferencePose()`` means the upright
+pose of whichever arm it biases). An unbound objective cannot be evaluated, and a bound one binds to its own robot
+only.
 """
 
 from __future__ import annotations
 
+import abc
 from collections.abc import Sequence
-from typing import Protocol
+from typing import Any, ClassVar, Protocol, Self
 
 import mujoco
 import numpy as np
 
 from psrab.robot.description import Robot
-from psrab.robot.panda import PANDA
 
 
 class SecondaryObjective(Protocol):
-    """A secondary loss over joint positions: ``loss, gradient = objective(q)``."""
+    """A secondary loss over joint positions: ``loss, gradient = objective(q)``, for ``robot`` (None: unbound)."""
 
     name: str
+    robot: Robot | None
+
+    def bind(self, robot: Robot) -> SecondaryObjective:
+        """This objective for ``robot``; a ValueError when it was built for another robot."""
+        ...
 
     def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Loss (...) and gradient (..., n) at joint positions q (..., n) in rad."""
         ...
+
+
+class RobotObjective(abc.ABC):
+    """The binding shared by the shipped objectives (see the module docstring): a subclass passes its arguments to
+    ``__init__``, builds itself for a robot in ``_build`` and evaluates in ``_evaluate``."""
+
+    name: ClassVar[str]
+    """The objective's name in ``OBJECTIVES`` (and on the command line)."""
+
+    def __init__(self, robot: Robot | None, **arguments: Any):
+        self.robot = robot
+        self._arguments = arguments
+        if robot is not None:
+            self._build(robot, **arguments)
+
+    @classmethod
+    def in_scene(cls, model: mujoco.MjModel, robot: Robot | None, **arguments: Any) -> Self:
+        """The objective for the compiled scene ``model`` holding ``robot`` (only the scene's obstacles need it)."""
+        return cls(robot=robot, **arguments)
+
+    def bind(self, robot: Robot) -> Self:
+        """This objective bound to ``robot``: built for it when unbound, itself when built for ``robot``.
+
+        Raises:
+            ValueError: naming both robots when it was built for another robot.
+        """
+        if self.robot is None:
+            return type(self)(**self._arguments, robot=robot)
+        if self.robot is not robot:
+            same_name = " (another description of that name)" if self.robot.name == robot.name else ""
+            raise ValueError(
+                f"{type(self).__name__} was built for robot {self.robot.name!r}, but the env's robot is "
+                f"{robot.name!r}{same_name}: build it without a robot, and the bias binds it to the env's"
+            )
+        return self
+
+    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Loss (...) and gradient (..., n) at joint positions q (..., n) in rad."""
+        return self._evaluate(_check_q(q, self._bound_robot().dof))
+
+    def _bound_robot(self) -> Robot:
+        if self.robot is None:
+            raise ValueError(
+                f"{type(self).__name__} has no robot: build it with robot=..., or bind it with .bind(robot) "
+                "(RedundantActionBias binds it to its env's robot)"
+            )
+        return self.robot
+
+    @abc.abstractmethod
+    def _build(self, robot: Robot, **arguments: Any) -> None:
+        """Check the arguments against ``robot`` and set up what evaluating needs."""
+
+    @abc.abstractmethod
+    def _evaluate(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Loss and gradient at checked joint positions q (..., n) of the bound robot."""
 
 
 def _check_q(q: np.ndarray, dof: int) -> np.ndarray:
@@ -40,20 +106,23 @@ def _check_q(q: np.ndarray, dof: int) -> np.ndarray:
 
 
 def _check_weights(weights: float | Sequence[float] | np.ndarray, count: int, what: str) -> np.ndarray:
-    weights = np.broadcast_to(np.asarray(weights, dtype=float), (count,)).copy()
+    weights = np.asarray(weights, dtype=float)
+    if weights.shape not in ((), (count,)):
+        raise ValueError(f"{what} must be a scalar or {count} values, got shape {weights.shape}")
+    weights = np.broadcast_to(weights, (count,)).copy()
     if not np.all(np.isfinite(weights)) or np.any(weights < 0):
         raise ValueError(f"{what} must be finite and >= 0, got {weights}")
     return weights
 
 
-class ReferencePose:
+class ReferencePose(RobotObjective):
     """L1 = 1/2 (q - q_ref)^T W (q - q_ref), W = diag(weights) (unit: rad^2).
 
     Args:
         q_ref: reference pose (rad), shape (n,), within the joint limits; default the robot's upright pose
             (for the Panda the authors').
         weights: diagonal of W, a scalar or shape (n,), each >= 0.
-        robot: the arm (default the Panda).
+        robot: the arm; None: unbound, bound by the bias wrapper to its env's robot.
     """
 
     name = "reference"
@@ -61,44 +130,52 @@ class ReferencePose:
     def __init__(
         self,
         q_ref: Sequence[float] | np.ndarray | None = None,
-        weights: float | np.ndarray = 1.0,
-        robot: Robot = PANDA,
+        weights: float | Sequence[float] | np.ndarray = 1.0,
+        robot: Robot | None = None,
     ):
+        super().__init__(robot, q_ref=q_ref, weights=weights)
+
+    def _build(
+        self, robot: Robot, q_ref: Sequence[float] | np.ndarray | None, weights: float | Sequence[float] | np.ndarray
+    ) -> None:
         q_ref = robot.upright_pose if q_ref is None else np.asarray(q_ref, dtype=float)
         if q_ref.shape != (robot.dof,):
             raise ValueError(f"reference pose must have {robot.dof} joint positions, got shape {q_ref.shape}")
         self.q_ref = robot.check_joint_positions(q_ref, "reference pose")
         self.weights = _check_weights(weights, robot.dof, "reference-pose weights")
 
-    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        error = _check_q(q, len(self.q_ref)) - self.q_ref
+    def _evaluate(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        error = q - self.q_ref
         gradient = self.weights * error
         return 0.5 * np.sum(error * gradient, axis=-1), gradient
 
 
-class JointLimitAvoidance:
+class JointLimitAvoidance(RobotObjective):
     """1/(2n) sum_i w_i ((q_i - q_mid,i) / (q_max,i - q_min,i))^2 (dimensionless), n arm joints.
 
     Args:
         weights: per-joint weights, a scalar or shape (n,), each >= 0.
-        robot: the arm whose limits are avoided (default the Panda).
+        robot: the arm whose limits are avoided; None: unbound, bound by the bias wrapper to its env's robot.
     """
 
     name = "joint-limits"
 
-    def __init__(self, weights: float | np.ndarray = 1.0, robot: Robot = PANDA):
-        self.dof = robot.dof
+    def __init__(self, weights: float | Sequence[float] | np.ndarray = 1.0, robot: Robot | None = None):
+        super().__init__(robot, weights=weights)
+
+    def _build(self, robot: Robot, weights: float | Sequence[float] | np.ndarray) -> None:
         self.weights = _check_weights(weights, robot.dof, "joint-limit weights")
         self._middle = (robot.q_max + robot.q_min) / 2
         self._span = robot.q_max - robot.q_min
 
-    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        scaled = (_check_q(q, self.dof) - self._middle) / self._span
-        loss = np.sum(self.weights * scaled**2, axis=-1) / (2 * self.dof)
-        return loss, self.weights * scaled / (self.dof * self._span)
+    def _evaluate(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        dof = len(self._span)
+        scaled = (q - self._middle) / self._span
+        loss = np.sum(self.weights * scaled**2, axis=-1) / (2 * dof)
+        return loss, self.weights * scaled / (dof * self._span)
 
 
-class ObstacleClearance:
+class ObstacleClearance(RobotObjective):
     """L2 = sum_i sum_j w_i / max(d_ij, distance_floor) (unit: 1/m), distances from MuJoCo.
 
     d_ij is ``mj_geomDistance`` between robot link geom i and obstacle geom j; its gradient is
@@ -113,7 +190,7 @@ class ObstacleClearance:
         weights: w_i per link geom, a scalar or one per link geom, each >= 0.
         distance_floor: distance (m) below which a term stops growing.
         max_distance: distances beyond this (m) are taken as this.
-        robot: the arm in ``model`` (default the Panda).
+        robot: the arm in ``model``; None: unbound, bound by the bias wrapper to its env's robot.
     """
 
     name = "obstacle"
@@ -123,11 +200,36 @@ class ObstacleClearance:
         model: mujoco.MjModel,
         obstacle_geoms: Sequence[str] | None = None,
         link_geoms: Sequence[str] | None = None,
-        weights: float | np.ndarray = 1.0,
+        weights: float | Sequence[float] | np.ndarray = 1.0,
         distance_floor: float = 0.01,
         max_distance: float = 10.0,
-        robot: Robot = PANDA,
+        robot: Robot | None = None,
     ):
+        super().__init__(
+            robot,
+            model=model,
+            obstacle_geoms=obstacle_geoms,
+            link_geoms=link_geoms,
+            weights=weights,
+            distance_floor=distance_floor,
+            max_distance=max_distance,
+        )
+
+    @classmethod
+    def in_scene(cls, model: mujoco.MjModel, robot: Robot | None, **arguments: Any) -> Self:
+        """The clearance of ``robot``'s links from the obstacles of the scene ``model``."""
+        return cls(model, robot=robot, **arguments)
+
+    def _build(
+        self,
+        robot: Robot,
+        model: mujoco.MjModel,
+        obstacle_geoms: Sequence[str] | None,
+        link_geoms: Sequence[str] | None,
+        weights: float | Sequence[float] | np.ndarray,
+        distance_floor: float,
+        max_distance: float,
+    ) -> None:
         names = [model.geom(i).name for i in range(model.ngeom)]
         if obstacle_geoms is None:
             obstacle_geoms = [n for n in names if n.startswith("obstacle")]
@@ -147,25 +249,23 @@ class ObstacleClearance:
         self.distance_floor = distance_floor
         self.max_distance = max_distance
         self._data = mujoco.MjData(model)
-        self.dof = robot.dof
         joint_ids = [model.joint(n).id for n in robot.arm_joints]
         self._qpos_adr = model.jnt_qposadr[joint_ids]
         self._dof_adr = model.jnt_dofadr[joint_ids]
 
     def distances(self, q: np.ndarray) -> np.ndarray:
         """Distances d_ij (m) of each link geom to each obstacle: shape (..., n_links, n_obstacles)."""
-        return self._evaluate(q)[0]
+        return self._evaluate_all(_check_q(q, self._bound_robot().dof))[0]
 
-    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        _, loss, gradient = self._evaluate(q)
+    def _evaluate(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        _, loss, gradient = self._evaluate_all(q)
         return loss, gradient
 
-    def _evaluate(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        q = _check_q(q, self.dof)
-        model, data = self.model, self._data
-        flat = q.reshape(-1, self.dof)
+    def _evaluate_all(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        model, data, dof = self.model, self._data, len(self._dof_adr)
+        flat = q.reshape(-1, dof)
         distances = np.empty((len(flat), len(self.link_ids), len(self.obstacle_ids)))
-        losses, gradients = np.zeros(len(flat)), np.zeros((len(flat), self.dof))
+        losses, gradients = np.zeros(len(flat)), np.zeros((len(flat), dof))
         fromto, jacp = np.zeros(6), np.zeros((3, model.nv))
         for b, qb in enumerate(flat):
             data.qpos[self._qpos_adr] = qb
@@ -188,5 +288,20 @@ class ObstacleClearance:
         return (
             distances.reshape(*batch, len(self.link_ids), len(self.obstacle_ids)),
             losses.reshape(batch),
-            gradients.reshape(*batch, self.dof),
+            gradients.reshape(*batch, dof),
         )
+
+
+OBJECTIVES: dict[str, type[RobotObjective]] = {
+    objective.name: objective for objective in (ReferencePose, ObstacleClearance, JointLimitAvoidance)
+}
+"""Every shipped objective by name, in the order of the CLI's choices (``psrab.run.config.BiasName`` is built
+from it)."""
+
+
+def make_objective(name: str, model: mujoco.MjModel, robot: Robot | None, **arguments: Any) -> RobotObjective:
+    """The objective called ``name`` (one of ``OBJECTIVES``) for the scene ``model`` holding ``robot`` (None: unbound),
+    with its ``arguments``."""
+    if name not in OBJECTIVES:
+        raise ValueError(f"unknown secondary objective {name!r}; choose one of {list(OBJECTIVES)}")
+    return OBJECTIVES[name].in_scene(model, robot, **arguments)

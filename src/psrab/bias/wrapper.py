@@ -4,8 +4,9 @@ Before each step, at the current joint positions q, the bias is the joint veloci
 ``qd_0 = -alpha N(q) grad L(q)``, a step down the secondary loss inside the nullspace of the tip's
 linear-velocity Jacobian, expressed as an action ``b = (qd_0 / action_scale, 0)`` (the gripper, if the
 robot has one, is never biased; ``action_scale`` is the robot's, 1 rad/s for the Panda). The
-environment executes ``a + s b``; the learner keeps its own, unbiased ``a``: the wrapper's step takes
-``a`` and nothing of ``b`` flows back except through ``info["bias"]``.
+environment executes ``clip(a) + s b`` (below); the learner keeps its own, unbiased ``a``: the wrapper's step
+takes ``a`` and nothing of ``b`` flows back except through ``info["bias"]``. An objective built without a robot
+(``ReferencePose()``) is bound to the env's robot; one built for another robot is refused.
 
 With ``log_loss`` the bias descends log L instead of L: ``qd_0 = -alpha N grad L / L``. That step does not
 change when L is multiplied by any constant, so one alpha means the same for losses of any unit and size
@@ -14,9 +15,12 @@ while L1's are of order 1). A loss of exactly 0 gets no bias.
 
 The environment clips each executed joint velocity to the robot's limit qd_max on its own, which would bend
 ``a + b`` out of the nullspace whenever a limit binds. So only the bias is shortened: ``s`` in [0, 1] is
-the largest factor that keeps every joint of ``clip(a) + s b`` within its limit, so ``J_v (s b) = 0``
-still holds exactly and the tip moves as under ``a`` alone (to first order). ``info["bias"]`` is the
-executed ``s b`` and ``info["bias_scale"]`` is ``s``.
+the largest factor that keeps every joint of ``clip(a) + s b`` within its limit, and the wrapper hands the env
+``clip(a) + s b`` itself (``clip(a)``: the policy's joint entries clipped to +-qd_max / action_scale, as the env
+would clip them; the gripper entry as given). The env then clips nothing, so the executed joint velocities differ
+from those of ``a`` alone by exactly ``s b``: ``J_v (s b) = 0`` holds and the tip moves as under ``a`` alone (to
+first order). ``info["bias"]`` is that executed ``s b`` and ``info["bias_scale"]`` is ``s``. Where no limit binds
+(every action in the box of the Panda and the iiwa, whose qd_max exceed 1 rad/s) ``clip(a)`` is ``a``.
 
 With ``max_speed`` (ours, beyond the paper) ``s`` also keeps the bias's largest joint speed within ``max_speed``
 rad/s. The bias grows with the loss's gradient (for L1 at alpha = 1, ``|qd_0| ~ |q - q_ref|`` rad/s), and once it
@@ -31,7 +35,6 @@ from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 from gymnasium.vector import VectorWrapper
 
@@ -44,33 +47,19 @@ from psrab.bias.nullspace import (
     projection_entries,
     vector_entries,
 )
-from psrab.bias.objectives import JointLimitAvoidance, ObstacleClearance, ReferencePose, SecondaryObjective
+from psrab.bias.objectives import ReferencePose, SecondaryObjective, make_objective
 from psrab.robot.description import Robot
-from psrab.robot.panda import PANDA
-
-OBJECTIVES = ("reference", "obstacle", "joint-limits")
-
-
-def make_objective(name: str, model: mujoco.MjModel, robot: Robot = PANDA, **kwargs: Any) -> SecondaryObjective:
-    """The objective called ``name`` (one of ``OBJECTIVES``) for the scene ``model`` holding ``robot``."""
-    if name == "reference":
-        return ReferencePose(robot=robot, **kwargs)
-    if name == "obstacle":
-        return ObstacleClearance(model, robot=robot, **kwargs)
-    if name == "joint-limits":
-        return JointLimitAvoidance(robot=robot, **kwargs)
-    raise ValueError(f"unknown secondary objective {name!r}; choose one of {list(OBJECTIVES)}")
 
 
 def bias_action(
     jacobian: np.ndarray,
     gradient: np.ndarray,
+    robot: Robot,
     step_size: float = 1.0,
     threshold: float = SINGULAR_THRESHOLD,
     max_damping: float = MAX_DAMPING,
-    robot: Robot = PANDA,
 ) -> np.ndarray:
-    """The bias b = (-alpha N grad L / action_scale, 0) for J_v (..., 3, n) and grad L (..., n).
+    """The bias b = (-alpha N grad L / action_scale, 0) for J_v (..., 3, n) and grad L (..., n) of ``robot``.
 
     Returns:
         shape (..., action_size): n joint-velocity entries in action units, then a zero gripper entry if
@@ -80,14 +69,14 @@ def bias_action(
     return _as_action(1.0, _bias_entries(rows, gradient_entries, step_size, threshold, max_damping, robot), robot)
 
 
-def bias_scale(actions: np.ndarray, bias: np.ndarray, robot: Robot = PANDA, max_speed: float = np.inf) -> np.ndarray:
+def bias_scale(actions: np.ndarray, bias: np.ndarray, robot: Robot, max_speed: float = np.inf) -> np.ndarray:
     """The largest s in [0, 1] per action such that ``clip(a) + s b`` keeps every joint within its limit and
     every joint of ``s b`` within ``max_speed``.
 
     Args:
         actions: policy actions a (..., action_size), joint entries in units of ``robot.action_scale`` rad/s.
         bias: biases b (..., action_size) in the same units (the gripper entry, if any, is ignored).
-        robot: the arm whose limits qd_max bind (default the Panda).
+        robot: the arm whose limits qd_max bind.
         max_speed: the largest joint speed (rad/s) of the shortened bias ``s b``; inf: no cap (the paper).
     Returns:
         s, shape (...). The executed joint velocity ``clip(a) + s b`` then needs no clipping, so the bias stays
@@ -95,7 +84,7 @@ def bias_scale(actions: np.ndarray, bias: np.ndarray, robot: Robot = PANDA, max_
     """
     actions, bias = np.broadcast_arrays(np.asarray(actions, dtype=float), np.asarray(bias, dtype=float))
     limits, cap = _action_limits(robot, max_speed)
-    return np.asarray(_scale_entries(vector_entries(actions), vector_entries(bias), limits, cap), dtype=float)
+    return np.asarray(_scale_entries(vector_entries(actions), vector_entries(bias), limits, cap)[0], dtype=float)
 
 
 # One env's bias is computed on Python floats, a batch's on arrays over the batch, entry by entry with the same
@@ -116,17 +105,20 @@ def _action_limits(robot: Robot, max_speed: float) -> tuple[list[float], float]:
     return (robot.qd_max / robot.action_scale).tolist(), max_speed / robot.action_scale
 
 
-def _scale_entries(actions: list[Any], bias: list[Any], limits: list[float], cap: float) -> Any:
+def _scale_entries(actions: list[Any], bias: list[Any], limits: list[float], cap: float) -> tuple[Any, list[Any]]:
     """:func:`bias_scale` on entries: the policy's ``actions`` and the bias's (n or more each; a gripper's is not
-    read), and the n limits and the cap of :func:`_action_limits`."""
+    read), and the n limits and the cap of :func:`_action_limits`. Returns s and the n policy entries clipped to
+    the limits, ``clip(a)``."""
     ops = entry_ops(bias[0])
     n = len(limits)
     scale: Any = 1.0
+    clipped = []
     for action, push, limit in zip(actions[:n], bias[:n], limits, strict=True):
         policy = ops.minimum(ops.maximum(action, -limit), limit)
         room = ops.minimum(ops.select(push > 0, limit - policy, limit + policy), cap)  # to the limit the bias heads for
         scale = ops.minimum(scale, ops.fraction(room, abs(push)))  # the share of the push that fits
-    return scale
+        clipped.append(policy)
+    return scale, clipped
 
 
 def _as_action(scale: Any, bias: list[Any], robot: Robot) -> np.ndarray:
@@ -171,8 +163,11 @@ class _Bias:
         if not max_speed > 0:
             raise ValueError(f"max_speed must be > 0 rad/s (inf: no cap), got {max_speed}")
         self.sim = sim
-        self.objective = make_objective(objective, sim.model, sim.robot) if isinstance(objective, str) else objective
-        self.objective = _same_as_env_l1(self.objective, sim)
+        if isinstance(objective, str):
+            objective = make_objective(objective, sim.model, sim.robot)
+        elif not callable(getattr(objective, "bind", None)):
+            raise TypeError(f"objective must be a name or a SecondaryObjective (with bind(robot)), got {objective!r}")
+        self.objective = _same_as_env_l1(objective.bind(sim.robot), sim)
         self.step_size = float(step_size)
         self.log_loss = bool(log_loss)
         self.projector = projector
@@ -200,9 +195,13 @@ class _Bias:
         actions = robot.check_actions(actions, self.batch_shape)
         rows, gradient = checked_entries(self.sim.jacobian[self.index], self.gradient[self.index])
         push = _bias_entries(rows, gradient, self.step_size, **self.projector, robot=robot)
-        scale = _scale_entries(vector_entries(actions), push, self.limits, self.cap)
+        scale, clipped = _scale_entries(vector_entries(actions), push, self.limits, self.cap)
         bias = _as_action(scale, push, robot)
-        obs, reward, terminated, truncated, info = env_step(actions + bias)
+        # clip(a) + s b, not a + s b: where a is beyond a limit, the env's own clip would cut into s b. Within the
+        # limits clip(a) is a, bit for bit (the Panda and the iiwa for every action in the box).
+        executed = actions + bias
+        executed[..., : robot.dof] = entries_to_array(clipped) + bias[..., : robot.dof]
+        obs, reward, terminated, truncated, info = env_step(executed)
         info["bias"] = bias
         info["bias_scale"] = scale
         info["secondary_loss"] = self._update()

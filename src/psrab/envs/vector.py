@@ -19,7 +19,7 @@ import numpy as np
 from gymnasium.vector import VectorEnv
 
 from psrab.bias.objectives import ReferencePose, SecondaryObjective
-from psrab.bias.wrapper import BatchedRedundantActionBias, make_objective
+from psrab.bias.wrapper import BatchedRedundantActionBias
 from psrab.envs.batched import BatchedArmEnv
 from psrab.envs.registration import make_task
 from psrab.robot import Robot, get_robot
@@ -63,12 +63,7 @@ def make_batched_env(
     if bias is None or bias == "none":
         return env
     try:
-        if bias == "reference":
-            objective: str | SecondaryObjective = ReferencePose(reference_pose, robot=robot)
-        elif isinstance(bias, str):
-            objective = make_objective(bias, env.sim.model, robot)
-        else:
-            objective = bias
+        objective = ReferencePose(reference_pose) if bias == "reference" else bias  # the wrapper binds it to the robot
         return BatchedRedundantActionBias(
             env, objective, step_size=bias_step_size, log_loss=bias_log_loss, max_speed=bias_max_speed
         )

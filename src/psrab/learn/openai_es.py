@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
 from collections.abc import Sequence
 from typing import NamedTuple, Protocol
 
@@ -288,6 +289,17 @@ def es_state_from_arrays(arrays: dict[str, npt.ArrayLike]) -> ESState:
         )
     generation, base_seed = int(np.asarray(arrays["generation"])), int(np.asarray(arrays["base_seed"]))
     return ESState(theta, velocity, generation, base_seed, observations)
+
+
+def state_digest(state: ESState) -> str:
+    """Hex digest of every array :func:`es_state_to_arrays` stores (theta, velocity, generation, base seed and the
+    observation moments), names and shapes included: equal digests = bit-identical states."""
+    digest = hashlib.blake2b(digest_size=16)
+    for name, value in sorted(es_state_to_arrays(state).items()):
+        array = np.ascontiguousarray(value)
+        digest.update(f"{name}:{array.dtype.str}:{array.shape};".encode())
+        digest.update(array.tobytes())
+    return digest.hexdigest()
 
 
 def evaluate_offspring(

@@ -16,15 +16,14 @@ from psrab.report.grasp import note_first_grasp_tilts
 from psrab.run.config import TrainConfig, replace
 from psrab.run.demonstrations import make_controller, perturb_joint_actions
 from psrab.run.environment import make_env
-
-FIRST_SEED = 1000
-"""Task seed of the first episode (apart from the demonstrations' and validation's seeds)."""
+from psrab.run.seeds import DEMONSTRATOR_SEED
 
 
 def demonstrator_outcomes(
-    config: TrainConfig, episodes: int, first_seed: int = FIRST_SEED, batch: int = 50
+    config: TrainConfig, episodes: int, first_seed: int = DEMONSTRATOR_SEED, batch: int = 50
 ) -> dict[str, np.ndarray]:
-    """Run the pick-and-lift demonstrator for ``episodes`` episodes (task seeds ``first_seed + i``) through
+    """Run the pick-and-lift demonstrator for ``episodes`` episodes (task seeds ``first_seed + i``; by default the
+    demonstrator's own, :func:`psrab.run.seeds.demonstrator_seeds`, apart from every run's) through
     ``config``'s env and bias, ``batch`` at a time, with ``config.td3.demo_noise`` and ``demo_tilt_gain``.
 
     Returns:

@@ -16,7 +16,7 @@ from typing import Any, Literal, get_args
 
 import numpy as np
 
-from psrab.bias.wrapper import OBJECTIVES
+from psrab.bias.objectives import OBJECTIVES
 from psrab.envs.registration import TASKS, robot_tasks
 from psrab.learn.openai_es import ESConfig
 from psrab.learn.td3 import TD3Config
@@ -51,8 +51,8 @@ class BiasConfig:
     reference_pose: tuple[float, ...] = ()
     """q_ref of L1 (rad), for the bias and for the L1 every run reports; empty: the robot's upright pose
     (Panda: the authors')."""
-    weights: tuple[float, ...] = (1.0,) * 7
-    """Diagonal of W in L1 (authors: identity)."""
+    weights: tuple[float, ...] = ()
+    """Diagonal of W in L1, one weight per joint; empty: 1 for every joint of the robot (authors: identity)."""
 
 
 @dataclass(frozen=True)
@@ -112,8 +112,8 @@ class TrainConfig:
             robot.check_joint_positions(self.bias.reference_pose, "bias.reference_pose")
         if self.bias.max_speed is not None and not self.bias.max_speed > 0:
             raise ValueError(f"bias.max_speed must be > 0 rad/s (or unset: no cap), got {self.bias.max_speed}")
-        if len(self.bias.weights) != robot.dof or min(self.bias.weights) < 0:
-            raise ValueError(f"bias.weights must be {robot.dof} values >= 0, got {self.bias.weights}")
+        if self.bias.weights and (len(self.bias.weights) != robot.dof or min(self.bias.weights) < 0):
+            raise ValueError(f"bias.weights must be {robot.dof} values >= 0 (or empty: all 1), got {self.bias.weights}")
         for name in ("total_episodes", "num_envs"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")

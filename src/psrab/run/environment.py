@@ -17,7 +17,8 @@ from psrab.run.config import TrainConfig
 def run_objective(config: TrainConfig, model: mujoco.MjModel) -> SecondaryObjective:
     """The secondary objective of a biased run (``config.bias.objective`` != "none") for the scene ``model``."""
     if config.bias.objective == "reference":
-        return ReferencePose(config.reference_pose, np.array(config.bias.weights), robot=config.robot_description)
+        weights = np.array(config.bias.weights or 1.0)  # empty: 1 for every joint
+        return ReferencePose(config.reference_pose, weights, robot=config.robot_description)
     return make_objective(config.bias.objective, model, config.robot_description)
 
 
