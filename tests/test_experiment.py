@@ -198,3 +198,29 @@ def test_a_ratio_over_a_zero_baseline_is_printed_as_not_available():
 
     assert _test_cells({"ratio": float("nan"), "t": 1.0, "df": 2.0, "p_value": 0.42}) == "n/a | 1.00 (2.0) | 0.42"
     assert _test_cells({"ratio": 0.5, "t": float("nan"), "df": 2.0, "p_value": float("nan")}) == "0.500 | n/a | n/a"
+
+
+def test_a_grid_over_robots_runs_each_robot_and_keeps_the_pandas_run_names(tmp_path):
+    path = tmp_path / "robots.toml"
+    path.write_text(TINY_SPEC.replace('task = ["reach"]', 'task = ["reach"]\nrobot = ["panda", "iiwa14"]'))
+    runs = load_spec(path).runs("quick", tmp_path)
+    assert [(c.name, c.robot, c.bias.objective) for c in runs] == [
+        ("es-reach-none-pen0-seed0", "panda", "none"),  # the Panda's names are those of a spec without robots
+        ("es-reach-iiwa14-none-pen0-seed0", "iiwa14", "none"),
+        ("es-reach-reference-pen0-seed0", "panda", "reference"),
+        ("es-reach-iiwa14-reference-pen0-seed0", "iiwa14", "reference"),
+    ]
+    without_robots = load_spec(_written(tmp_path, TINY_SPEC)).runs("quick", tmp_path)
+    assert [c.name for c in without_robots] == [c.name for c in runs if c.robot == "panda"]
+
+
+def test_a_robot_that_cannot_do_a_task_of_the_grid_is_refused(tmp_path):
+    path = _written(tmp_path, TINY_SPEC.replace('task = ["reach"]', 'task = ["pick-and-lift"]\nrobot = ["iiwa14"]'))
+    with pytest.raises(ValueError, match="robot 'iiwa14' cannot do task 'pick-and-lift'"):
+        load_spec(path)
+
+
+def _written(tmp_path, text: str, name: str = "spec.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path

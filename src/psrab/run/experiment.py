@@ -8,6 +8,7 @@ A spec names the runs of one paper figure (or of our reward-shaping baseline)::
     [grid]                              # every combination is one run
     algorithm = ["td3", "es"]
     task = ["reach"]
+    robot = ["panda", "iiwa14"]         # optional (default: the Panda); every robot must do every task
     bias = ["none", "reference"]
     seed = [0, 1, 2]
     [budgets.quick]                     # TrainConfig fields over the `quick` preset (tables for nested ones)
@@ -18,7 +19,9 @@ Instead of spanning ``bias`` and ``l1_penalty`` in the grid, a spec may list ``[
 of ``bias``, ``l1_penalty``, ``step_size``, ``log_loss`` and ``max_speed``), each combined with every grid point: the
 reward-shaping baseline's "no bias, penalty w" conditions beside "bias, no penalty", or an alpha sweep.
 A run's name is ``<algorithm>-<task>-<bias>-pen<penalty>-seed<seed>``, with ``-alpha<step size>``,
-``-log`` and ``-cap<max speed>`` added where the point sets them.
+``-log`` and ``-cap<max speed>`` added where the point sets them, and the robot after the task when it is not the
+Panda (``td3-reach-iiwa14-reference-pen0-seed0``): the Panda's runs keep the names they had before robots were
+part of the grid, so finished and interrupted experiments are still found and resumed.
 
 ``run_experiment`` runs every run of a spec; finished runs are skipped and interrupted ones resumed, so
 the same command continues an experiment after any interruption. Each finished run also gets
@@ -56,7 +59,9 @@ SPEC_KEYS = {
     "filmstrip",
 }
 CONDITION_KEYS = {"bias", "l1_penalty", "step_size", "log_loss", "max_speed"}
-GRID_KEYS = {"algorithm", "task", "bias", "seed", "l1_penalty", "step_size", "max_speed"}
+GRID_KEYS = {"algorithm", "task", "robot", "bias", "seed", "l1_penalty", "step_size", "max_speed"}
+NAMELESS_ROBOT = "panda"
+"""The robot whose run names leave the robot out (every run was the Panda's before robots joined the grid)."""
 FIGURES = {"learning-curves", "behaviour", "shaping"}
 BUDGETS = {"quick", "paper"}
 FINAL_EPISODES_FILE = "final_episodes.npz"
@@ -84,7 +89,8 @@ class ExperimentSpec:
         configs = []
         for values, condition in itertools.product(itertools.product(*(self.grid[k] for k in keys)), self.conditions):
             point = {**dict(zip(keys, values, strict=True)), **condition}
-            config = preset(budget, point["algorithm"], point["task"])
+            robot = point.get("robot", NAMELESS_ROBOT)
+            config = replace(preset(budget, point["algorithm"], point["task"]), robot=robot)
             config = _apply(config, self.budgets[budget], f"budgets.{budget}")
             bias = dataclasses.replace(
                 config.bias,
@@ -96,7 +102,9 @@ class ExperimentSpec:
             if self.reference_pose is not None:
                 bias = dataclasses.replace(bias, reference_pose=tuple(self.reference_pose))
             penalty = float(point.get("l1_penalty", 0.0))
-            name = f"{point['algorithm']}-{point['task']}-{bias.objective}-pen{penalty:g}-seed{point.get('seed', 0)}"
+            robot_part = "" if robot == NAMELESS_ROBOT else f"-{robot}"
+            name = f"{point['algorithm']}-{point['task']}{robot_part}-{bias.objective}-pen{penalty:g}"
+            name += f"-seed{point.get('seed', 0)}"
             name += f"-alpha{bias.step_size:g}" if "step_size" in point else ""
             name += "-log" if point.get("log_loss") else ""
             name += f"-cap{bias.max_speed:g}" if "max_speed" in point else ""
