@@ -66,3 +66,13 @@ def test_make_vec_passes_task_options():
     envs.close()
     with pytest.raises(ValueError, match="unknown grasp"):
         gym.make_vec(ENV_IDS["pick-and-lift"], num_envs=2, grasp="glue")
+
+
+def test_the_grasp_names_of_the_cli_are_the_tasks():
+    from typing import get_args
+
+    from psrab.envs.pick_and_lift import GRASPS
+    from psrab.run.config import GraspName, TrainConfig
+
+    assert get_args(GraspName) == GRASPS
+    assert TrainConfig().grasp == GRASPS[0]

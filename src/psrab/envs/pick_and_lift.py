@@ -24,8 +24,10 @@ TARGET_HEIGHT = 0.248
 SUCCESS_DISTANCE = 0.05
 GRASP_REWARD = 1.0
 SUCCESS_REWARD = 5.0
-GRASPS = ("friction", "attach")
-"""How a closed gripper holds the cube: by the pads' friction alone, or welded to the hand (RLBench's grasp)."""
+FRICTION_GRASP, ATTACH_GRASP = "friction", "attach"
+GRASPS = (FRICTION_GRASP, ATTACH_GRASP)
+"""How a closed gripper holds the cube: by the pads' friction alone, or welded to the hand (RLBench's grasp). The one
+list of grasp names (``psrab.run.config.GraspName`` is built from it)."""
 
 
 def add_contact_sensor(spec: mujoco.MjSpec, name: str, geom1: str, geom2: str, subtree: bool = False) -> None:
@@ -57,7 +59,7 @@ class PickAndLiftTask(Task):
     )
     needs_gripper = True
 
-    def __init__(self, robot: Robot, grasp: str = "friction"):
+    def __init__(self, robot: Robot, grasp: str = FRICTION_GRASP):
         if robot.gripper is None:
             raise ValueError(
                 f"pick-and-lift needs a robot with a gripper; {robot.name} has none (it does reach and reach-obstacle)"
@@ -66,7 +68,7 @@ class PickAndLiftTask(Task):
             raise ValueError(f"unknown grasp {grasp!r}; choose one of {list(GRASPS)}")
         super().__init__(robot)
         self.grasp = grasp
-        self.attachment = "grasp" if grasp == "attach" else None
+        self.attachment = "grasp" if grasp == ATTACH_GRASP else None
 
     def build_scene(self, spec: mujoco.MjSpec) -> None:
         cube = spec.worldbody.add_body(name="cube", pos=[0.45, 0, CUBE_HALF_SIZE])
@@ -190,7 +192,7 @@ class PickAndLiftEnv(ArmEnv):
     the cube then counts as grasped while the gripper stays closed).
     """
 
-    def __init__(self, robot: str | Robot = "panda", grasp: str = "friction", **kwargs: Any):
+    def __init__(self, robot: str | Robot = "panda", grasp: str = FRICTION_GRASP, **kwargs: Any):
         super().__init__(PickAndLiftTask(get_robot(robot), grasp), **kwargs)
 
 

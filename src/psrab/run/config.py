@@ -17,6 +17,7 @@ from typing import Any, Literal, get_args
 import numpy as np
 
 from psrab.bias.objectives import OBJECTIVES
+from psrab.envs.pick_and_lift import FRICTION_GRASP, GRASPS
 from psrab.envs.registration import TASKS, robot_tasks
 from psrab.learn.openai_es import ESConfig
 from psrab.learn.td3 import TD3Config
@@ -24,14 +25,15 @@ from psrab.robot import ROBOTS, Robot, get_robot
 from psrab.run.demonstrations import check_demonstration_task
 from psrab.run.seeds import check_config_seeds
 
-# The names of tasks, robots and objectives are defined once, where they live (the registered tasks, the shipped
-# robots, the bias's objectives); these Literals are built from them so that tyro lists them as choices.
+# The names of tasks, robots, objectives and grasps are defined once, where they live (the registered tasks, the
+# shipped robots, the bias's objectives, pick-and-lift's grasps); these Literals are built from them so that tyro
+# lists them as choices.
 Algorithm = Literal["td3", "es"]
 TaskName = Literal[*TASKS]
 RobotName = Literal[*ROBOTS]
 BiasName = Literal["none", *OBJECTIVES]
 PresetName = Literal["paper", "quick"]
-GraspName = Literal["friction", "attach"]
+GraspName = Literal[*GRASPS]
 Backend = Literal["local", "ray"]
 
 
@@ -77,7 +79,7 @@ class TrainConfig:
     """Arm: panda, or iiwa14 (KUKA LBR iiwa 14 R820, no gripper: reach and reach-obstacle)."""
     preset: PresetName = "paper"
     """Which preset the defaults came from (recorded in the run's config)."""
-    grasp: GraspName = "friction"
+    grasp: GraspName = FRICTION_GRASP
     """pick-and-lift only: friction (the pads hold the cube) or attach (RLBench's weld while the gripper holds it)."""
     seed: int = 0
     """Seeds networks, exploration, offspring noise and task layouts."""
@@ -126,7 +128,7 @@ class TrainConfig:
             check_demonstration_task(self.task)
         if self.td3.demo_tilt_gain is not None and self.task != "pick-and-lift":
             raise ValueError(f"td3.demo_tilt_gain applies to pick-and-lift's demonstrator only, not to {self.task!r}")
-        if self.grasp != "friction" and self.task != "pick-and-lift":
+        if self.grasp != FRICTION_GRASP and self.task != "pick-and-lift":
             raise ValueError(f"grasp = {self.grasp!r} applies to pick-and-lift only, not to {self.task!r}")
         if self.bias.objective == "obstacle" and self.task != "reach-obstacle":
             raise ValueError(f"the obstacle objective needs the reach-obstacle task, not {self.task!r}")
