@@ -209,7 +209,7 @@ class _Bias:
 
 
 class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
-    """Executes ``a + s b`` in a psrab env; ``info`` adds ``bias`` (action_size, the executed s b), ``bias_scale``
+    """Executes ``clip(a) + s b`` in a psrab env; ``info`` adds ``bias`` (action_size, the executed s b), ``bias_scale``
     (s) and ``secondary_loss``.
 
     ``info["secondary_loss"]`` becomes this objective's loss after the step; the env's L1 to its
@@ -217,7 +217,9 @@ class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     Args:
         env: a psrab environment (``gymnasium.make("psrab/PandaReach-v0")``, ``"psrab/IiwaReach-v0"``, ...).
-        objective: ``"reference"`` (L1), ``"obstacle"`` (L2), ``"joint-limits"``, or an objective object.
+        objective: a name in ``OBJECTIVES`` (``"reference"``: L1 to the robot's upright pose, ``"obstacle"``: L2,
+            ``"joint-limits"``), or an objective; one built without a robot is bound to the env's robot, one built
+            for another robot is refused (ValueError).
         step_size: alpha, the gradient step (rad/s per unit gradient).
         log_loss: descend log L (gradient grad L / L, the same for L scaled by any constant) instead of L.
         max_speed: the largest joint speed (rad/s) of the executed bias (ours; inf: no cap, the paper).
@@ -260,7 +262,7 @@ class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
 
 class BatchedRedundantActionBias(VectorWrapper):
-    """The batched form: executes ``a + s b`` for every env of a ``BatchedArmEnv`` at once.
+    """The batched form: executes ``clip(a) + s b`` for every env of a ``BatchedArmEnv`` at once.
 
     ``infos["bias"]`` is (B, action_size), ``infos["bias_scale"]`` and ``infos["secondary_loss"]`` (B,).
     Arguments as ``RedundantActionBias``.

@@ -46,7 +46,7 @@ def make_batched_env(
         reference_pose: q_ref (n,) in rad of the L1 in ``infos["l1"]``, and of the bias ``"reference"``
             (None: the robot's upright pose).
         bias: ``None`` or ``"none"`` (no bias), ``"reference"``, ``"obstacle"``, ``"joint-limits"``, or an
-            objective object.
+            objective (one built without a robot is bound to ``robot``).
         bias_step_size: alpha of the bias (rad/s per unit gradient).
         bias_log_loss: the bias descends log L instead of L (see ``psrab.bias.wrapper``).
         bias_max_speed: the largest joint speed (rad/s) of the executed bias (inf: no cap).
