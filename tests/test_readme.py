@@ -1,34 +1,25 @@
-"""The README's preset tables say what the presets do."""
+"""The README's preset tables are the ones rendered from the presets' data."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import pytest
-
-from psrab.run.config import QUICK_TASK_CHANGES, preset
+from psrab.run.config import preset
+from psrab.run.preset_tables import preset_tables, readme_tables
 
 README = (Path(__file__).parents[1] / "README.md").read_text()
-TABLE_HEADINGS = {
-    "reach": "TD3 on reach (the first command above) changes",
-    "pick-and-lift": "TD3 on pick-and-lift changes",
-}
 
 
-def _cell(value: object) -> str:
-    return ", ".join(map(str, value)) if isinstance(value, tuple) else str(value)
+def test_readme_preset_tables_are_generated_from_the_presets() -> None:
+    assert readme_tables(README) == preset_tables(), "regenerate: python -m psrab.run.preset_tables README.md"
 
 
-@pytest.mark.parametrize("task", sorted(QUICK_TASK_CHANGES))
-def test_task_quick_tables_match_the_preset(task: str) -> None:
-    table = README[README.index(TABLE_HEADINGS[task]) :]
-    config = preset("quick", "td3", task)
-    for key, (value, _) in QUICK_TASK_CHANGES[task].items():
-        row = next(line for line in table.splitlines() if line.startswith(f"| `{key}` |"))
-        cells = [cell.strip() for cell in row.split("|")]
-        assert cells[3] == _cell(value), row
-        part, _, name = key.rpartition(".")
-        assert getattr(getattr(config, part) if part else config, name) == value
+def test_the_tables_show_the_resolved_values() -> None:
+    tables = preset_tables()
+    assert "| `td3.gamma` | TD3 on reach | 0.99 | 0.95 |" in tables
+    assert "| `td3.policy_delay` | TD3 on pick-and-lift | 20 | 2 |" in tables
+    assert "| `total_episodes` | ES | 1024000 | 12800 |" in tables
+    assert preset("quick", "td3", "reach").td3.gamma == preset("quick", "td3", "pick-and-lift").td3.gamma == 0.95
 
 
 def test_pick_and_lift_grasps_by_attaching_in_both_presets() -> None:

@@ -3,6 +3,7 @@
 psrab train ALGORITHM TASK [--bias OBJECTIVE] [--robot panda|iiwa14] [--preset quick|paper] [--seed N]
     [--any.config-field V]
 psrab train --resume runs/NAME
+psrab config show ALGORITHM TASK [--preset quick|paper] [--bias OBJECTIVE] [--any.config-field V] [--explain]
 psrab evaluate RUN [--episodes N]
 psrab render RUN [RUN_B] [--out episode.mp4] [--seed S] [--episodes N] [--width W --height H]
 psrab view RUN [--episodes N] [--seed S] [--steps N]
@@ -31,7 +32,9 @@ from psrab.run.config import (
     preset,
     read_run_config,
     replace,
+    to_dict,
 )
+from psrab.run.presets import DEFAULT_PRESET
 from psrab.run.seeds import VALIDATION_SEED
 
 
@@ -49,10 +52,7 @@ def _train(argv: list[str]) -> None:
         "(see `psrab train td3 reach --help`).",
         add_help=False,
     )
-    parser.add_argument("algorithm", nargs="?", choices=get_args(Algorithm))
-    parser.add_argument("task", nargs="?", choices=get_args(TaskName))
-    parser.add_argument("--bias", default="none", choices=get_args(BiasName))
-    parser.add_argument("--preset", default="quick", choices=get_args(PresetName))
+    _add_run_arguments(parser)
     parser.add_argument("--resume", type=Path, help="continue the run in this folder")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--total-episodes", type=int, help="training episodes in all (with --resume: extends a run)")
@@ -71,17 +71,53 @@ def _train(argv: list[str]) -> None:
             extend_to=known.total_episodes,
         )
     else:
-        if known.algorithm is None or known.task is None:
-            algorithms, tasks = ", ".join(get_args(Algorithm)), ", ".join(get_args(TaskName))
-            parser.error(f"give ALGORITHM ({algorithms}) and TASK ({tasks})")
-        defaults = preset(known.preset, known.algorithm, known.task)
-        defaults = replace(defaults, bias=dataclasses.replace(defaults.bias, objective=known.bias))
         if known.total_episodes is not None:
             rest = [*rest, "--total-episodes", str(known.total_episodes)]
-        config = parse_config(defaults, rest, prog=f"psrab train {known.algorithm} {known.task}")
+        config, _ = _run_config(parser, known, rest)
         run_dir = train(config, show_progress=not known.no_progress)
     print(f"run written to {run_dir}")
     print(run_summary(run_dir))
+
+
+def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    """ALGORITHM, TASK, ``--bias`` and ``--preset``: how ``train`` and ``config show`` name a run's config."""
+    parser.add_argument("algorithm", nargs="?", choices=get_args(Algorithm))
+    parser.add_argument("task", nargs="?", choices=get_args(TaskName))
+    parser.add_argument("--bias", default="none", choices=get_args(BiasName))
+    parser.add_argument("--preset", choices=get_args(PresetName), help=f"default: {DEFAULT_PRESET}")
+
+
+def _run_config(parser: CommandParser, known: argparse.Namespace, rest: list[str]) -> tuple[TrainConfig, TrainConfig]:
+    """The config of ``known``'s ALGORITHM and TASK with ``--bias`` and the options ``rest`` over its preset, and
+    that preset's config (what the command line changed)."""
+    if known.algorithm is None or known.task is None:
+        algorithms, tasks = ", ".join(get_args(Algorithm)), ", ".join(get_args(TaskName))
+        parser.error(f"give ALGORITHM ({algorithms}) and TASK ({tasks})")
+    defaults = preset(known.preset or DEFAULT_PRESET, known.algorithm, known.task)
+    biased = replace(defaults, bias=dataclasses.replace(defaults.bias, objective=known.bias))
+    return parse_config(biased, rest, prog=f"{parser.prog} {known.algorithm} {known.task}"), defaults
+
+
+def _config(argv: list[str]) -> None:
+    parser = CommandParser(
+        prog="psrab config show",
+        description="Print the config `psrab train` would run, as JSON; with --explain, each field with its value "
+        "and where it came from (default, preset, task change or command line). Every TrainConfig field is an "
+        "option, as for train.",
+        add_help=False,
+    )
+    if not argv or argv[0] != "show":
+        parser.error(f"give the subcommand show, got {argv[0] if argv else 'nothing'!r}")
+    _add_run_arguments(parser)
+    parser.add_argument("--explain", action="store_true", help="each field's value, source and reason")
+    known, rest = parser.parse_known_args(argv[1:])
+    config, defaults = _run_config(parser, known, rest)
+    from psrab.run.provenance import explain, explanation
+
+    if known.explain:
+        print(explanation(explain(config, defaults, preset_given=known.preset is not None)))
+    else:
+        print(json.dumps(to_dict(config), indent=2))
 
 
 def parse_config(defaults: TrainConfig, args: list[str], prog: str) -> TrainConfig:
@@ -176,7 +212,7 @@ def _experiment(argv: list[str]) -> None:
         prog="psrab experiment", description="Run every run of a spec; finished runs are skipped, interrupted resumed."
     )
     parser.add_argument("spec", type=Path, help="configs/<spec>.toml")
-    parser.add_argument("--budget", default="quick", choices=get_args(PresetName))
+    parser.add_argument("--budget", default=DEFAULT_PRESET, choices=get_args(PresetName))
     parser.add_argument("--out", type=Path, default=Path("experiments"), help="experiments are written here")
     parser.add_argument("--no-progress", action="store_true")
     parser.add_argument(
@@ -207,6 +243,7 @@ missing or unreadable files and folders (OSError: FileNotFoundError, FileExistsE
 
 COMMANDS = {
     "train": _train,
+    "config": _config,
     "evaluate": _evaluate,
     "render": _render,
     "view": _view,

@@ -44,6 +44,7 @@ import numpy as np
 from psrab.run.config import TrainConfig, preset, replace
 from psrab.run.environment import make_env
 from psrab.run.policy import Policy
+from psrab.run.presets import PRESET_NAMES
 from psrab.run.train import train
 from psrab.run.validation import validation_episodes
 
@@ -63,7 +64,8 @@ GRID_KEYS = {"algorithm", "task", "robot", "bias", "seed", "l1_penalty", "step_s
 NAMELESS_ROBOT = "panda"
 """The robot whose run names leave the robot out (every run was the Panda's before robots joined the grid)."""
 FIGURES = {"learning-curves", "behaviour", "shaping"}
-BUDGETS = {"quick", "paper"}
+BUDGETS = set(PRESET_NAMES)
+"""A spec's budgets: one per preset, each a set of TrainConfig fields over that preset (which holds the rest)."""
 FINAL_EPISODES_FILE = "final_episodes.npz"
 
 
