@@ -243,12 +243,12 @@ missing or unreadable files and folders (OSError: FileNotFoundError, FileExistsE
 
 COMMANDS = {
     "train": _train,
-    "config": _config,
     "evaluate": _evaluate,
     "render": _render,
     "view": _view,
     "experiment": _experiment,
     "report": _report,
+    "config": _config,
 }
 
 
