@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 
 import pytest
 from test_train import tiny
 
 from psrab.cli import main
+from psrab.run.policy import Policy
 from psrab.run.train import train
 
 
@@ -117,3 +119,26 @@ def test_bad_options_and_values_end_in_one_line(capsys, tmp_path, monkeypatch, a
     line = fails(capsys, argv)
     assert message in line
     assert list(tmp_path.iterdir()) == []  # nothing was written
+
+
+def test_evaluate_render_and_view_take_the_last_or_the_best_policy(capsys, tmp_path, interrupted_run):
+    run = tmp_path / interrupted_run.name
+    shutil.copytree(interrupted_run, run)
+    assert f"{run} has no policy.npz yet: finish it with psrab train --resume" in fails(capsys, ["evaluate", str(run)])
+    main(["evaluate", str(run), "--episodes", "4", "--policy", "best"])
+    printed = json.loads(capsys.readouterr().out)
+    best_validation = Policy.load(run / "policy_best.npz")[1]["validation"]
+    assert printed["success_rate"] == best_validation["val_success_rate"]
+    assert printed["episode_return"] == best_validation["val_episode_return"]  # the validation seeds again
+    assert json.loads((run / "evaluation_best.json").read_text()) == printed
+    main(
+        ["render", str(run), "--policy", "best", "--out", str(tmp_path / "best.mp4"), "--width", "64", "--height", "48"]
+    )
+    assert (tmp_path / "best.mp4").stat().st_size > 0
+    (run / "policy_best.npz").unlink()  # as in a run trained before best policies were kept
+    for command in ("evaluate", "render", "view"):
+        line = fails(capsys, [command, str(run), "--policy", "best"])
+        assert line.endswith(
+            "it was trained before psrab kept the best validated policy; use its last policy (--policy last)"
+        )
+    assert "argument --policy: invalid choice: 'worst'" in fails(capsys, ["evaluate", str(run), "--policy", "worst"])

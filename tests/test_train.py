@@ -338,7 +338,8 @@ def test_the_best_validated_policy_is_kept_beside_the_last_and_survives_a_resume
     assert (reference / "evaluation_best.json").exists() and not (reference / "evaluation.json").exists()
 
     cut = tiny("td3", tmp_path / "cut")
-    train(cut, show_progress=False, stop_after=1)
+    train(cut, show_progress=False, stop_after=2)  # the checkpoint at 16 episodes
+    assert header["validation"]["episodes"] <= 16 < int(float(table[-1]["episodes"]))  # the best precedes the cut
     resumed = train(cut, resume=True, show_progress=False)
     resumed_best, resumed_header = Policy.load(resumed / "policy_best.npz")
     np.testing.assert_array_equal(best.flat, resumed_best.flat)

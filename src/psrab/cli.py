@@ -4,9 +4,9 @@ psrab train ALGORITHM TASK [--bias OBJECTIVE] [--robot panda|iiwa14] [--preset q
     [--any.config-field V]
 psrab train --resume runs/NAME
 psrab config show ALGORITHM TASK [--preset quick|paper] [--bias OBJECTIVE] [--any.config-field V] [--explain]
-psrab evaluate RUN [--episodes N]
-psrab render RUN [RUN_B] [--out episode.mp4] [--seed S] [--episodes N] [--width W --height H]
-psrab view RUN [--episodes N] [--seed S] [--steps N]
+psrab evaluate RUN [--episodes N] [--policy last|best]
+psrab render RUN [RUN_B] [--out episode.mp4] [--seed S] [--episodes N] [--width W --height H] [--policy last|best]
+psrab view RUN [--episodes N] [--seed S] [--steps N] [--policy last|best]
 """
 
 from __future__ import annotations
@@ -166,10 +166,11 @@ def _evaluate(argv: list[str]) -> None:
     parser = CommandParser(prog="psrab evaluate", description="Greedy episodes of a finished run.")
     parser.add_argument("run", type=Path)
     parser.add_argument("--episodes", type=int, default=100)
+    add_policy_option(parser)
     args = parser.parse_args(argv)
     from psrab.run.evaluate import evaluate_run
 
-    metrics = evaluate_run(args.run, args.episodes)
+    metrics = evaluate_run(args.run, args.episodes, args.policy)
     print(json.dumps(metrics, indent=2))
 
 
@@ -185,10 +186,12 @@ def _render(argv: list[str]) -> None:
     parser.add_argument("--episodes", type=int, default=1)
     parser.add_argument("--width", type=int, default=480, help="width of one panel (px)")
     parser.add_argument("--height", type=int, default=360, help="height of a panel (px)")
+    add_policy_option(parser)
     args = parser.parse_args(argv)
     from psrab.run.video import render_runs
 
-    print(f"wrote {render_runs(args.runs, args.out, args.seed, args.episodes, args.width, args.height)}")
+    out = render_runs(args.runs, args.out, args.seed, args.episodes, args.width, args.height, args.policy)
+    print(f"wrote {out}")
 
 
 def _view(argv: list[str]) -> None:
@@ -201,10 +204,21 @@ def _view(argv: list[str]) -> None:
     parser.add_argument("--episodes", type=int, default=0, help="episodes to play (0: until the window is closed)")
     parser.add_argument("--seed", type=int, default=VALIDATION_SEED, help="task seed of the first episode")
     parser.add_argument("--steps", type=int, default=0, help="stop after this many control steps (0: no limit)")
+    add_policy_option(parser)
     args = parser.parse_args(argv)
     from psrab.run.view import view_run
 
-    print(f"played {view_run(args.run, args.episodes, args.seed, args.steps)} steps")
+    print(f"played {view_run(args.run, args.episodes, args.seed, args.steps, args.policy)} steps")
+
+
+def add_policy_option(parser: argparse.ArgumentParser) -> None:
+    """``--policy last|best``: which of a run's policies to use (default: last)."""
+    parser.add_argument(
+        "--policy",
+        default="last",
+        choices=("last", "best"),
+        help="the run's last policy (policy.npz, default) or its best validated one (policy_best.npz)",
+    )
 
 
 def _experiment(argv: list[str]) -> None:

@@ -1,16 +1,21 @@
-"""A trained policy as a flat parameter vector plus its layout: saved, loaded and applied."""
+"""A trained policy as a flat parameter vector plus its layout: saved, loaded and applied; the policies a run keeps."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import jax.numpy as jnp
 import numpy as np
 
 from psrab.learn.networks import Activation, actor_apply, unflatten_mlp
 from psrab.run.checkpoint import load_checkpoint, save_checkpoint
+
+PolicyChoice = Literal["last", "best"]
+POLICY_FILES: dict[PolicyChoice, str] = {"last": "policy.npz", "best": "policy_best.npz"}
+"""The policies a run folder keeps: the last one (written when training ends) and the best validated one so far
+(written at each validation that beats it, :mod:`psrab.run.best_policy`)."""
 
 
 @dataclass(frozen=True)

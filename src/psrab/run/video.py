@@ -15,7 +15,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from psrab.run.config import TrainConfig
 from psrab.run.evaluate import load_run, record_episode
-from psrab.run.policy import Policy
+from psrab.run.policy import Policy, PolicyChoice
 from psrab.run.seeds import VALIDATION_SEED
 
 PANEL_GAP = 8
@@ -76,9 +76,11 @@ def render_runs(
     episodes: int = 1,
     width: int = 480,
     height: int = 360,
+    policy: PolicyChoice = "last",
 ) -> Path:
     """Write a video of ``episodes`` greedy episodes (task seeds ``seed``, ``seed + 1``, ...) of one run, or of
-    two runs of the same task side by side; frames are ``height`` x (n ``width`` + gaps) pixels, 20 fps.
+    two runs of the same task side by side; frames are ``height`` x (n ``width`` + gaps) pixels, 20 fps. Each run
+    plays its ``policy``: ``last`` (``policy.npz``) or ``best`` (the best validated one, ``policy_best.npz``).
 
     Raises:
         ValueError: for other than one or two runs, runs of different tasks, odd frame sizes, episodes < 1.
@@ -89,7 +91,7 @@ def render_runs(
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     if width % 2 or height % 2 or width < 64 or height < 48:
         raise ValueError(f"width and height must be even and at least 64 x 48 px (video), got {width} x {height}")
-    runs = [(Path(run), *load_run(run)) for run in run_dirs]
+    runs = [(Path(run), *load_run(run, policy)) for run in run_dirs]
     tasks = {config.task for _, config, _ in runs}
     if len(tasks) != 1:
         raise ValueError(f"runs to compare must be of the same task, got {sorted(tasks)}")
@@ -97,7 +99,8 @@ def render_runs(
 
     tags = [""] if len(runs) == 1 else ["A: ", "B: "]
     labels = [
-        f"{tag}{path.name} ({config.algorithm} {config.task}, bias={config.bias.objective})"
+        f"{tag}{path.name} ({config.algorithm} {config.task}, bias={config.bias.objective}"
+        f"{', best policy' if policy == 'best' else ''})"
         for tag, (path, config, _) in zip(tags, runs, strict=True)
     ]
     with imageio.get_writer(str(out), fps=FPS, macro_block_size=2) as writer:

@@ -22,6 +22,7 @@ from psrab.envs.registration import env_id
 from psrab.run.config import TrainConfig, replace
 from psrab.run.environment import bias_options, run_objective, task_options
 from psrab.run.evaluate import load_run
+from psrab.run.policy import PolicyChoice
 from psrab.run.seeds import VALIDATION_SEED
 
 KEY_SPACE, KEY_RIGHT, KEY_B = 32, 262, 66
@@ -89,7 +90,9 @@ def overlay(
     }
 
 
-def view_run(run_dir: str | Path, episodes: int = 0, seed: int = VALIDATION_SEED, steps: int = 0) -> int:
+def view_run(
+    run_dir: str | Path, episodes: int = 0, seed: int = VALIDATION_SEED, steps: int = 0, policy: PolicyChoice = "last"
+) -> int:
     """Play greedy episodes of a finished run in a live window until it is closed (or ``episodes`` ran).
 
     Args:
@@ -97,13 +100,14 @@ def view_run(run_dir: str | Path, episodes: int = 0, seed: int = VALIDATION_SEED
         episodes: how many episodes to play (0: until the window is closed); episode k uses ``seed + k``.
         seed: task seed of the first episode (default: the first validation episode's).
         steps: stop after this many control steps in all (0: no limit).
+        policy: the run's ``last`` policy (``policy.npz``) or its ``best`` validated one (``policy_best.npz``).
 
     Returns:
         the number of control steps played.
     """
     if episodes < 0 or steps < 0:
         raise ValueError(f"episodes and steps must be >= 0 (0: no limit), got {episodes} and {steps}")
-    config, policy = load_run(run_dir)
+    config, greedy = load_run(run_dir, policy)
     env, alpha = switchable_bias_env(config)
     controls = ViewerControls(bias_on=config.bias.objective != "none")
     objective, played, viewer = env.objective.name, 0, None
@@ -122,7 +126,7 @@ def view_run(run_dir: str | Path, episodes: int = 0, seed: int = VALIDATION_SEED
                     break
                 if controls.may_step():
                     env.bias.step_size = alpha if controls.bias_on else 0.0
-                    obs, _, terminated, truncated, info = env.step(policy(obs))
+                    obs, _, terminated, truncated, info = env.step(greedy(obs))
                     reached |= bool(info["is_success"])
                     step, played, done = step + 1, played + 1, terminated or truncated
             if not viewer.is_running or played == steps:
