@@ -141,58 +141,6 @@ def test_conditions_set_the_bias_step_size_log_loss_and_cap_and_name_their_runs(
     ]
 
 
-def test_report_labels_name_every_bias_setting_that_differs_from_the_paper(tmp_path):
-    from psrab.report.report import Run
-    from psrab.run.config import BiasConfig, preset, replace
-
-    config = preset("quick", "td3", "reach")
-    labels = [
-        Run(tmp_path / "run", replace(config, bias=bias), {}, {}).condition
-        for bias in (
-            BiasConfig("none"),
-            BiasConfig("reference"),
-            BiasConfig("reference", step_size=0.5),
-            BiasConfig("joint-limits", log_loss=True),
-            BiasConfig("reference", max_speed=0.3),
-        )
-    ]
-    assert labels == [
-        "bias=none",
-        "bias=reference",
-        "bias=reference, alpha 0.5",
-        "bias=joint-limits, log L",
-        "bias=reference, cap 0.3 rad/s",
-    ]
-
-
-def test_runs_are_compared_with_the_no_bias_runs_of_their_own_demonstrator(tmp_path):
-    import dataclasses
-
-    from psrab.report.report import Run, summarise
-    from psrab.run.config import BiasConfig, preset, replace
-
-    config = preset("quick", "td3", "pick-and-lift")
-    runs = []
-    for gain, objective, successes in (
-        (None, "none", (0.8, 0.9)),
-        (None, "reference", (0.4, 0.5)),
-        (3.0, "none", (0.6, 0.7)),
-        (3.0, "reference", (0.9, 1.0)),
-    ):
-        td3 = dataclasses.replace(config.td3, demo_tilt_gain=gain)
-        for seed, success in enumerate(successes):
-            curves = {key: np.ones(1) for key in ("episodes", "wall_time_s", "val_success_rate", "val_l1")}
-            final = {key: np.full(4, value) for key, value in (("any_is_success", success), ("final_l1", 1.0))}
-            run_config = replace(config, seed=seed, bias=BiasConfig(objective), td3=td3)
-            runs.append(Run(tmp_path / f"run{len(runs)}", run_config, curves, final))
-    entry = summarise(runs)["td3/pick-and-lift"]
-    free = ", demos steer the tilt at 3/s"
-    assert sorted(entry) == sorted(["bias=none", "bias=reference", f"bias=none{free}", f"bias=reference{free}"])
-    assert entry["bias=reference"]["vs_none"]["success"]["ratio"] == pytest.approx(0.45 / 0.85)
-    assert entry[f"bias=reference{free}"]["vs_none"]["success"]["ratio"] == pytest.approx(0.95 / 0.65)
-    assert "vs_none" not in entry[f"bias=none{free}"]
-
-
 def test_a_ratio_over_a_zero_baseline_is_printed_as_not_available():
     from psrab.report.report import _test_cells
 

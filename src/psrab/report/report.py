@@ -1,10 +1,14 @@
 """``psrab report``: one markdown report with figures from the runs of one or more experiments.
 
+Runs are grouped into conditions by their whole configuration less the fields that do not change a run
+(:data:`IGNORED_FIELDS`), so runs that differ in any learner, robot, grasp, demonstration or bias setting are
+never pooled; each condition's label names the fields in which the conditions of its (algorithm, task) differ.
+
 For every (algorithm, task) it draws the paper's Fig. 2 layout from the runs' ``metrics.csv``, tabulates the
 final greedy evaluation of each condition (``final_episodes.npz``: 95% intervals, and each biased or
 shaped condition tested against the plain agent), plots the success-vs-L1 trade-off where a spec sweeps
 the L1 penalty, and adds filmstrips of final episodes and a side-by-side video of two conditions on the same
-task seed. ``report.json`` holds the same numbers for machines.
+task seed. ``report.json`` holds the same numbers for machines, and both name the raw folders they were made from.
 """
 
 from __future__ import annotations
@@ -14,79 +18,135 @@ import json
 import os
 import platform
 from collections import defaultdict
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from psrab.learn.metrics import METRICS, RENAMED_COLUMNS
 from psrab.report.cube_distance import DISTANCE_EDGES, bin_labels, cube_distances, means_by_distance
 from psrab.report.figures import filmstrip, learning_curves, tilt_histogram, tradeoff
 from psrab.report.grasp import grasp_tilts
 from psrab.report.hand_flip import FLIPPED_ANGLE, final_down_angles
-from psrab.report.stats import Estimate, seed_estimate, welch_test
-from psrab.run.config import BiasConfig, TrainConfig, read_run_config
+from psrab.report.stats import INTERVAL_TEXT, Estimate, seed_estimate, welch_test
+from psrab.run.config import TrainConfig, read_run_config, to_dict
 from psrab.run.experiment import FINAL_EPISODES_FILE
 from psrab.run.policy import Policy
 
-FINAL_COLUMNS = (
-    ("success", "any_is_success"),
-    ("final-step success", "final_is_success"),
-    ("grasp", "any_grasped"),
-    ("return", "returns"),
-    ("L1", "final_l1"),
-    ("table contact", "any_table_contact"),
-    ("hand/link table contact", "any_arm_table_contact"),
-    ("obstacle contact", "any_obstacle_contact"),
-)
+FINAL_COLUMNS = tuple((entry.label, entry.key) for entry in METRICS if entry.final_table)
+"""The table of final greedy episodes: (heading, per-episode array of ``final_episodes.npz``) per column."""
+COMPARED = ("success", "L1", "table contact", "hand/link table contact")
+"""The columns tested against the plain agent."""
+
+IGNORED_FIELDS = ("seed", "run_name", "runs_dir", "nthread", "preset", "ray_address")
+"""Config fields that do not change what a run learns, left out when runs are grouped: the seed (the replicate),
+where the run is written, the physics threads (they step independent envs: the same results), the preset's
+name (its values are in the other fields) and the Ray cluster's address. Also left out: the other algorithm's
+settings, ``ray_workers`` with the local backend, and the bias's settings other than the reported L1's
+``reference_pose`` and ``weights`` when there is no bias."""
 
 
-@dataclass
+@dataclass(frozen=True)
 class Run:
-    """One finished run: its configuration, its metrics.csv columns, its final episodes."""
+    """One finished run: its configuration, its metrics.csv columns, its final episodes, and the label of its
+    condition (set by :func:`label_conditions`)."""
 
     path: Path
     config: TrainConfig
     curves: dict[str, np.ndarray]
     final: dict[str, np.ndarray]
+    condition: str = ""
 
-    @property
-    def condition(self) -> str:
-        label = f"bias={self.config.bias.objective}"
-        upright = self.config.robot_description.upright_pose
-        if self.config.bias.objective == "reference" and not np.array_equal(self.config.reference_pose, upright):
-            label += f", q_ref of {self.path.parent.name}"  # e.g. Fig. 5's inclined reference pose
-        bias = self.config.bias
-        if bias.objective != "none":
-            label += f", alpha {bias.step_size:g}" if bias.step_size != BiasConfig.step_size else ""
-            label += ", log L" if bias.log_loss else ""
-            label += f", cap {bias.max_speed:g} rad/s" if bias.max_speed is not None else ""
-        label += f", L1 penalty {self.config.l1_penalty:g}" if self.config.l1_penalty else ""
-        return label + self.demonstrator
 
-    @property
-    def demonstrator(self) -> str:
-        """The label's suffix naming the demonstrator when it leaves the hand's tilt to the bias (``td3.demo_tilt_gain``
-        set; empty when it steers the whole orientation). Runs are compared with the no-bias runs of the same one."""
-        gain = self.config.td3.demo_tilt_gain if self.config.algorithm == "td3" else None
-        return "" if gain is None else f", demos steer the tilt at {gain:g}/s"
+def condition_key(config: TrainConfig) -> dict[str, Any]:
+    """The fields that define a run's condition: its config as dotted names (``bias.step_size``) and JSON values
+    (lists as tuples), less :data:`IGNORED_FIELDS`."""
+    data = to_dict(config)
+    for name in (*IGNORED_FIELDS, "es" if config.algorithm == "td3" else "td3"):
+        data.pop(name)
+    if config.backend == "local":
+        data.pop("ray_workers")
+    if config.bias.objective == "none":
+        data["bias"] = {name: data["bias"][name] for name in ("objective", "reference_pose", "weights")}
+    flat: dict[str, Any] = {}
+    for name, value in data.items():
+        items = value.items() if isinstance(value, dict) else [("", value)]
+        for field, entry in items:
+            flat[f"{name}.{field}" if field else name] = tuple(entry) if isinstance(entry, list) else entry
+    return flat
+
+
+def _describe(name: str, value: Any) -> str:
+    """One field of a label, in the report's words (empty for a field at its 'off' value: no cap, no log L)."""
+    if name == "bias.objective":
+        return f"bias={value}"
+    if name == "bias.step_size":
+        return f"alpha {value:g}"
+    if name == "bias.log_loss":
+        return "log L" if value else ""
+    if name == "bias.max_speed":
+        return "" if value is None else f"cap {value:g} rad/s"
+    if name == "bias.reference_pose":
+        return "q_ref (" + ", ".join(f"{q:g}" for q in value) + ")" if value else ""
+    if name == "l1_penalty":
+        return f"L1 penalty {value:g}" if value else ""
+    if name == "td3.demo_tilt_gain":
+        return "" if value is None else f"demos steer the tilt at {value:g}/s"
+    return f"{name} {value}"
+
+
+def label_conditions(runs: list[Run]) -> list[Run]:
+    """The runs with their condition labels: per (algorithm, task), runs with equal :func:`condition_key` form one
+    condition, labelled by ``bias=...`` and each field in which that section's conditions differ.
+
+    Raises:
+        ValueError: when two runs of one condition have the same seed (the same run twice), naming both.
+    """
+    labelled = []
+    for section in {(run.config.algorithm, run.config.task) for run in runs}:
+        members = [run for run in runs if (run.config.algorithm, run.config.task) == section]
+        keys = [condition_key(run.config) for run in members]
+        fullest = max(keys, key=len)  # field order: the config's
+        names = list(dict.fromkeys([*fullest, *(name for key in keys for name in key)]))
+        differing = [name for name in names if len({repr(key[name]) for key in keys if name in key}) > 1]
+        seen: dict[tuple[str, int], Path] = {}
+        for run, key in zip(members, keys, strict=True):
+            parts = [_describe("bias.objective", key["bias.objective"])]
+            parts += [_describe(name, key[name]) for name in differing if name != "bias.objective" and name in key]
+            label = ", ".join(part for part in parts if part)
+            other = seen.setdefault((repr(sorted(key.items())), run.config.seed), run.path)
+            if other != run.path:
+                raise ValueError(f"{other} and {run.path} are the same condition and seed ({run.config.seed})")
+            labelled.append(replace(run, condition=label))
+    return sorted(labelled, key=lambda run: str(run.path))
+
+
+def read_curves(path: Path, config: TrainConfig) -> dict[str, np.ndarray]:
+    """A run's ``metrics.csv`` as columns, older column names mapped to today's (:data:`RENAMED_COLUMNS`)."""
+    with path.open() as file:
+        table = list(csv.DictReader(file))
+    curves = {key: np.array([float(row[key]) for row in table]) for key in table[0]}
+    for old, new_names in RENAMED_COLUMNS.items():
+        if old in curves:
+            values = curves.pop(old)
+            if config.bias.objective in new_names:
+                curves[new_names[config.bias.objective]] = values
+    return curves
 
 
 def load_runs(experiment_dirs: list[Path]) -> list[Run]:
-    """Every finished run (it has ``final_episodes.npz``) under the experiment folders."""
+    """Every finished run (it has ``final_episodes.npz``) under the experiment folders, labelled."""
     runs = []
     for folder in experiment_dirs:
         for path in sorted(p for p in Path(folder).iterdir() if (p / FINAL_EPISODES_FILE).exists()):
             config = read_run_config(path)
-            with (path / "metrics.csv").open() as file:
-                table = list(csv.DictReader(file))
-            curves = {key: np.array([float(row[key]) for row in table]) for key in table[0]}
             with np.load(path / FINAL_EPISODES_FILE) as archive:
                 final = {key: archive[key] for key in archive.files}
-            runs.append(Run(path, config, curves, final))
+            runs.append(Run(path, config, read_curves(path / "metrics.csv", config), final))
     if not runs:
         raise FileNotFoundError(f"no finished runs under {[str(d) for d in experiment_dirs]}")
-    return runs
+    return label_conditions(runs)
 
 
 def per_seed(runs: list[Run], key: str) -> np.ndarray:
@@ -94,8 +154,33 @@ def per_seed(runs: list[Run], key: str) -> np.ndarray:
     return np.array([np.nanmean(run.final[key]) if key in run.final else np.nan for run in runs])
 
 
+def plain_condition(members: list[Run], conditions: dict[str, list[Run]]) -> str | None:
+    """The label of the condition that the condition of ``members`` is tested against: without bias and penalty,
+    equal in every other field of :func:`condition_key` (preferring the same L1 reference pose) among
+    ``conditions`` (label -> runs); None if there is none, or ``members`` are plain themselves."""
+
+    def rest(run: Run) -> dict[str, Any]:
+        key = condition_key(run.config)
+        return {name: value for name, value in key.items() if not name.startswith("bias.") and name != "l1_penalty"}
+
+    config = members[0].config
+    if config.bias.objective == "none" and not config.l1_penalty:
+        return None
+    candidates = [
+        other
+        for other, runs in sorted(conditions.items())
+        if runs[0].config.bias.objective == "none"
+        and not runs[0].config.l1_penalty
+        and rest(runs[0]) == rest(members[0])
+    ]
+    same_pose = [
+        other for other in candidates if conditions[other][0].config.bias.reference_pose == config.bias.reference_pose
+    ]
+    return (same_pose or candidates or [None])[0]
+
+
 def summarise(runs: list[Run]) -> dict[str, Any]:
-    """The report's numbers: per (algorithm, task, condition) estimates, and tests against bias=none."""
+    """The report's numbers: per (algorithm, task, condition) estimates, and tests against the plain agent."""
     groups: dict[tuple[str, str], dict[str, list[Run]]] = defaultdict(lambda: defaultdict(list))
     for run in runs:
         groups[run.config.algorithm, run.config.task][run.condition].append(run)
@@ -117,10 +202,11 @@ def summarise(runs: list[Run]) -> dict[str, Any]:
                 **{name: vars(seed_estimate(per_seed(members, key))) for name, key in FINAL_COLUMNS},
             }
         for label, members in conditions.items():
-            plain = f"bias=none{members[0].demonstrator}"
-            baseline = conditions.get(plain)
-            if baseline is None or label == plain:
+            plain = plain_condition(members, conditions)
+            if plain is None:
                 continue
+            baseline = conditions[plain]
+            entry[label]["baseline"] = plain
             entry[label]["vs_none"] = {
                 name: {
                     "ratio": entry[label][name]["mean"] / entry[plain][name]["mean"]
@@ -128,12 +214,8 @@ def summarise(runs: list[Run]) -> dict[str, Any]:
                     else float("nan"),
                     **vars(welch_test(per_seed(members, key), per_seed(baseline, key))),
                 }
-                for name, key in (
-                    ("success", "any_is_success"),
-                    ("L1", "final_l1"),
-                    ("table contact", "any_table_contact"),
-                    ("hand/link table contact", "any_arm_table_contact"),
-                )
+                for name, key in FINAL_COLUMNS
+                if name in COMPARED
             }
         summary[f"{algorithm}/{task}"] = entry
     return summary
@@ -151,7 +233,7 @@ def write_report(experiment_dirs: list[Path], out_dir: Path, filmstrip_episodes:
     lines = [
         "# psrab results",
         "",
-        f"Experiments: {', '.join(Path(d).name for d in experiment_dirs)}. Machine: {platform.machine()}, "
+        f"Raw runs: {', '.join(f'`{Path(d)}`' for d in experiment_dirs)}. Machine: {platform.machine()}, "
         f"{os.cpu_count()} cores, Python {platform.python_version()}. Wall time = training time summed over "
         "seeds (validation excluded).",
         "",
@@ -173,14 +255,14 @@ def write_report(experiment_dirs: list[Path], out_dir: Path, filmstrip_episodes:
         lines += [f"## {algorithm.upper()} on {task}", "", f"![learning curves]({figure.name})", ""]
         lines += [
             "Final greedy evaluation over seeds: each run's mean over its final episodes is one value, the "
-            "table shows the mean of the n seeds' values [95% Student-t interval, n - 1 degrees of freedom]. "
+            f"table shows the mean of the n seeds' values [{INTERVAL_TEXT}]. "
             "Return is the task reward (a shaped run's L1 penalty is not in it; its weight is its own column). "
             "Last validation from metrics.csv (mean over seeds).",
             "",
-            "| condition | L1 penalty | n seeds | episodes | wall time (s) | success | final-step success | grasp "
-            "| return | L1 | table contact | hand/link table contact | obstacle contact | last val. success "
-            "| last val. L1 |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+            "| condition | L1 penalty | n seeds | episodes | wall time (s) | "
+            + " | ".join(name for name, _ in FINAL_COLUMNS)
+            + " | last val. success | last val. L1 |",
+            "|---|" * 5 + "---|" * len(FINAL_COLUMNS) + "---|---|",
         ]
         for label, row in entry.items():
             lines.append(
@@ -210,14 +292,21 @@ def write_report(experiment_dirs: list[Path], out_dir: Path, filmstrip_episodes:
         if comparisons:
             lines += [
                 "",
-                "Against the plain agent (bias=none): ratio of the seed means; Welch's t-test over the per-seed "
-                "values (t, Welch-Satterthwaite degrees of freedom, two-sided p).",
+                "Against the plain agent (no bias, no penalty, every other setting the same): ratio of the seed "
+                "means; Welch's t-test over the per-seed values (t, Welch-Satterthwaite degrees of freedom, "
+                "two-sided p).",
                 "",
-                "| condition | " + " | ".join(f"{name} ratio | t (df) | p" for name in comparisons[0][1]) + " |",
-                "|---|" + "---|---|---|" * len(comparisons[0][1]),
+                "| condition | against | "
+                + " | ".join(f"{name} ratio | t (df) | p" for name in comparisons[0][1])
+                + " |",
+                "|---|---|" + "---|---|---|" * len(comparisons[0][1]),
             ]
             for label, test in comparisons:
-                lines.append(f"| {label} | " + " | ".join(_test_cells(test[name]) for name in test) + " |")
+                lines.append(
+                    f"| {label} | {entry[label]['baseline']} | "
+                    + " | ".join(_test_cells(test[name]) for name in test)
+                    + " |"
+                )
         if any(run.config.l1_penalty for run in members):
             points = {
                 label: (
@@ -265,7 +354,12 @@ def write_report(experiment_dirs: list[Path], out_dir: Path, filmstrip_episodes:
         if task in ("reach", "reach-obstacle"):
             lines += ["", *flip_table(members)]
         lines.append("")
-    (out_dir / "report.json").write_text(json.dumps({**summary, "grasp_tilt_deg": tilt_numbers}, indent=2))
+    (out_dir / "report.json").write_text(
+        json.dumps(
+            {"raw_folders": [str(Path(d)) for d in experiment_dirs], **summary, "grasp_tilt_deg": tilt_numbers},
+            indent=2,
+        )
+    )
     path = out_dir / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
@@ -290,26 +384,28 @@ FLIP_EPISODES = 100
 
 def flip_table(members: list[Run]) -> list[str]:
     """Markdown lines: per condition, the share of greedy episodes that end with the hand flipped and the median
-    down angle (seed means [95% t interval], per-seed values; Welch's test against the plain agent)."""
+    down angle (seed means [95% bootstrap interval], per-seed values; Welch's test against the plain agent)."""
     shares: dict[str, list[float]] = defaultdict(list)
     medians: dict[str, list[float]] = defaultdict(list)
+    conditions: dict[str, list[Run]] = defaultdict(list)
     for run in sorted(members, key=lambda r: (r.condition, r.config.seed)):
+        conditions[run.condition].append(run)
         policy, _ = Policy.load(run.path / "policy.npz")
         angles = final_down_angles(run.config, policy, FLIP_EPISODES)
         shares[run.condition].append(float(np.mean(angles > FLIPPED_ANGLE)))
         medians[run.condition].append(float(np.median(angles)))
-    plain = "bias=none" if "bias=none" in shares else None
     lines = [
         f"The hand at the end of {FLIP_EPISODES} greedy episodes per run (the validation task seeds): share "
         f"flipped (approach axis more than {FLIPPED_ANGLE:g} deg from straight down; the Panda's upright reference "
-        "pose holds it at 24 deg) and median angle from straight down; seed means [95% t interval], then the per-seed "
-        "values; p: Welch's test of the per-seed shares against the plain agent (see psrab.report.hand_flip).",
+        "pose holds it at 24 deg) and median angle from straight down; seed means [95% bootstrap interval], then the "
+        "per-seed values; p: Welch's test of the per-seed shares against the plain agent (see psrab.report.hand_flip).",
         "",
         "| condition | n seeds | share flipped | per seed | median angle (deg) | p vs none |",
         "|---|---|---|---|---|---|",
     ]
     for label, values in shares.items():
-        test = welch_test(np.array(values), np.array(shares[plain])) if plain and label != plain else None
+        plain = plain_condition(conditions[label], conditions)
+        test = None if plain is None else welch_test(np.array(values), np.array(shares[plain]))
         p = "" if test is None else ("n/a" if not np.isfinite(test.p_value) else f"{test.p_value:.2g}")
         lines.append(
             f"| {label} | {len(values)} | {seed_estimate(np.array(values))} | "
