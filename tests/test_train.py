@@ -380,3 +380,42 @@ def test_validations_rank_by_success_then_return_and_a_tie_keeps_the_earlier(can
         return None if values is None else {"val_success_rate": values[0], "val_episode_return": values[1]}
 
     assert ranks_above(record(candidate), record(best)) is above
+
+
+def test_every_call_that_trains_a_run_records_the_package_versions_and_the_cpu(tmp_path):
+    import importlib.metadata
+    import json
+
+    import jax
+
+    config = tiny("es", tmp_path)
+    run_dir = train(config, show_progress=False, stop_after=1)
+    before = (run_dir / "config.json").read_text()
+    train(config, resume=True, show_progress=False)
+    assert (run_dir / "config.json").read_text() == before  # the environment is recorded beside it, not in it
+    sessions = json.loads((run_dir / "environment.json").read_text())["sessions"]
+    assert [session["episodes_at_start"] for session in sessions] == [0, 16]
+    for session in sessions:
+        assert session["packages"] == {
+            name: importlib.metadata.version(name)
+            for name in ("mujoco", "jax", "jaxlib", "numpy", "gymnasium", "optax", "psrab")
+        }
+        assert session["cpu_model"] and session["python"].count(".") == 2
+        assert session["jax_backend"] == jax.default_backend()
+
+
+def test_the_constraints_file_pins_every_dependency_and_every_recorded_package():
+    import tomllib
+    from pathlib import Path
+
+    from psrab.run.environment_record import PACKAGES
+
+    root = Path(__file__).parents[1]
+    lines = [line for line in (root / "constraints.txt").read_text().splitlines() if line and not line.startswith("#")]
+    pins = dict(line.split("==") for line in lines)
+    project = tomllib.loads((root / "pyproject.toml").read_text())["project"]
+    required = [dependency.split(">")[0].split("=")[0].split("<")[0] for dependency in project["dependencies"]]
+    optional = [d.split(">")[0] for group in ("dev", "ray") for d in project["optional-dependencies"][group]]
+    assert set(required) | set(optional) <= set(pins)
+    assert set(PACKAGES) - {"psrab"} <= set(pins)
+    assert all(version.count(".") >= 1 for version in pins.values())

@@ -1,11 +1,12 @@
 """Training runs: TD3 or OpenAI-ES on a psrab task, validated, logged, checkpointed, resumable.
 
-A run writes ``<runs_dir>/<name>/``: ``config.json`` (the resolved configuration), ``metrics.csv`` and
-``tensorboard/`` (one row per validation, paper Fig. 2), ``checkpoint.npz`` (everything needed to
-continue: parameters, optimiser states, replay buffer, RNG states, counters) and ``policy.npz`` (the
-final greedy policy). A validation (and a checkpoint) falls every ``validation.interval_episodes``
-training episodes, always between whole rounds of episodes, so a run resumed from its last checkpoint
-repeats exactly what the interrupted run did and ends with bit-identical parameters.
+A run writes ``<runs_dir>/<name>/``: ``config.json`` (the resolved configuration), ``environment.json`` (the
+package versions and CPU of every call that trained it, :mod:`psrab.run.environment_record`), ``metrics.csv`` and
+``tensorboard/`` (one row per validation, paper Fig. 2), ``checkpoint.npz`` (everything needed to continue:
+parameters, optimiser states, replay buffer, RNG states, counters), ``policy.npz`` (the final greedy policy) and
+``policy_best.npz`` (the best validated one, :mod:`psrab.run.best_policy`). A validation (and a checkpoint) falls
+every ``validation.interval_episodes`` training episodes, always between whole rounds of episodes, so a run resumed
+from its last checkpoint repeats exactly what the interrupted run did and ends with bit-identical parameters.
 
 :func:`train` reads top to bottom in its phases: resolve the run folder, build the learner (restored from
 the checkpoint when resuming), then collect and update until a validation is due, validate, checkpoint,
@@ -60,6 +61,7 @@ from psrab.run.checkpoint import CheckpointError, load_checkpoint, save_checkpoi
 from psrab.run.config import TrainConfig, read_run_config, replace, to_dict
 from psrab.run.demonstrations import add_demonstrations
 from psrab.run.environment import make_env
+from psrab.run.environment_record import record_environment
 from psrab.run.log import MetricsLog, progress_bar
 from psrab.run.policy import POLICY_FILES, Policy
 from psrab.run.seeds import demonstration_seeds, training_seeds
@@ -345,6 +347,7 @@ def train(
         run.start()
     else:
         run.continue_from(header)
+    record_environment(run_dir, learner.episodes, continued=header is not None)
 
     # Collect and update until a validation is due; validate and checkpoint; until the total is reached.
     interval = config.validation.interval_episodes
