@@ -8,6 +8,10 @@ stay registered: ``psrab/PandaReach-v0``, ``psrab/PandaPickAndLift-v0``, ``psrab
 ``psrab/IiwaReach-v0`` and ``psrab/IiwaReachObstacle-v0``.
 """
 
-from psrab import envs  # noqa: F401  (registers the environments)
+from psrab.offscreen import choose_offscreen_backend
+
+choose_offscreen_backend()  # before the first import of mujoco, which reads MUJOCO_GL once
+
+from psrab import envs  # noqa: E402, F401  (registers the environments)
 
 __version__ = "0.1.0"

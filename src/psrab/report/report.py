@@ -17,6 +17,7 @@ import csv
 import json
 import os
 import platform
+import sys
 from collections import defaultdict
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -25,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from psrab.learn.metrics import METRICS, RENAMED_COLUMNS
+from psrab.offscreen import INSTALL_HINT
 from psrab.report.cube_distance import DISTANCE_EDGES, bin_labels, cube_distances, means_by_distance
 from psrab.report.figures import filmstrip, learning_curves, tilt_histogram, tradeoff
 from psrab.report.grasp import grasp_tilts
@@ -33,6 +35,7 @@ from psrab.report.stats import INTERVAL_TEXT, Estimate, seed_estimate, welch_tes
 from psrab.run.config import TrainConfig, read_run_config, to_dict
 from psrab.run.experiment import FINAL_EPISODES_FILE
 from psrab.run.policy import Policy
+from psrab.run.video import rendering_error
 
 FINAL_COLUMNS = tuple((entry.label, entry.key) for entry in METRICS if entry.final_table)
 """The table of final greedy episodes: (heading, per-episode array of ``final_episodes.npz``) per column."""
@@ -238,6 +241,9 @@ def write_report(experiment_dirs: list[Path], out_dir: Path, filmstrip_episodes:
         "seeds (validation excluded).",
         "",
     ]
+    no_rendering = rendering_error() if filmstrip_episodes else None
+    if no_rendering:
+        print(f"psrab report: filmstrips and videos skipped ({no_rendering}); {INSTALL_HINT}", file=sys.stderr)
     tilt_numbers: dict[str, dict[str, dict[str, float]]] = {}
     for key, entry in summary.items():
         algorithm, task = key.split("/")
@@ -323,7 +329,9 @@ def write_report(experiment_dirs: list[Path], out_dir: Path, filmstrip_episodes:
                 out_dir / f"tradeoff-{algorithm}-{task}.png",
             )
             lines += ["", f"![success vs L1]({figure.name})"]
-        if filmstrip_episodes:
+        if filmstrip_episodes and no_rendering:
+            lines += ["", f"Filmstrips and video skipped: MuJoCo cannot render here ({no_rendering}); {INSTALL_HINT}."]
+        elif filmstrip_episodes:
             figure = _filmstrip(members, out_dir / f"episodes-{algorithm}-{task}.png", f"{algorithm.upper()} {task}")
             lines += ["", f"![final episodes]({figure.name})"]
             compared = _comparison_video(members, out_dir / f"compare-{algorithm}-{task}.mp4")

@@ -24,6 +24,20 @@ FPS = 20
 """Video frame rate: one frame per control step, so episodes play in real time (20 Hz)."""
 
 
+def rendering_error() -> str | None:
+    """Why MuJoCo cannot render offscreen here (the error of a 16 x 16 px test render), or None when it can."""
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size="0.1"/></worldbody></mujoco>')
+    try:
+        with mujoco.Renderer(model, 16, 16) as renderer:
+            renderer.update_scene(mujoco.MjData(model))
+            renderer.render()
+    except Exception as error:  # any failure to make or use a GL context means: no rendering on this machine
+        return f"{type(error).__name__}: {error}".splitlines()[0]
+    return None
+
+
 def annotate(frame: np.ndarray, top: str, bottom: str) -> np.ndarray:
     """``frame`` (H, W, 3) uint8 with ``top`` and ``bottom`` written on dark bands along its edges."""
     image = Image.fromarray(frame)
