@@ -76,3 +76,30 @@ def test_the_grasp_names_of_the_cli_are_the_tasks():
 
     assert get_args(GraspName) == GRASPS
     assert TrainConfig().grasp == GRASPS[0]
+
+
+@pytest.mark.parametrize("robot", ["panda", "iiwa14"])
+def test_one_builder_gives_a_runs_single_and_batched_envs_step_for_step(robot):
+    import dataclasses
+
+    from psrab.run.config import preset, replace
+    from psrab.run.environment import make_env
+
+    config = preset("quick", "td3", "reach")
+    config = replace(config, robot=robot, bias=dataclasses.replace(config.bias, objective="reference", step_size=0.5))
+    batched, single = make_env(config, 2, shaped=False), make_env(config, None)
+    made = gym.make_vec(ENV_IDS["reach"], num_envs=2, robot=robot, bias="reference", bias_step_size=0.5)
+    first, _ = batched.reset(seed=[5, 6])
+    np.testing.assert_array_equal(first[0], single.reset(seed=5)[0])
+    np.testing.assert_array_equal(first, made.reset(seed=[5, 6])[0])
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        actions = rng.uniform(-1, 1, (2, *single.action_space.shape))
+        obs, _, _, _, info = batched.step(actions)
+        one, _, _, _, one_info = single.step(actions[0])
+        np.testing.assert_array_equal(obs[0], one)
+        np.testing.assert_array_equal(info["bias"][0], one_info["bias"])
+        np.testing.assert_array_equal(obs, made.step(actions)[0])
+    assert np.abs(info["bias"]).max() > 0
+    for env in (batched, single, made):
+        env.close()

@@ -1,25 +1,29 @@
-"""The environment of a run: the batched task env, the redundant action bias and the reward-shaping baseline."""
+"""The environment of a run, from its config: :func:`psrab.envs.factory.make_arm_env` (the one env builder) with the
+run's task, robot, bias and reward shaping."""
 
 from __future__ import annotations
 
 from typing import Any
 
+import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium.vector import VectorEnv
 
-from psrab.bias import BatchedRedundantActionBias, ReferencePose, SecondaryObjective, make_objective
-from psrab.envs import BatchedArmEnv, make_task
-from psrab.envs.reward_shaping import L1RewardPenalty
+from psrab.bias import SecondaryObjective
+from psrab.envs.factory import bias_objective, make_arm_env
 from psrab.run.config import TrainConfig
+
+
+def bias_weights(config: TrainConfig) -> np.ndarray:
+    """The diagonal of W of the run's reference-pose bias: ``config.bias.weights``, empty: 1 for every joint."""
+    return np.array(config.bias.weights or 1.0)
 
 
 def run_objective(config: TrainConfig, model: mujoco.MjModel) -> SecondaryObjective:
     """The secondary objective of a biased run (``config.bias.objective`` != "none") for the scene ``model``."""
-    if config.bias.objective == "reference":
-        weights = np.array(config.bias.weights or 1.0)  # empty: 1 for every joint
-        return ReferencePose(config.reference_pose, weights, robot=config.robot_description)
-    return make_objective(config.bias.objective, model, config.robot_description)
+    robot = config.robot_description
+    return bias_objective(config.bias.objective, model, robot, config.reference_pose, bias_weights(config))
 
 
 def bias_options(config: TrainConfig) -> dict[str, Any]:
@@ -34,20 +38,27 @@ def task_options(config: TrainConfig) -> dict[str, Any]:
     return {"grasp": config.grasp} if config.task == "pick-and-lift" else {}
 
 
-def make_env(config: TrainConfig, num_envs: int, shaped: bool = True) -> VectorEnv:
-    """The batched environment of a run: the task, the bias (if any) and, if ``shaped``, the L1 penalty (if any).
+def make_env(config: TrainConfig, num_envs: int | None, shaped: bool = True, **options: Any) -> gym.Env | VectorEnv:
+    """The environment of a run: the task on the run's robot, the bias (if any) and, if ``shaped``, the L1 penalty (if
+    any); batched over ``num_envs`` episodes, or one env when ``num_envs`` is None (never shaped; ``options``:
+    ``ArmEnv``'s rendering options).
 
     Training uses the shaped env; validation and final evaluations use ``shaped=False``, so that every run's
     returns are the task reward, comparable between shaped and unshaped runs.
     """
-    env = BatchedArmEnv(
-        make_task(config.task, config.robot, **task_options(config)),
+    bias = bias_options(config)
+    return make_arm_env(
+        config.task,
         num_envs,
+        robot=config.robot_description,
         nthread=config.nthread,
         reference_pose=config.reference_pose,
+        bias=config.bias.objective,
+        bias_weights=bias_weights(config),
+        bias_step_size=bias["step_size"],
+        bias_log_loss=bias["log_loss"],
+        bias_max_speed=bias["max_speed"],
+        l1_penalty=config.l1_penalty if shaped and num_envs is not None else 0.0,
+        **task_options(config),
+        **options,
     )
-    if config.bias.objective != "none":
-        env = BatchedRedundantActionBias(env, run_objective(config, env.sim.model), **bias_options(config))
-    if shaped and config.l1_penalty > 0:
-        env = L1RewardPenalty(env, config.l1_penalty)
-    return env

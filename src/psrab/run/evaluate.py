@@ -10,10 +10,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from psrab.bias import RedundantActionBias
-from psrab.envs.registration import env_id
 from psrab.run.config import TrainConfig, read_run_config
-from psrab.run.environment import bias_options, make_env, run_objective, task_options
+from psrab.run.environment import make_env
 from psrab.run.policy import POLICY_FILES, Policy, PolicyChoice
 from psrab.run.seeds import VALIDATION_SEED
 from psrab.run.validation import validate
@@ -72,13 +70,9 @@ def greedy_episodes(
 
 
 def episode_env(config: TrainConfig, **make_kwargs: Any) -> gym.Env:
-    """A single env of the run's task with the run's bias, for watching an episode."""
-    env = gym.make(
-        env_id(config.task, config.robot), reference_pose=config.reference_pose, **task_options(config), **make_kwargs
-    )
-    if config.bias.objective != "none":
-        env = RedundantActionBias(env, run_objective(config, env.unwrapped.model), **bias_options(config))
-    return env
+    """A single env of the run's task with the run's bias, for watching an episode (``make_kwargs``: ``ArmEnv``'s
+    rendering options)."""
+    return make_env(config, None, shaped=False, **make_kwargs)
 
 
 def record_episode(
