@@ -1,7 +1,9 @@
-"""The README's preset tables are the ones rendered from the presets' data."""
+"""The README: its two newcomer commands first, short, its library example runs, its commands exist, and its preset
+tables are the ones rendered from the presets' data."""
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 from psrab.run.config import preset
@@ -24,3 +26,51 @@ def test_the_tables_show_the_resolved_values() -> None:
 
 def test_pick_and_lift_grasps_by_attaching_in_both_presets() -> None:
     assert preset("quick", "td3", "pick-and-lift").grasp == preset("paper", "td3", "pick-and-lift").grasp == "attach"
+
+
+ROOT = Path(__file__).parents[1]
+NEWCOMER_COMMANDS = [
+    "pip install -e . && psrab train td3 reach --bias reference",
+    'pip install -e ".[dev,ray]" && MUJOCO_GL=egl python3 -m pytest',
+]
+
+
+def _code_blocks(language: str) -> list[str]:
+    """The README's fenced code blocks in ``language``, in order."""
+    parts = README.split("```")
+    return [part[len(language) + 1 :] for part in parts[1::2] if part.startswith(f"{language}\n")]
+
+
+def test_the_two_newcomer_commands_come_first_and_ci_runs_the_test_command() -> None:
+    first = _code_blocks("bash")[0].splitlines()
+    assert [line.split("  #")[0].strip() for line in first[:2]] == NEWCOMER_COMMANDS
+    assert README.index("```bash") < README.index("\n## ")
+    assert NEWCOMER_COMMANDS[1] in (ROOT / ".ci" / "run").read_text().splitlines()
+
+
+def test_the_readme_is_short() -> None:
+    assert len(README.splitlines()) <= 150
+
+
+def test_the_library_example_runs_on_the_iiwa() -> None:
+    (example,) = _code_blocks("python")
+    namespace: dict = {}
+    exec(compile(example, "README.md", "exec"), namespace)
+    info, env = namespace["info"], namespace["env"]
+    assert env.unwrapped.task.robot.name == "iiwa14"
+    assert info["secondary_loss"] == info["l1"]  # the objective took the iiwa's reference pose
+    namespace["envs"].close()
+
+
+def test_every_command_the_readme_uses_is_listed_by_psrab_help(capsys) -> None:
+    from psrab.cli import COMMANDS, main
+
+    with contextlib.suppress(SystemExit):
+        main(["--help"])
+    listed = capsys.readouterr().out
+    used = {
+        line.split()[1] for block in _code_blocks("bash") for line in block.splitlines() if line.startswith("psrab ")
+    }
+    assert used <= set(COMMANDS), f"the README uses commands psrab does not have: {used - set(COMMANDS)}"
+    for command in COMMANDS:
+        assert f"psrab {command} " in listed, f"psrab --help does not list {command!r}"
