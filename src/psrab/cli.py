@@ -1,4 +1,5 @@
-"""The ``psrab`` command: train, evaluate and render runs (``psrab --help``).
+"""The ``psrab`` command: train, evaluate, render and view runs, run and report experiments (``psrab --help``;
+``psrab COMMAND --help`` for one command's options).
 
 psrab train ALGORITHM TASK [--bias OBJECTIVE] [--robot panda|iiwa14] [--preset quick|paper] [--seed N]
     [--any.config-field V]
@@ -7,6 +8,8 @@ psrab config show ALGORITHM TASK [--preset quick|paper] [--bias OBJECTIVE] [--an
 psrab evaluate RUN [--episodes N] [--policy last|best]
 psrab render RUN [RUN_B] [--out episode.mp4] [--seed S] [--episodes N] [--width W --height H] [--policy last|best]
 psrab view RUN [--episodes N] [--seed S] [--steps N] [--policy last|best]
+psrab experiment configs/SPEC.toml [--budget quick|paper] [--out experiments] [--shard K/N]
+psrab report EXPERIMENT [EXPERIMENT ...] [--out report] [--no-filmstrips]
 """
 
 from __future__ import annotations
