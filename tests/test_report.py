@@ -156,6 +156,7 @@ def test_the_report_names_its_raw_folders_and_keeps_rate_intervals_in_zero_one(t
     assert f"Raw runs: `{raw}`." in text
     assert json.loads((tmp_path / "report" / "report.json").read_text())["raw_folders"] == [str(raw)]
     assert "percentile bootstrap" in text and "Student" not in text
+    assert "|" + "---|" * 15 in text.splitlines()  # the final table's 15 columns
     row = next(line for line in text.splitlines() if line.startswith("| bias=none | 0 | 3 |"))
     low, high = (float(x) for x in row.split("|")[6].split("[")[1].rstrip("] ").split(","))
     assert 0.0 <= low <= 0.7 <= high <= 1.0  # success 1.0, 0.9, 0.2: a t-interval reaches 1.69

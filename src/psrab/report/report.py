@@ -268,7 +268,7 @@ def write_report(experiment_dirs: list[Path], out_dir: Path, filmstrip_episodes:
             "| condition | L1 penalty | n seeds | episodes | wall time (s) | "
             + " | ".join(name for name, _ in FINAL_COLUMNS)
             + " | last val. success | last val. L1 |",
-            "|---|" * 5 + "---|" * len(FINAL_COLUMNS) + "---|---|",
+            "|" + "---|" * (5 + len(FINAL_COLUMNS) + 2),
         ]
         for label, row in entry.items():
             lines.append(
