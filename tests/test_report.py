@@ -67,9 +67,11 @@ def test_runs_that_differ_in_a_learner_setting_are_two_conditions_named_by_it(tm
     """Two experiments that differ only in the networks (same bias, same seeds) used to be pooled into one
     condition with each seed twice."""
     base = replace(preset("quick", "td3", "pick-and-lift"), bias=BiasConfig("reference"))
+    upright = BiasConfig("reference", reference_pose=tuple(base.robot_description.upright_pose))
     for folder, hidden in (("small", (64, 64)), ("large", (256, 256))):
-        for seed in (0, 1):
+        for seed in (0, 1):  # the upright q_ref given or left to the default: the same condition
             td3 = dataclasses.replace(base.td3, hidden_sizes=hidden)
+            base = replace(base, bias=upright if seed else BiasConfig("reference"))
             config = replace(base, seed=seed, td3=td3, runs_dir=str(tmp_path / folder), nthread=1 + seed)
             finished_run(tmp_path / folder, config, success=0.3 + 0.2 * seed + (0.4 if hidden[0] == 64 else 0))
     entry = summarise(load_runs([tmp_path / "small", tmp_path / "large"]))["td3/pick-and-lift"]

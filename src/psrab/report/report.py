@@ -70,6 +70,8 @@ def condition_key(config: TrainConfig) -> dict[str, Any]:
         data.pop(name)
     if config.backend == "local":
         data.pop("ray_workers")
+    if np.array_equal(config.reference_pose, config.robot_description.upright_pose):
+        data["bias"]["reference_pose"] = []  # the upright pose, whether given or left to the default
     if config.bias.objective == "none":
         data["bias"] = {name: data["bias"][name] for name in ("objective", "reference_pose", "weights")}
     flat: dict[str, Any] = {}
@@ -437,7 +439,7 @@ def distance_table(members: list[Run]) -> list[str]:
     for run in members:
         success, contact = run.final["any_is_success"], run.final["any_table_contact"]
         columns[run.condition].append((cube_distances(run.config, len(success)), success, contact))
-    for label, pairs in columns.items():
+    for label, pairs in sorted(columns.items()):
         distances, success, contact = (np.concatenate(column) for column in zip(*pairs, strict=True))
         cells = [
             f"{count}: {rate:.2f} / {touch:.2f}" if count else "0: -"
