@@ -30,13 +30,15 @@ import numpy as np
 import psrab  # noqa: F401  (registers the environments)
 import psrab.learn.openai_es as openai_es
 import psrab.learn.population as population
-import psrab.run.train as train
+import psrab.run.agents.es as es_agent
 from psrab.envs.registration import ENV_IDS
 from psrab.learn.networks import num_mlp_params
 from psrab.learn.openai_es import ESConfig
 from psrab.learn.replay import Batch
 from psrab.learn.td3 import TD3Config, td3_init, td3_update, td3_update_steps
+from psrab.run.agents.td3 import TD3Learner
 from psrab.run.config import TrainConfig, preset
+from psrab.run.environment import make_env
 
 TASK, OBS_DIM, ACT_DIM = "reach", 27, 8
 """psrab/PandaReach-v0: 27 observations, 8 actions (7 joint velocities and the gripper)."""
@@ -200,7 +202,7 @@ def td3_config() -> TD3Config:
 
 
 def psrab_td3(num_envs: int, nthread: int, **td3: Any) -> tuple[Callable[[int], int], Callable[[], None]]:
-    """psrab's runner (:class:`psrab.run.train.TD3Learner`): ``run(steps)`` trains about ``steps`` transitions.
+    """psrab's runner (:class:`psrab.run.agents.td3.TD3Learner`): ``run(steps)`` trains about ``steps`` transitions.
 
     ``td3``: changes to :func:`td3_config` (e.g. ``act_while_updating=True``).
     """
@@ -212,7 +214,7 @@ def psrab_td3(num_envs: int, nthread: int, **td3: Any) -> tuple[Callable[[int], 
         total_episodes=100_000,
         td3=dataclasses.replace(td3_config(), **td3),
     )
-    learner = train.TD3Learner(config, train.make_env(config, num_envs))
+    learner = TD3Learner(config, make_env(config, num_envs))
 
     def run(steps: int) -> int:
         start = learner.env_steps
@@ -338,7 +340,7 @@ class TimedEnv:
 
 
 def measure_es(generations: int, es_config: ESConfig) -> dict[int, dict[str, float]]:
-    """Fastest generation of :class:`psrab.run.train.ESLearner` with 1 and 2 physics threads, split by category.
+    """Fastest generation of :class:`psrab.run.agents.es.ESLearner` with 1 and 2 physics threads, split by category.
 
     Simulation: ``env.step`` / ``env.reset``. Inference: ``population_apply`` (each step) and
     ``unflatten_population`` (once). Update: ``ask``, ``offspring_params``, ``tell``. Other: the rest of
@@ -348,9 +350,9 @@ def measure_es(generations: int, es_config: ESConfig) -> dict[int, dict[str, flo
     patches = {
         (population, "population_apply"): clock.wrap("inference", population.population_apply, block=True),
         (population, "unflatten_population"): clock.wrap("unflatten", population.unflatten_population, block=True),
-        (train, "ask"): clock.wrap("update", train.ask),
+        (es_agent, "ask"): clock.wrap("update", es_agent.ask),
         (openai_es, "offspring_params"): clock.wrap("update", openai_es.offspring_params, block=True),
-        (train, "tell"): clock.wrap("update", train.tell, block=True),
+        (es_agent, "tell"): clock.wrap("update", es_agent.tell, block=True),
     }
     originals = {key: getattr(*key) for key in patches}
     learners, envs = {}, []
@@ -362,8 +364,8 @@ def measure_es(generations: int, es_config: ESConfig) -> dict[int, dict[str, flo
             config = TrainConfig(
                 algorithm="es", task=TASK, seed=nthread, num_envs=ES_ENVS, nthread=nthread, es=es_config
             )
-            envs.append(train.make_env(config, ES_ENVS))
-            learners[nthread] = train.ESLearner(config, TimedEnv(envs[-1], clock))
+            envs.append(make_env(config, ES_ENVS))
+            learners[nthread] = es_agent.ESLearner(config, TimedEnv(envs[-1], clock))
             learners[nthread].advance()  # compile
         best: dict[int, dict[str, float]] = {}
         for _ in range(generations):
@@ -573,7 +575,7 @@ def main() -> None:
     )
     notes.append(
         f"ES: {es_shapes} episodes of 40 steps on {ES_ENVS} envs (one chunk), reach without bias, tanh "
-        f"policies of the hidden sizes named, psrab.run.train.ESLearner.advance; fastest of {args.generations} "
+        f"policies of the hidden sizes named, psrab.run.agents.es.ESLearner.advance; fastest of {args.generations} "
         "generation(s) per worker count. simulation = env.step/reset, inference = population_apply + "
         "unflatten_population, update = ask + offspring_params + tell, other = the rest (episode bookkeeping); "
         "overhead = 1 - simulation share."

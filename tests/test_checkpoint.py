@@ -75,3 +75,17 @@ def test_a_failed_write_leaves_the_previous_checkpoint(tmp_path, monkeypatch):
     arrays, header = load_checkpoint(path)
     np.testing.assert_array_equal(arrays["w"], np.ones(3)) and header["episodes"] == 1
     assert [p.name for p in tmp_path.iterdir()] == ["c.npz"]  # no temporary file left behind
+
+
+def test_parts_join_into_flat_names_and_split_back():
+    from psrab.run.checkpoint import join_parts, split_parts
+
+    parts = {"buffer": {"obs": np.zeros((2, 3)), "size": np.asarray(2)}, "td3": {"actor.0.w": np.ones(4)}}
+    flat = join_parts(parts)
+    assert sorted(flat) == ["buffer.obs", "buffer.size", "td3.actor.0.w"]  # the names checkpoints always had
+    back = split_parts(flat)
+    assert back.keys() == parts.keys() and back["td3"].keys() == {"actor.0.w"}
+    with pytest.raises(ValueError, match=r"without '\.', got 'a\.b'"):
+        join_parts({"a.b": {}})
+    with pytest.raises(CheckpointError, match="'theta' belongs to no part"):
+        split_parts({"theta": np.zeros(1)})

@@ -9,10 +9,10 @@ import pytest
 
 from psrab.learn.replay import ReplayBuffer
 from psrab.report.demonstrator import demonstrator_outcomes
+from psrab.run.agents.td3 import TD3Learner
 from psrab.run.config import preset, replace
 from psrab.run.demonstrations import CONTROLLERS, add_demonstrations
 from psrab.run.environment import make_env
-from psrab.run.train import TD3Learner
 
 
 def test_the_buffer_gets_the_unbiased_actions_of_successful_scripted_episodes():
@@ -49,7 +49,7 @@ def test_demonstrations_count_apart_from_the_warmup_and_sit_in_the_checkpointed_
     config = preset("quick", "td3", "pick-and-lift")
     config = replace(config, num_envs=2, nthread=0, td3=dataclasses.replace(config.td3, demo_episodes=2))
     learner = TD3Learner(config, make_env(config, 2))
-    assert learner.add_demonstrations() >= 2
+    assert "200 transitions of 2 successful scripted episodes" in learner.prepare()
     assert learner.buffer.size == learner.demo_transitions == 200
     assert learner.warmup_size == config.td3.warmup_steps + 200
     learner.advance()  # still the random warm-up: the agent's own first transitions follow the demonstrations
@@ -115,7 +115,7 @@ def test_behaviour_cloning_keeps_the_demonstrations_through_a_full_buffer():
     )
     config = replace(config, num_envs=2, nthread=0, td3=td3)
     learner = TD3Learner(config, make_env(config, 2))
-    learner.add_demonstrations()
+    learner.prepare()
     demos = {k: np.asarray(v)[:80].copy() for k, v in learner.buffer.state_dict().items() if np.ndim(v)}
     actor = np.asarray(learner.state.actor[0]["W"]).copy()
     for _ in range(150):  # 300 agent transitions through the 120 slots after the demonstrations

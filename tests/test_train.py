@@ -257,8 +257,8 @@ def test_a_finished_run_extended_matches_a_longer_run_until_the_first_cut(tmp_pa
 
 def test_acting_while_updating_uses_the_actor_of_one_update_earlier_and_resumes_bit_identical(tmp_path):
     from psrab.learn.networks import flatten_mlp
+    from psrab.run.agents.td3 import TD3Learner
     from psrab.run.environment import make_env
-    from psrab.run.train import TD3Learner
 
     config = tiny("td3", tmp_path / "whole")
     td3 = dataclasses.replace(config.td3, act_while_updating=True, warmup_steps=40, batch_size=16)
@@ -288,8 +288,8 @@ def test_acting_while_updating_uses_the_actor_of_one_update_earlier_and_resumes_
 
 @pytest.mark.parametrize(("ratio", "per_advance"), [(0.25, [1, 1, 1]), (0.3, [2, 1, 1]), (1.5, [6, 6, 6])])
 def test_updates_per_transition_sets_the_updates_of_each_step(tmp_path, ratio, per_advance):
+    from psrab.run.agents.td3 import TD3Learner
     from psrab.run.environment import make_env
-    from psrab.run.train import TD3Learner
 
     config = tiny("td3", tmp_path)
     config = replace(

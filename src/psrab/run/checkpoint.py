@@ -82,3 +82,26 @@ def load_checkpoint(
 
 def _jsonable(value: Any) -> Any:
     return json.loads(json.dumps(value))
+
+
+def join_parts(parts: Mapping[str, Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """Named parts of named arrays as one flat mapping, array ``name`` of part ``part`` stored as ``part.name``."""
+    for part in parts:
+        if not part or "." in part:
+            raise ValueError(f"a checkpoint part needs a name without '.', got {part!r}")
+    return {f"{part}.{name}": np.asarray(value) for part, arrays in parts.items() for name, value in arrays.items()}
+
+
+def split_parts(arrays: Mapping[str, np.ndarray]) -> dict[str, dict[str, np.ndarray]]:
+    """The inverse of :func:`join_parts`: ``part.name`` (split at the first '.') back into parts.
+
+    Raises:
+        CheckpointError: an array name without a part.
+    """
+    parts: dict[str, dict[str, np.ndarray]] = {}
+    for key, value in arrays.items():
+        part, dot, name = key.partition(".")
+        if not dot:
+            raise CheckpointError(f"checkpoint array {key!r} belongs to no part (expected '<part>.<name>')")
+        parts.setdefault(part, {})[name] = value
+    return parts

@@ -200,7 +200,7 @@ def concatenate_results(parts: Sequence[ResultT]) -> ResultT:
 
 
 class RayESEvaluator:
-    """Evaluates ES generations on Ray actors; plugs into :class:`psrab.run.train.ESLearner`.
+    """Evaluates ES generations on Ray actors; plugs into :class:`psrab.run.agents.es.ESLearner`.
 
     Args:
         config: the run's configuration; ``ray_workers`` actors are started (needs a Ray connection,
