@@ -12,6 +12,7 @@ import pytest
 from psrab.cli import main
 from psrab.envs.registration import TASKS
 from psrab.run.config import TrainConfig, flatten, preset, to_dict
+from psrab.run.experiment import load_spec
 from psrab.run.presets import ALGORITHMS, DEFAULT_PRESET, EVIDENCE_FILE, PRESET_NAMES, PRESETS, preset_entries
 
 ROOT = Path(__file__).parents[1]
@@ -71,6 +72,24 @@ def test_config_show_explains_each_value(capsys: pytest.CaptureFixture[str]) -> 
     assert rows["td3.tau"][1:3] == ["0.005", "preset (quick, TD3)"]
     assert rows["bias.objective"][1:] == ["reference", "command line"]
     assert rows["preset"][1:] == ["quick", "default"]
+
+
+def test_config_show_explains_a_spec_run(capsys: pytest.CaptureFixture[str]) -> None:
+    spec = str(ROOT / "configs" / "fig2_reach.toml")
+    rows = _explained(capsys, "--spec", spec, "--run", "td3-reach-reference-pen0-seed3", "--td3.tau", "0.01")
+    assert rows["td3.hidden_sizes"][1:] == ["256, 256", "spec"]  # the spec pins the preset's earlier networks
+    assert rows["seed"][1:] == ["3", "spec"]
+    assert rows["bias.objective"][1:] == ["reference", "spec"]
+    assert rows["td3.tau"][1:] == ["0.01", "command line"]
+    assert rows["td3.epsilon_start"][1:3] == ["0.5", "preset (quick, TD3)"]
+    assert rows["td3.policy_delay"][1:] == ["2", "default"]
+    main(["config", "show", "--spec", spec, "--run", "td3-reach-none-pen0-seed0"])
+    shown = json.loads(capsys.readouterr().out)
+    (run,) = [c for c in load_spec(spec).runs("quick", "experiments") if c.name == "td3-reach-none-pen0-seed0"]
+    assert shown == to_dict(run)
+    with pytest.raises(SystemExit):
+        main(["config", "show", "--spec", spec, "--run", "no-such-run"])
+    assert "no run 'no-such-run'" in capsys.readouterr().err
 
 
 def test_config_show_refuses_a_bad_option(capsys: pytest.CaptureFixture[str]) -> None:

@@ -5,6 +5,7 @@ psrab train ALGORITHM TASK [--bias OBJECTIVE] [--robot panda|iiwa14] [--preset q
     [--any.config-field V]
 psrab train --resume runs/NAME
 psrab config show ALGORITHM TASK [--preset quick|paper] [--bias OBJECTIVE] [--any.config-field V] [--explain]
+psrab config show --spec configs/SPEC.toml [--run NAME] [--preset quick|paper] [--explain]
 psrab evaluate RUN [--episodes N] [--policy last|best]
 psrab render RUN [RUN_B] [--out episode.mp4] [--seed S] [--episodes N] [--width W --height H] [--policy last|best]
 psrab view RUN [--episodes N] [--seed S] [--steps N] [--policy last|best]
@@ -105,22 +106,48 @@ def _config(argv: list[str]) -> None:
     parser = CommandParser(
         prog="psrab config show",
         description="Print the config `psrab train` would run, as JSON; with --explain, each field with its value "
-        "and where it came from (default, preset, task change or command line). Every TrainConfig field is an "
-        "option, as for train.",
+        "and where it came from (default, preset, task change, spec or command line). Every TrainConfig field is an "
+        "option, as for train. With --spec, the config of one run of an experiment spec (--run names it).",
         add_help=False,
     )
     if not argv or argv[0] != "show":
         parser.error(f"give the subcommand show, got {argv[0] if argv else 'nothing'!r}")
-    _add_run_arguments(parser)
+    if "--spec" in argv:  # the spec names ALGORITHM, TASK and the bias: no positional to take an option's value
+        parser.add_argument(
+            "--preset", choices=get_args(PresetName), help=f"the spec's budget (default: {DEFAULT_PRESET})"
+        )
+        parser.add_argument("--spec", type=Path, help="configs/<spec>.toml: show one of its runs")
+        parser.add_argument("--run", help="the run's name (default: the spec's first run)")
+    else:
+        _add_run_arguments(parser)
     parser.add_argument("--explain", action="store_true", help="each field's value, source and reason")
     known, rest = parser.parse_known_args(argv[1:])
-    config, defaults = _run_config(parser, known, rest)
+    spec_base = None
+    if "--spec" in argv:
+        defaults, spec_base = _spec_run(parser, known)
+        config = parse_config(defaults, rest, prog=f"{parser.prog} --spec {known.spec}")
+    else:
+        config, defaults = _run_config(parser, known, rest)
     from psrab.run.provenance import explain, explanation
 
     if known.explain:
-        print(explanation(explain(config, defaults, preset_given=known.preset is not None)))
+        print(explanation(explain(config, defaults, preset_given=known.preset is not None, spec=spec_base)))
     else:
         print(json.dumps(to_dict(config), indent=2))
+
+
+def _spec_run(parser: CommandParser, known: argparse.Namespace) -> tuple[TrainConfig, TrainConfig]:
+    """The run ``known.run`` of the spec ``known.spec`` under the budget ``known.preset``, and the preset's config it
+    was made from."""
+    from psrab.run.experiment import load_spec
+
+    spec = load_spec(known.spec)
+    runs = {config.name: config for config in spec.runs(known.preset or DEFAULT_PRESET, "experiments")}
+    name = known.run or next(iter(runs))
+    if name not in runs:
+        parser.error(f"spec {spec.name!r} has no run {name!r}; its runs are {', '.join(runs)}")
+    run = runs[name]
+    return run, replace(preset(run.preset, run.algorithm, run.task), robot=run.robot)
 
 
 def parse_config(defaults: TrainConfig, args: list[str], prog: str) -> TrainConfig:

@@ -1,9 +1,10 @@
-"""Where each value of a configuration came from: default, preset, task change or command line.
+"""Where each value of a configuration came from: default, preset, task change, spec or command line.
 
-``psrab config show ALGORITHM TASK --explain`` prints :func:`explain`'s rows. The layers, lowest first: the
-dataclasses' defaults, the preset's entries for every run or one learner (``preset``), its entries for one task
-(``task change``), then the options given after the task (``command line``: ``--bias`` and every
-``--field value``, where they differ from the layers below).
+``psrab config show ALGORITHM TASK --explain`` (or ``psrab config show --spec SPEC --run NAME --explain``) prints
+:func:`explain`'s rows. The layers, lowest first: the dataclasses' defaults, the preset's entries for every run or
+one learner (``preset``), its entries for one task (``task change``), an experiment spec's budget, grid point and
+condition (``spec``), then the options given after the task (``command line``: ``--bias`` and every
+``--field value``). A field takes the source of the highest layer that changed it.
 """
 
 from __future__ import annotations
@@ -26,19 +27,27 @@ class FieldSource:
     reason: str = ""
 
 
-def explain(config: TrainConfig, before_command_line: TrainConfig, preset_given: bool) -> list[FieldSource]:
+def explain(
+    config: TrainConfig, before_command_line: TrainConfig, preset_given: bool, spec: TrainConfig | None = None
+) -> list[FieldSource]:
     """Every field of ``config`` with its source, in field order.
 
-    ``before_command_line``: the preset's config the command-line options were applied to; ``preset_given``:
-    whether ``--preset`` was given (else ``preset`` is the default's).
+    ``before_command_line``: the config the command-line options were applied to (the preset's, or the spec run's);
+    ``preset_given``: whether ``--preset`` was given (else ``preset`` is the default's); ``spec``: the preset's config
+    that the spec's run was made from, when the config is a spec's run (None: no spec).
     """
     entries = preset_entries(config.preset, config.algorithm, config.task)
     below = flatten(before_command_line)
+    preset_values = below if spec is None else flatten(spec)
     rows = []
     for path, value in flatten(config).items():
         entry = entries.get(path)
-        if path in ("algorithm", "task") or value != below[path] or (path == "preset" and preset_given):
+        if value != below[path] or (
+            spec is None and (path in ("algorithm", "task") or (path == "preset" and preset_given))
+        ):
             rows.append(FieldSource(path, value, "command line"))
+        elif spec is not None and (below[path] != preset_values[path] or path in ("algorithm", "task")):
+            rows.append(FieldSource(path, value, "spec"))
         elif entry is not None:
             source = f"{'task change' if entry.task else 'preset'} ({entry.preset}, {entry.scope})"
             rows.append(FieldSource(path, value, source, f"{entry.reason} ({evidence_link(entry)})"))
