@@ -79,3 +79,43 @@ def test_batched_calls_equal_one_at_a_time():
         np.testing.assert_array_equal(tip[index], tip_one)
         np.testing.assert_array_equal(jacobian[index], jacobian_one)
     np.testing.assert_array_equal(KINEMATICS.tip_position(q), tip)
+
+
+def simulator_tip_rotation(q: np.ndarray) -> np.ndarray:
+    DATA.qpos[:7] = q
+    mujoco.mj_kinematics(MODEL, DATA)
+    return DATA.site_xmat[TIP].reshape(3, 3).copy()
+
+
+def angular_velocity_by_central_differences(q: np.ndarray, h: float = 1e-6) -> np.ndarray:
+    """(3, n): column i is the world-frame angular velocity of the tip site per rad/s of joint i, the axial vector of
+    dR/dq_i R^T with dR/dq_i by central differences of the simulator's site orientation R."""
+    rotation = simulator_tip_rotation(q)
+    columns = []
+    for i in range(len(q)):
+        step = np.zeros_like(q)
+        step[i] = h
+        skew = (simulator_tip_rotation(q + step) - simulator_tip_rotation(q - step)) / (2 * h) @ rotation.T
+        columns.append([skew[2, 1], skew[0, 2], skew[1, 0]])
+    return np.array(columns).T
+
+
+@settings(max_examples=60, deadline=None)
+@given(joint_positions)
+def test_rotational_jacobian_matches_central_differences_of_the_simulator_site_orientation(q):
+    tip, linear, angular = KINEMATICS.tip_jacobians(q)
+    np.testing.assert_array_equal(tip, KINEMATICS.tip_jacobian(q)[0])
+    np.testing.assert_array_equal(linear, KINEMATICS.tip_jacobian(q)[1])
+    np.testing.assert_allclose(angular, angular_velocity_by_central_differences(q), atol=1e-8)
+    # Each column is the world-frame axis of a hinge (unit length): the first is the base joint's, world z.
+    np.testing.assert_allclose(np.linalg.norm(angular, axis=0), 1.0, atol=1e-12)
+    np.testing.assert_allclose(angular[:, 0], [0.0, 0.0, 1.0], atol=1e-12)
+
+
+def test_batched_rotational_jacobians_equal_one_at_a_time():
+    q = np.random.default_rng(1).uniform(Q_MIN, Q_MAX, (3, 4, 7))
+    tip, linear, angular = KINEMATICS.tip_jacobians(q)
+    assert angular.shape == (3, 4, 3, 7)
+    for index in [(0, 0), (2, 3)]:
+        for batched, alone in zip((tip, linear, angular), KINEMATICS.tip_jacobians(q[index]), strict=True):
+            np.testing.assert_array_equal(batched[index], alone)

@@ -1,4 +1,4 @@
-"""Tip position and the tip's linear-velocity Jacobian from MuJoCo, over any batch of configurations.
+"""Tip position and the tip's linear- and angular-velocity Jacobians from MuJoCo, over any batch of configurations.
 
 Each configuration goes through MuJoCo's own ``mj_kinematics`` and ``mj_jacSite`` on a private
 ``MjData`` (a few microseconds each), so the numbers are exactly the simulator's and do not depend on
@@ -47,21 +47,41 @@ class ArmKinematics:
         Returns:
             tip position (..., 3) in m and J_v (..., 3, n) in m/rad, so that tip velocity = J_v qd.
         """
+        tip, linear, _ = self._jacobians(q, rotational=False)
+        return tip, linear
+
+    def tip_jacobians(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Tip position, its linear-velocity Jacobian J_v and its angular-velocity Jacobian J_w.
+
+        Args:
+            q: arm joint positions (rad), shape (..., n); other joints (fingers, objects) sit at qpos0.
+        Returns:
+            tip position (..., 3) in m, J_v (..., 3, n) in m/rad (tip velocity = J_v qd) and J_w (..., 3, n) in
+            rad/rad (the tip frame's angular velocity in the world frame = J_w qd; row 2 is the rate about world z,
+            the hand's yaw rate). J_v is bit for bit that of :meth:`tip_jacobian`.
+        """
+        tip, linear, angular = self._jacobians(q, rotational=True)
+        assert angular is not None
+        return tip, linear, angular
+
+    def _jacobians(self, q: np.ndarray, rotational: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         q = np.asarray(q, dtype=float)
         n = self.dof
         if q.shape[-1:] != (n,):
             raise ValueError(f"joint positions must have shape (..., {n}), got shape {q.shape}")
         model, data, site, qpos = self._model, self._data, self._site, self._qpos
         flat = q.reshape(-1, n)
-        tips, jacobians = np.empty((len(flat), 3)), np.empty((len(flat), 3, model.nv))
-        for qi, tip, jacobian in zip(flat, tips, jacobians, strict=True):  # per env: as few Python steps as can be
+        tips, linear = np.empty((len(flat), 3)), np.empty((len(flat), 3, model.nv))
+        angular = np.empty((len(flat), 3, model.nv)) if rotational else None
+        for i, qi in enumerate(flat):  # per env: as few Python steps as can be
             data.qpos[qpos] = qi
             mujoco.mj_kinematics(model, data)
             mujoco.mj_comPos(model, data)
-            mujoco.mj_jacSite(model, data, jacobian, None, site)
-            tip[:] = data.site_xpos[site]
-        jacobians = jacobians[:, :, self._dofs]
-        return tips.reshape(*q.shape[:-1], 3), jacobians.reshape(*q.shape[:-1], 3, n)
+            mujoco.mj_jacSite(model, data, linear[i], None if angular is None else angular[i], site)
+            tips[i] = data.site_xpos[site]
+        batch, dofs = q.shape[:-1], self._dofs
+        rotation = None if angular is None else angular[:, :, dofs].reshape(*batch, 3, n)
+        return tips.reshape(*batch, 3), linear[:, :, dofs].reshape(*batch, 3, n), rotation
 
     def tip_position(self, q: np.ndarray) -> np.ndarray:
         """Tip (TCP) position in the world frame (m), shape (..., 3), for q of shape (..., n)."""
