@@ -168,6 +168,54 @@ def test_a_robot_that_cannot_do_a_task_of_the_grid_is_refused(tmp_path):
         load_spec(path)
 
 
+FROM_SCRATCH_SPEC = """
+name = "scratch"
+[grid]
+algorithm = ["td3"]
+task = ["pick-and-lift"]
+bias = ["reference"]
+[budgets.quick.td3]
+demo_episodes = 0
+demo_noise = 0.0
+demo_tilt_gain = "none"
+bc_weight = 0.0
+[budgets.paper]
+bias = { max_speed = "none" }
+"""
+
+
+def test_a_spec_unsets_a_field_that_may_be_none_with_the_string_none(tmp_path):
+    from psrab.run.config import preset
+
+    spec = load_spec(_written(tmp_path, FROM_SCRATCH_SPEC))
+    (run,) = spec.runs("quick", tmp_path)
+    assert preset("quick", "td3", "pick-and-lift").td3.demo_tilt_gain == 3.0  # what the spec unsets
+    assert (run.td3.demo_episodes, run.td3.demo_noise, run.td3.demo_tilt_gain, run.td3.bc_weight) == (0, 0.0, None, 0.0)
+    assert spec.runs("paper", tmp_path)[0].bias.max_speed is None
+
+
+def test_the_string_none_for_a_field_that_cannot_be_none_is_refused_naming_it(tmp_path):
+    path = _written(tmp_path, FROM_SCRATCH_SPEC.replace("demo_noise = 0.0", 'demo_noise = "none"'))
+    message = r"'budgets\.quick\.td3\.demo_noise' = 'none': .* only a field that may be None.* is float"
+    with pytest.raises(ValueError, match=message):
+        load_spec(path)
+
+
+def test_a_from_scratch_run_is_not_labelled_with_a_demonstrator():
+    from pathlib import Path
+
+    from psrab.report.report import Run, label_conditions
+
+    configs = Path(__file__).parents[1] / "configs"
+    scratch = load_spec(configs / "pick_and_lift_from_scratch.toml").runs("quick", "experiments")
+    demonstrated = load_spec(configs / "pick_and_lift_64_64.toml").runs("quick", "experiments")
+    assert {(c.td3.demo_episodes, c.td3.demo_tilt_gain, c.td3.bc_weight) for c in scratch} == {(0, None, 0.0)}
+    runs = [Run(Path(c.runs_dir) / c.name, c, {}, {}) for c in (scratch[0], demonstrated[0])]
+    labels = {run.config.td3.demo_episodes: run.condition for run in label_conditions(runs)}
+    assert "demos steer the tilt" in labels[1000]
+    assert "demos steer the tilt" not in labels[0]
+
+
 def _written(tmp_path, text: str, name: str = "spec.toml"):
     path = tmp_path / name
     path.write_text(text)

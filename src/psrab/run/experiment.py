@@ -15,6 +15,10 @@ A spec names the runs of one paper figure (or of our reward-shaping baseline)::
     total_episodes = 1600
     [budgets.paper]                     # ... over the `paper` preset
 
+TOML has no null: a field that may be None (``td3.demo_tilt_gain``, ``bias.max_speed``) is unset with the string
+``"none"`` (``demo_tilt_gain = "none"``), so that a spec can take back a preset's value. A field that takes the
+string itself keeps it (``bias.objective``: the plain agent); for any other field ``"none"`` is refused.
+
 Instead of spanning ``bias`` and ``l1_penalty`` in the grid, a spec may list ``[[conditions]]`` (tables
 of ``bias``, ``l1_penalty``, ``step_size``, ``log_loss`` and ``max_speed``), each combined with every grid point: the
 reward-shaping baseline's "no bias, penalty w" conditions beside "bias, no penalty", or an alpha sweep.
@@ -35,6 +39,7 @@ import dataclasses
 import itertools
 import shutil
 import tomllib
+import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -67,6 +72,8 @@ FIGURES = {"learning-curves", "behaviour", "shaping"}
 BUDGETS = set(PRESET_NAMES)
 """A spec's budgets: one per preset, each a set of TrainConfig fields over that preset (which holds the rest)."""
 FINAL_EPISODES_FILE = "final_episodes.npz"
+UNSET = "none"
+"""A spec's value for None (TOML has none): it unsets a field that may be None, e.g. ``td3.demo_tilt_gain``."""
 
 
 @dataclass(frozen=True)
@@ -188,9 +195,24 @@ def _apply(config: Any, overrides: dict[str, Any], where: str) -> Any:
             if not isinstance(value, dict):
                 raise ValueError(f"'{where}.{key}' must be a table of {type(current).__name__} fields")
             changes[key] = _apply(current, value, f"{where}.{key}")
+        elif value == UNSET and not _takes_the_string(config, key, UNSET):
+            hint = typing.get_type_hints(type(config))[key]
+            if type(None) not in typing.get_args(hint):
+                raise ValueError(
+                    f"'{where}.{key}' = {UNSET!r}: {UNSET!r} unsets only a field that may be None, and "
+                    f"{type(config).__name__}.{key} is {getattr(hint, '__name__', hint)}"
+                )
+            changes[key] = None
         else:
             changes[key] = tuple(value) if isinstance(value, list) else value
     return dataclasses.replace(config, **changes)
+
+
+def _takes_the_string(config: Any, key: str, text: str) -> bool:
+    """Whether field ``key`` of dataclass ``config`` takes ``text`` as a value (a ``str``, or a ``Literal`` of it:
+    ``bias.objective = "none"`` is the plain agent, not None)."""
+    hint = typing.get_type_hints(type(config))[key]
+    return hint is str or (typing.get_origin(hint) is typing.Literal and text in typing.get_args(hint))
 
 
 def run_status(config: TrainConfig) -> str:
