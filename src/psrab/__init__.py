@@ -13,5 +13,7 @@ from psrab.offscreen import choose_offscreen_backend
 choose_offscreen_backend()  # before the first import of mujoco, which reads MUJOCO_GL once
 
 from psrab import envs  # noqa: E402, F401  (registers the environments)
+from psrab.integrations import wrap  # noqa: E402
 
 __version__ = "0.1.0"
+__all__ = ["wrap"]

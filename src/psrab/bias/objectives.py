@@ -138,6 +138,11 @@ class ReferencePose(RobotObjective):
     def _build(
         self, robot: Robot, q_ref: Sequence[float] | np.ndarray | None, weights: float | Sequence[float] | np.ndarray
     ) -> None:
+        if q_ref is None and robot.upright_pose is None:
+            raise ValueError(
+                f"psrab knows no upright pose of arm {robot.name!r}: give the reference pose q_ref "
+                f"({robot.dof} joint positions in rad; psrab.wrap: reference_pose=...)"
+            )
         q_ref = robot.upright_pose if q_ref is None else np.asarray(q_ref, dtype=float)
         if q_ref.shape != (robot.dof,):
             raise ValueError(f"reference pose must have {robot.dof} joint positions, got shape {q_ref.shape}")

@@ -26,6 +26,7 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
+from psrab.robot.limits import check_joint_positions
 from psrab.robot.scene import add_table_scene
 from psrab.robot.stage import dress_stage
 
@@ -179,20 +180,7 @@ class Robot:
         Raises:
             ValueError: naming the offending joint and value and the allowed range.
         """
-        q = np.asarray(q, dtype=float)
-        if q.shape[-1:] != (self.dof,):
-            raise ValueError(f"{what} must have shape (..., {self.dof}), got shape {q.shape}")
-        if not np.all(np.isfinite(q)):
-            raise ValueError(f"{what} must be finite, got {q}")
-        outside = (q < self.q_min) | (q > self.q_max)
-        if np.any(outside):
-            index = tuple(np.argwhere(outside)[0])
-            joint, value = index[-1], q[index]
-            raise ValueError(
-                f"{what}: {self.arm_joints[joint]} = {value:.4f} rad is outside its limits "
-                f"[{self.q_min[joint]:.4f}, {self.q_max[joint]:.4f}] rad"
-            )
-        return q
+        return check_joint_positions(q, self.arm_joints, self.q_min, self.q_max, what)
 
     def check_actions(self, actions: np.ndarray, batch_shape: tuple[int, ...] = ()) -> np.ndarray:
         """Return ``actions`` as a float array of shape (*batch_shape, action_size) after checking shape and

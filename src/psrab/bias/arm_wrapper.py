@@ -1,0 +1,133 @@
+"""The redundant action bias for an arm in someone else's MuJoCo env, described by an ``ArmDescription``.
+
+The same bias as ``RedundantActionBias`` (PSRAB, CoRL 2021, eq. 8-12) with the env's own action box in place of
+psrab's joint limits: before each step, at the arm's current q, the control level (``psrab.bias.control``) turns
+``-alpha N grad L`` into the bias b in action units, and the env executes ``clip(a) + s b`` on the arm's entries
+(the gripper's and any others as the policy gave them): ``clip(a)`` clips the arm's entries to the action box, as
+the env would, and ``s`` in [0, 1] is the largest factor that keeps ``clip(a) + s b`` in the box, so the env clips
+nothing and the executed action differs from the policy's (clipped) one by exactly ``s b``, which lies in the
+nullspace. The learner keeps its own, unbiased ``a``. ``info`` adds ``bias`` (the executed s b, the action's
+shape), ``bias_scale`` (s), ``secondary_loss`` (the objective's loss after the step) and, where a reference pose is
+known, ``l1`` (L1 to it, W = I).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from psrab.bias.arm import ArmDescription, ArmState
+from psrab.bias.nullspace import MAX_DAMPING, SINGULAR_THRESHOLD, entries_to_array, vector_entries
+from psrab.bias.objectives import JointLimitAvoidance, ReferencePose, SecondaryObjective
+from psrab.bias.wrapper import _scale_entries
+from psrab.robot.limits import ArmLimits
+
+DESCRIBED_ARM_OBJECTIVES = {"reference": ReferencePose, "joint-limits": JointLimitAvoidance}
+"""The objectives a described arm takes by name (``ObstacleClearance`` needs its geoms named: pass an instance)."""
+
+
+def _objective(objective: str | SecondaryObjective, limits: ArmLimits) -> SecondaryObjective:
+    if isinstance(objective, str):
+        if objective not in DESCRIBED_ARM_OBJECTIVES:
+            raise ValueError(
+                f"unknown objective {objective!r} for a described arm; choose one of {list(DESCRIBED_ARM_OBJECTIVES)}"
+                " or pass an objective (ObstacleClearance(model, obstacle_geoms=..., link_geoms=...))"
+            )
+        objective = DESCRIBED_ARM_OBJECTIVES[objective]()
+    elif not callable(getattr(objective, "bind", None)):
+        raise TypeError(f"objective must be a name or a SecondaryObjective (with bind(robot)), got {objective!r}")
+    return objective.bind(limits)
+
+
+def _arm_box(space: gym.Space, arm: ArmDescription) -> np.ndarray:
+    """The action box's bound (n,) on the arm's entries; refused unless a Box, symmetric there."""
+    if not isinstance(space, gym.spaces.Box) or len(space.shape) != 1:
+        raise TypeError(f"arm {arm.name!r}: the env's action space must be a 1-D Box, got {space}")
+    low, high = space.low[arm.action_slice].astype(float), space.high[arm.action_slice].astype(float)
+    if len(high) != arm.dof:
+        raise ValueError(f"arm {arm.name!r}: action_slice {arm.action_slice} is outside the action space {space}")
+    if not (np.array_equal(low, -high) and np.all(np.isfinite(high)) and np.all(high > 0)):
+        raise ValueError(f"arm {arm.name!r}: the action box must be finite and symmetric on the arm, got {low}, {high}")
+    return high
+
+
+class ArmActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """Executes ``clip(a) + s b`` for the described arm of a MuJoCo env (see the module docstring).
+
+    Args:
+        env: a Gymnasium env holding the arm.
+        arm: how to reach the arm (``psrab.bias.arm.ArmDescription``).
+        objective: ``"reference"`` (L1), ``"joint-limits"``, or an objective; one built without a robot is bound to
+            the arm's limits.
+        step_size: alpha (rad/s per unit gradient).
+        reference_pose: q_ref of L1 (rad, n joints); default the arm's ``upright_pose`` (an error if it has none).
+        log_loss: descend log L instead of L (as ``RedundantActionBias``).
+        threshold, max_damping: of the damped pseudo-inverse (``psrab.bias.nullspace``).
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        arm: ArmDescription,
+        objective: str | SecondaryObjective = "reference",
+        step_size: float = 1.0,
+        reference_pose: np.ndarray | None = None,
+        log_loss: bool = False,
+        threshold: float = SINGULAR_THRESHOLD,
+        max_damping: float = MAX_DAMPING,
+    ):
+        gym.utils.RecordConstructorArgs.__init__(
+            self, arm=arm, objective=objective, step_size=step_size, reference_pose=reference_pose, log_loss=log_loss
+        )
+        gym.Wrapper.__init__(self, env)
+        if not (np.isfinite(step_size) and step_size >= 0):
+            raise ValueError(f"step_size (alpha) must be finite and >= 0, got {step_size}")
+        self.arm = arm
+        self.state: ArmState = arm.state(env.unwrapped)
+        limits = arm.limits(self.state.model)
+        if reference_pose is not None:
+            limits = dataclasses.replace(limits, upright_pose=np.asarray(reference_pose, dtype=float))
+        self.limits = limits
+        self.objective = _objective(objective, limits)
+        self.reference = None if limits.upright_pose is None else ReferencePose(robot=limits)
+        self.step_size, self.log_loss = float(step_size), bool(log_loss)
+        self.projector = {"threshold": threshold, "max_damping": max_damping}
+        self.box = _arm_box(env.action_space, arm)
+        self.gradient = np.zeros(arm.dof)
+
+    def _update(self, info: dict[str, Any]) -> dict[str, Any]:
+        """Evaluate the objective at the current q (its gradient for the next step); its loss and L1 into info."""
+        q = self.state.q()
+        loss, gradient = self.objective(q)
+        if self.log_loss:
+            gradient = gradient / loss if loss > 0 else np.zeros_like(gradient)
+        self.gradient = gradient
+        info["secondary_loss"] = float(loss)
+        if self.reference is not None:
+            info["l1"] = float(self.reference(q)[0])
+        return info
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        self.state = self.arm.state(self.env.unwrapped)  # robosuite builds a new model and data on reset
+        return obs, self._update(info)
+
+    def step(self, action: np.ndarray) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        action = np.array(action, dtype=float)
+        if action.shape != self.action_space.shape or not np.all(np.isfinite(action)):
+            raise ValueError(f"action must be finite with shape {self.action_space.shape}, got {action}")
+        arm = self.arm
+        push = arm.control.bias(self.state, self.gradient, self.step_size, arm.action_scale, **self.projector)
+        scale, clipped = _scale_entries(
+            vector_entries(action[arm.action_slice]), vector_entries(push), self.box.tolist(), np.inf
+        )
+        bias = np.zeros_like(action)
+        bias[arm.action_slice] = scale * push
+        action[arm.action_slice] = entries_to_array(clipped) + bias[arm.action_slice]
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        info["bias"] = bias
+        info["bias_scale"] = float(scale)
+        return obs, reward, terminated, truncated, self._update(info)

@@ -1,0 +1,123 @@
+"""psrab.wrap: psrab's own envs bit-identical to RedundantActionBias, a described arm, and the errors."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import psrab
+from psrab.bias import RedundantActionBias, ReferencePose
+from psrab.bias.arm import ArmDescription
+from psrab.bias.arm_wrapper import ArmActionBias
+from psrab.bias.control import JointVelocity
+from psrab.integrations.gymnasium_mujoco import PUSHER
+from psrab.robot import PANDA
+from tests.integrations.zero_action_check import zero_action_check
+
+PANDA_ARM = ArmDescription(
+    name="psrab-panda",
+    model_data=lambda env: (env.model, env.data),
+    arm_joints=PANDA.arm_joints,
+    tip=PANDA.tip_site,
+    control=JointVelocity(),
+    action_scale=PANDA.action_scale,
+    action_slice=slice(0, 7),
+    gripper_slice=slice(7, 8),
+    upright_pose=PANDA.upright_pose,
+)
+"""psrab's own Panda env described as a third-party arm would be."""
+
+
+def _rollout(env: gym.Env, steps: int = 30) -> list:
+    rng = np.random.default_rng(3)
+    out = [env.reset(seed=5)]
+    for _ in range(steps):
+        out.append(env.step(np.append(rng.uniform(-1, 1, 7), rng.uniform(-1, 1))))
+    return out
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, tuple | list):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    return np.array_equal(np.asarray(a), np.asarray(b))
+
+
+@pytest.mark.parametrize("objective", ["reference", "joint-limits"])
+def test_psrabs_own_env_goes_through_redundant_action_bias_bit_for_bit(objective):
+    wrapped = psrab.wrap(gym.make("psrab/PandaReach-v0"), objective, step_size=0.7)
+    assert isinstance(wrapped, RedundantActionBias)
+    plain = RedundantActionBias(gym.make("psrab/PandaReach-v0"), objective, step_size=0.7)
+    assert _same(_rollout(wrapped), _rollout(plain))
+
+
+def test_a_reference_pose_on_psrabs_env_is_the_objectives_q_ref():
+    q_ref = PANDA.upright_pose + 0.1
+    wrapped = psrab.wrap(gym.make("psrab/PandaReach-v0"), reference_pose=q_ref)
+    plain = RedundantActionBias(gym.make("psrab/PandaReach-v0"), ReferencePose(q_ref=q_ref))
+    assert _same(_rollout(wrapped), _rollout(plain))
+
+
+def test_psrabs_env_described_as_a_third_party_arm_gets_the_same_bias():
+    described = psrab.wrap(gym.make("psrab/PandaReach-v0"), arm=PANDA_ARM, step_size=0.5)
+    assert isinstance(described, ArmActionBias)
+    plain = RedundantActionBias(gym.make("psrab/PandaReach-v0"), step_size=0.5)
+    described.reset(seed=2)
+    plain.reset(seed=2)
+    for _ in range(20):  # a zero policy action: no limit binds in either
+        _, _, _, _, ours = described.step(np.zeros(8))
+        _, _, _, _, theirs = plain.step(np.zeros(8))
+        assert np.allclose(ours["bias"], theirs["bias"], rtol=0, atol=1e-12)
+        assert ours["secondary_loss"] == pytest.approx(theirs["secondary_loss"], abs=1e-12)
+    assert ours["bias"][7] == 0  # the gripper is never biased
+
+
+def test_a_described_velocity_arm_keeps_its_tip_while_l1_falls():
+    q_ref = PANDA.start_pose + np.array([0.3, -0.3, 0.3, -0.3, 0.3, 0.3, -0.3])
+    check = zero_action_check(lambda: gym.make("psrab/PandaReach-v0"), PANDA_ARM, q_ref)
+    assert check.tip_offset < 0.01
+    assert check.l1_drop >= 0.2
+    assert check.unprojected_tip_offset >= 0.05
+
+
+def test_the_bias_stays_in_the_box_and_only_the_bias_is_shortened():
+    env = psrab.wrap(gym.make("psrab/PandaReach-v0"), arm=PANDA_ARM, step_size=20.0)
+    env.reset(seed=0)
+    action = np.array([0.99, -0.99, 0.99, -0.99, 0.99, -0.99, 0.99, 1.0])
+    _, _, _, _, info = env.step(action)
+    executed = action[:7] + info["bias"][:7]
+    assert 0 <= info["bias_scale"] < 1
+    assert np.max(np.abs(executed)) == pytest.approx(1.0, abs=1e-12)
+
+
+def test_a_non_mujoco_env_is_refused():
+    with pytest.raises(TypeError, match=r"psrab\.wrap needs a MuJoCo env: CartPoleEnv"):
+        psrab.wrap(gym.make("CartPole-v1"))
+
+
+def test_an_unknown_mujoco_env_without_a_description_is_refused():
+    with pytest.raises(
+        ValueError, match=r"psrab does not know the arm of ReacherEnv .*arm=psrab.bias.arm.ArmDescription"
+    ):
+        psrab.wrap(gym.make("Reacher-v5"))
+
+
+def test_an_arm_of_fewer_than_4_joints_is_refused():
+    with pytest.raises(ValueError, match="need at least 4 arm joints"):
+        dataclasses.replace(PUSHER, arm_joints=PUSHER.arm_joints[:3], action_slice=slice(0, 3))
+
+
+def test_an_unknown_tip_is_refused_with_the_models_names():
+    arm = dataclasses.replace(PUSHER, tip="gripper")
+    with pytest.raises(ValueError, match=r"no site or body 'gripper' for the tip; .*'tips_arm'"):
+        psrab.wrap(gym.make("Pusher-v5"), arm=arm, reference_pose=np.zeros(7) - 0.1)
+
+
+def test_an_unknown_joint_is_refused_with_the_models_names():
+    arm = dataclasses.replace(PUSHER, arm_joints=("j1", *PUSHER.arm_joints[1:]))
+    with pytest.raises(ValueError, match=r"no joint 'j1'; its joints are \['r_shoulder_pan_joint'"):
+        psrab.wrap(gym.make("Pusher-v5"), arm=arm, reference_pose=np.zeros(7) - 0.1)
