@@ -1,0 +1,130 @@
+"""robosuite (1.5.x): its single-arm robots under the JOINT_VELOCITY controller, described for the bias.
+
+``psrab.wrap`` takes a robosuite env (``robosuite.make(...)``, then wrapped in robosuite's ``GymWrapper``) or a
+``GymWrapper``; the arm is ``env.robots[0]``'s right arm, the tip its grip site (``eef_site_id``), the model and
+data ``env.sim``'s, asked again after each reset (robosuite builds new ones on a hard reset).
+
+robosuite 1.5.2's ``JointVelocityController`` cannot be built: its ``__init__`` assigns the flag
+``use_torque_compensation`` to ``torque_compensation``, a read-only property (the gravity torques) of its base
+class. :func:`joint_velocity_config` installs :class:`FixedJointVelocityController` in its place, which keeps the
+flag apart from the torques, and returns a controller config with psrab's units: +-1 action = +-``max_speed``
+rad/s per joint.
+"""
+
+from __future__ import annotations
+
+import inspect
+from typing import Any
+
+import mujoco
+import numpy as np
+from robosuite.controllers import load_composite_controller_config
+from robosuite.controllers.parts import generic
+from robosuite.wrappers import GymWrapper
+
+from psrab.bias.arm import ArmDescription
+from psrab.bias.control import JointVelocity
+from psrab.robot.panda import PANDA
+
+UPRIGHT_POSES = {"Panda": PANDA.upright_pose}
+"""Upright poses of the robosuite robots psrab knows (robosuite's Panda has the Franka's joint conventions)."""
+
+
+class GravityCompensation:
+    """What ``JointVelocityController.run_controller`` reads as ``self.torque_compensation``: true when the flag is
+    set (``if self.torque_compensation``) and the gravity torques when added (``torques + self.torque_compensation``).
+    """
+
+    __array_ufunc__ = None  # numpy hands ``array + self`` to __radd__
+
+    def __init__(self, torques: np.ndarray, enabled: bool):
+        self.torques, self.enabled = torques, enabled
+
+    def __bool__(self) -> bool:
+        return self.enabled
+
+    def __radd__(self, other: np.ndarray) -> np.ndarray:
+        return other + self.torques
+
+
+class FixedJointVelocityController(generic.JointVelocityController):
+    """robosuite's JOINT_VELOCITY controller with ``torque_compensation`` settable (the flag) and readable (the
+    gravity torques of the base class when the flag is set)."""
+
+    @property
+    def torque_compensation(self) -> GravityCompensation:
+        return GravityCompensation(self.sim.data.qfrc_bias[self.qvel_index], self._use_torque_compensation)
+
+    @torque_compensation.setter
+    def torque_compensation(self, enabled: bool) -> None:
+        self._use_torque_compensation = bool(enabled)
+
+
+def joint_velocity_config(robot: str = "Panda", max_speed: float = 0.5, kp: float = 3.0) -> dict[str, Any]:
+    """A composite controller config for ``robosuite.make(..., controller_configs=...)``: the arm under
+    JOINT_VELOCITY (+-1 action = +-``max_speed`` rad/s per joint, velocity gain ``kp`` as robosuite's), the gripper
+    as robosuite's default; installs :class:`FixedJointVelocityController` where robosuite's cannot be built."""
+    attribute = inspect.getattr_static(generic.JointVelocityController, "torque_compensation", None)
+    if isinstance(attribute, property) and attribute.fset is None:  # robosuite's cannot be built (1.5.2)
+        generic.JointVelocityController = FixedJointVelocityController  # the factory reads generic.<name> on each build
+    config = load_composite_controller_config(controller="BASIC", robot=robot)
+    arm = config["body_parts"]["right"]
+    config["body_parts"]["right"] = {
+        "type": "JOINT_VELOCITY",
+        "input_max": 1,
+        "input_min": -1,
+        "output_max": max_speed,
+        "output_min": -max_speed,
+        "kp": kp,
+        "interpolation": None,
+        "gripper": arm.get("gripper", {"type": "GRIP"}),
+    }
+    return config
+
+
+def gym_env(env: Any) -> GymWrapper:
+    """A robosuite env as a Gymnasium env (robosuite's ``GymWrapper``: flat observation, its action spec)."""
+    return GymWrapper(env)
+
+
+def _robosuite_env(env: Any) -> Any:
+    """The robosuite env inside a ``GymWrapper`` (or the env itself)."""
+    while hasattr(env, "env") and not hasattr(env, "robots"):
+        env = env.env
+    return env
+
+
+def _model_data(env: Any) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    sim = _robosuite_env(env).sim
+    return sim.model._model, sim.data._data
+
+
+def describe(env: Any) -> ArmDescription:
+    """The right arm of ``env.robots[0]`` under JOINT_VELOCITY, as psrab's bias needs it.
+
+    Raises:
+        ValueError: the arm is under another controller (naming it and how to get JOINT_VELOCITY).
+    """
+    inner = _robosuite_env(env)
+    robot = inner.robots[0]
+    controller = robot.part_controllers["right"]
+    if not isinstance(controller, generic.JointVelocityController):
+        raise ValueError(
+            f"robosuite arm {robot.name!r} runs {type(controller).__name__}; psrab.wrap supports JOINT_VELOCITY: "
+            "robosuite.make(..., controller_configs=psrab.integrations.robosuite.joint_velocity_config())"
+        )
+    model = inner.sim.model._model
+    start = robot._action_split_indexes["right"][0]
+    gripper = robot._action_split_indexes.get("right_gripper")
+    scale = np.abs(controller.output_max - controller.output_min) / np.abs(controller.input_max - controller.input_min)
+    return ArmDescription(
+        name=f"robosuite-{robot.name}",
+        model_data=_model_data,
+        arm_joints=tuple(robot.robot_joints),
+        tip=model.site(robot.eef_site_id["right"]).name,
+        control=JointVelocity(),
+        action_scale=scale,
+        action_slice=slice(start, start + len(robot.robot_joints)),
+        gripper_slice=None if gripper is None else slice(*gripper),
+        upright_pose=UPRIGHT_POSES.get(robot.name),
+    )
