@@ -1,0 +1,53 @@
+"""Gymnasium-Robotics' Franka Kitchen (``FrankaKitchen-v1``): its Panda under position servos that integrate the
+commanded velocity, described for the bias.
+
+Kitchen's action is 9 velocities in +-1 (+-2 rad/s; 7 arm joints, then the two fingers), and its servos are given
+``ctrl = q_observed + v dt`` (dt = 0.08 s). They deliver only part of the commanded speed:
+:data:`DELIVERED_FRACTION` is measured per joint on the real env (``psrab.integrations.measure``;
+``tests/integrations/test_kitchen.py`` checks it still holds), and the bias divides by it (``VelocityServo``).
+What remains, measured: the servo's error is only ``v dt`` from the observed q at each step, so a joint under
+gravity load delivers less, and at Kitchen's reset joint 2 rests on its lower limit (-1.768 < -1.7628 rad) where its
+servo cannot lift it at these speeds (it delivers 0.005 of a small command; :data:`DELIVERED_FRACTION` takes 0.5 for
+it, as joints 1, 3 and 4). The bias then moves the tip: 9.9 cm in 40 zero-action steps (unprojected: 46 cm), far
+from psrab's and robosuite's 0.1 cm. At a zero action the arm sags under gravity, the same with and without the
+bias.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+
+from psrab.bias.arm import ArmDescription
+from psrab.bias.control import VelocityServo
+from psrab.robot.panda import PANDA
+
+CONTROL_PERIOD = 0.08
+"""Seconds per Kitchen step (frame_skip 40 x 2 ms)."""
+DELIVERED_FRACTION = (0.505, 0.5, 0.5, 0.503, 0.616, 0.625, 0.622)
+"""Measured velocity over commanded velocity per arm joint at the reset (``delivered_fraction(..., speed=0.1,
+steps=5)``: 0.505, 0.005, 0.500, 0.503, 0.616, 0.625, 0.622), joint 2 (pinned at its limit) taken as 0.5."""
+
+
+def _model_data(env: Any) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    return env.model, env.data
+
+
+KITCHEN_PANDA = ArmDescription(
+    name="kitchen-panda",
+    model_data=_model_data,
+    arm_joints=tuple(f"robot:panda0_joint{i}" for i in range(1, 8)),
+    tip="end_effector",
+    control=VelocityServo(DELIVERED_FRACTION),
+    action_scale=2.0,  # act_rng: +-1 action = +-2 rad/s
+    action_slice=slice(0, 7),
+    gripper_slice=slice(7, 9),
+    upright_pose=PANDA.upright_pose,
+)
+"""Franka Kitchen's Panda."""
+
+
+def describe(env: Any) -> ArmDescription | None:
+    """Kitchen's Panda for a ``KitchenEnv`` (unwrapped), else None."""
+    return KITCHEN_PANDA if type(env).__name__ == "KitchenEnv" else None

@@ -1,0 +1,48 @@
+"""The bias on Gymnasium-Robotics' FrankaKitchen-v1 (position servos integrating a velocity): run in a venv with the
+``[kitchen]`` extra (.ci/run)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+gym_robotics = pytest.importorskip(
+    "gymnasium_robotics", reason="Franka Kitchen is tested in its own venv: pip install -e '.[kitchen]'"
+)
+
+import gymnasium as gym  # noqa: E402
+
+from psrab.integrations import describe  # noqa: E402
+from psrab.integrations.kitchen import CONTROL_PERIOD, DELIVERED_FRACTION, KITCHEN_PANDA  # noqa: E402
+from psrab.integrations.measure import delivered_fraction  # noqa: E402
+from tests.integrations.zero_action_check import zero_action_check  # noqa: E402
+
+gym.register_envs(gym_robotics)
+KITCHEN_TIP_OFFSET = 0.12
+"""Bound (m) on the tip offset after 40 zero-action steps with the bias (measured 9.9 cm: joint 2 rests on its limit
+at the reset and its servo cannot lift it; see psrab.integrations.kitchen)."""
+
+
+def _kitchen() -> gym.Env:
+    return gym.make("FrankaKitchen-v1")
+
+
+def test_kitchen_is_recognised():
+    assert describe(_kitchen()) is KITCHEN_PANDA
+
+
+def test_the_delivered_fractions_are_those_measured_on_the_env():
+    measured = delivered_fraction(_kitchen, KITCHEN_PANDA, CONTROL_PERIOD)
+    free = [0, 2, 3, 4, 5, 6]  # joint 2 rests on its limit at the reset
+    assert np.allclose(measured[free], np.asarray(DELIVERED_FRACTION)[free], atol=0.02)
+    assert measured[1] < 0.05
+
+
+def test_zero_action_with_the_bias_against_the_servos_bound():
+    env = _kitchen()
+    env.reset(seed=0)
+    q_ref = KITCHEN_PANDA.state(env.unwrapped).q() + np.array([0.3, 0.3, -0.3, 0.3, -0.3, 0.3, -0.3])
+    check = zero_action_check(_kitchen, KITCHEN_PANDA, q_ref)
+    assert check.tip_offset < KITCHEN_TIP_OFFSET
+    assert check.l1_drop >= 0.2
+    assert check.unprojected_tip_offset >= 3 * check.tip_offset
