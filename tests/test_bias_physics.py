@@ -291,3 +291,118 @@ def test_where_the_speed_limit_is_below_the_action_scale_the_executed_bias_stays
         assert info["bias_scale"] > 0 and np.abs(info["bias"][:3]).min() > 0
         shortened += info["bias_scale"] < 1
     assert shortened > 0
+
+
+ROTATION_DRIFT_PER_BIAS_RAD = 0.06
+"""Largest hand rotation (rad) per rad of joint motion the bias adds in one step, from the same state, about the axes
+its task space holds (the world z axis for position-yaw, all three for pose): as for the tip, the first-order
+nullspace motion leaves a residue (measured: max 0.041 rad/rad for pose, 0.018 for the yaw of position-yaw, against
+median 0.64 and 0.57 with the position task space, over 60 random-action steps, a q_ref that turns joint 7)."""
+
+
+def rotation_vector(rotation: np.ndarray) -> np.ndarray:
+    """The axis times the angle (rad) of a rotation matrix (3, 3), in the frame it is written in."""
+    angle = np.arccos(np.clip((np.trace(rotation) - 1) / 2, -1, 1))
+    axis = np.array([rotation[2, 1] - rotation[1, 2], rotation[0, 2] - rotation[2, 0], rotation[1, 0] - rotation[0, 1]])
+    return axis * (angle / (2 * np.sin(angle))) if angle > 1e-12 else axis / 2
+
+
+def hand_offsets_per_bias_rad(task_space: str) -> dict[str, np.ndarray]:
+    """From the same states, one step with a and one with a + s b: the hand's rotation between the two (about world
+    z, and its whole angle) and the tip's offset, each per rad of joint motion the bias adds. The reference pose turns
+    joint 7 (the hand's yaw, for a hand pointing down) far from the start pose, so the position bias yaws the hand."""
+    reference = PANDA.upright_pose.copy()
+    reference[6] = 2.5
+    env = RedundantActionBias(gym.make("psrab/PandaReach-v0"), ReferencePose(reference), task_space=task_space)
+    sim, dt = env.unwrapped.sim, env.unwrapped.sim.model.opt.timestep * env.unwrapped.sim.substeps
+    rng = np.random.default_rng(0)
+    offsets: dict[str, list[float]] = {"yaw": [], "rotation": [], "tip": []}
+    for seed in range(6):
+        env.reset(seed=seed)
+        for _ in range(5):  # move somewhere first, so the bias meets varied postures and velocities
+            env.step(np.append(rng.uniform(-0.5, 0.5, 7), -1))
+        for _ in range(5):
+            start, action = sim.state.copy(), np.append(rng.uniform(-0.5, 0.5, 7), -1)
+            env.unwrapped.step(action)
+            rotation, tip = sim.tip_rotation().copy(), sim.tip[0].copy()
+            sim.restore(start)
+            _, _, _, _, info = env.step(action)
+            motion = np.linalg.norm(info["bias"][:7]) * dt
+            turn = rotation_vector(sim.tip_rotation() @ rotation.T)  # world frame
+            offsets["yaw"].append(abs(turn[2]) / motion)
+            offsets["rotation"].append(np.linalg.norm(turn) / motion)
+            offsets["tip"].append(np.linalg.norm(sim.tip[0] - tip) / motion)
+    return {name: np.array(values) for name, values in offsets.items()}
+
+
+def test_the_task_space_bias_leaves_the_hand_orientation_it_holds_unchanged_to_first_order():
+    """pose: the hand's whole orientation holds; position-yaw: its yaw holds, its tilt may change; position (the
+    paper's): the bias turns the hand. The tip holds in every task space."""
+    offsets = {space: hand_offsets_per_bias_rad(space) for space in ("position", "position-yaw", "pose")}
+    for space, measured in offsets.items():
+        print(
+            f"{space}: per rad of bias motion, hand yaw max {measured['yaw'].max():.3f}, rotation max "
+            f"{measured['rotation'].max():.3f} (median {np.median(measured['rotation']):.3f}) rad, tip max "
+            f"{measured['tip'].max() * 1e3:.0f} mm"
+        )
+        assert np.all(measured["tip"] < TIP_DRIFT_PER_BIAS_RAD)
+    assert np.all(offsets["pose"]["rotation"] < ROTATION_DRIFT_PER_BIAS_RAD)
+    assert np.all(offsets["position-yaw"]["yaw"] < ROTATION_DRIFT_PER_BIAS_RAD)
+    assert np.median(offsets["position-yaw"]["rotation"]) > 3 * ROTATION_DRIFT_PER_BIAS_RAD  # it tilts the hand
+    assert np.median(offsets["position"]["yaw"]) > 5 * ROTATION_DRIFT_PER_BIAS_RAD  # it turns the hand
+
+
+@pytest.mark.parametrize("task_space", ["position", "position-yaw", "pose"])
+def test_the_task_space_bias_is_bit_identical_alone_and_in_a_batch(task_space):
+    """Three single envs and one batch of three, the same seeds and actions, constraint rows on some steps: the same
+    executed biases, bit for bit, in the nullspace of the task Jacobian (and of the rows)."""
+    from psrab.bias import BatchedRedundantActionBias
+    from psrab.bias.task_space import task_jacobian
+    from psrab.envs import BatchedArmEnv
+
+    seeds, steps = [21, 22, 23], 8
+    rng = np.random.default_rng(3)
+    actions, rows = rng.uniform(-1, 1, (steps, 3, 8)), rng.normal(size=(steps, 3, 1, 8))
+    constrained = task_space != "pose"  # pose leaves a 7-DoF arm a 1-D nullspace: no room for a further row
+    batched = BatchedRedundantActionBias(BatchedArmEnv("reach", 3), "reference", task_space=task_space)
+    singles = [RedundantActionBias(gym.make("psrab/PandaReach-v0"), "reference", task_space=task_space) for _ in seeds]
+    batched.reset(seed=seeds)
+    for env, seed in zip(singles, seeds, strict=True):
+        env.reset(seed=seed)
+    for t in range(steps):
+        sim = batched.unwrapped.sim
+        jacobian = task_jacobian(sim.jacobian, sim.angular_jacobian, task_space)
+        if constrained and t % 2:
+            batched.constrain_next_step(rows[t])
+            for i, env in enumerate(singles):
+                env.constrain_next_step(rows[t, i])
+        infos = batched.step(actions[t])[4]
+        for i, env in enumerate(singles):
+            np.testing.assert_array_equal(env.step(actions[t, i])[4]["bias"], infos["bias"][i])
+        bias = infos["bias"][:, :7]
+        np.testing.assert_allclose(np.einsum("bkn,bn->bk", jacobian, bias), 0.0, atol=1e-9)
+        if constrained and t % 2:
+            np.testing.assert_allclose(np.einsum("bn,bn->b", rows[t, :, 0, :7], bias), 0.0, atol=1e-9)
+        assert np.abs(bias).max() > 1e-3
+
+
+def test_constraint_rows_hold_for_one_step_and_are_checked():
+    """The rows shape the next step's bias only; a wrong shape, NaN, or rows that leave no nullspace are refused."""
+    env = RedundantActionBias(gym.make("psrab/PandaReach-v0"), "reference", task_space="position-yaw")
+    row = np.random.default_rng(0).normal(size=(1, 8))
+    env.reset(seed=5)
+    free = env.step(np.zeros(8))[4]["bias"]
+    env.reset(seed=5)
+    env.constrain_next_step(100.0 * row)  # any length: only the direction counts
+    constrained = env.step(np.zeros(8))[4]["bias"]
+    assert abs(row[0, :7] @ constrained[:7]) < 1e-12 * np.linalg.norm(row) and abs(row[0, :7] @ free[:7]) > 1e-3
+    env.reset(seed=5)
+    np.testing.assert_array_equal(env.step(np.zeros(8))[4]["bias"], free)  # dropped after its step
+    with pytest.raises(ValueError, match=r"constraint rows must have shape \(\'c\', 8\), got shape \(8,\)"):
+        env.constrain_next_step(row[0])
+    with pytest.raises(ValueError, match="NaN or inf"):
+        env.constrain_next_step(np.full((1, 8), np.nan))
+    with pytest.raises(ValueError, match=r"'position-yaw' \(4 rows\) and 3 constraint row\(s\) leave no nullspace"):
+        env.constrain_next_step(np.ones((3, 8)))
+    with pytest.raises(ValueError, match="unknown task space 'yaw'"):
+        RedundantActionBias(gym.make("psrab/PandaReach-v0"), "reference", task_space="yaw")

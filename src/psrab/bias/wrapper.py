@@ -22,6 +22,13 @@ from those of ``a`` alone by exactly ``s b``: ``J_v (s b) = 0`` holds and the ti
 first order). ``info["bias"]`` is that executed ``s b`` and ``info["bias_scale"]`` is ``s``. Where no limit binds
 (every action in the box of the Panda and the iiwa, whose qd_max exceed 1 rad/s) ``clip(a)`` is ``a``.
 
+With ``task_space`` (ours, beyond the paper; ``psrab.bias.task_space``) the bias lies in the nullspace of more
+rows than J_v: ``position-yaw`` adds the hand's yaw rate (the world-z row of its angular-velocity Jacobian J_w),
+``pose`` all of J_w. A learner may hand the wrapper further constraint rows for the next step
+(:meth:`RedundantActionBias.constrain_next_step`, e.g. TD3's critic gradient grad_a Q(s, a), so that Q is unchanged
+to first order too): they are stacked below the task rows at unit length, and only their joint entries count (the
+gripper is never biased). The wrapper knows nothing of the learner: the rows are numbers, used once and dropped.
+
 With ``max_speed`` (ours, beyond the paper) ``s`` also keeps the bias's largest joint speed within ``max_speed``
 rad/s. The bias grows with the loss's gradient (for L1 at alpha = 1, ``|qd_0| ~ |q - q_ref|`` rad/s), and once it
 is as fast as the policy's whole action range (+-1 rad/s for the Panda) the policy can no longer hold a pose
@@ -44,10 +51,13 @@ from psrab.bias.nullspace import (
     checked_entries,
     entries_to_array,
     entry_ops,
+    matrix_entries,
     projection_entries,
+    unit_rows,
     vector_entries,
 )
 from psrab.bias.objectives import ReferencePose, SecondaryObjective, make_objective
+from psrab.bias.task_space import TASK_ROWS, check_task_space, task_jacobian
 from psrab.robot.description import Robot
 
 
@@ -59,7 +69,8 @@ def bias_action(
     threshold: float = SINGULAR_THRESHOLD,
     max_damping: float = MAX_DAMPING,
 ) -> np.ndarray:
-    """The bias b = (-alpha N grad L / action_scale, 0) for J_v (..., 3, n) and grad L (..., n) of ``robot``.
+    """The bias b = (-alpha N grad L / action_scale, 0) for a task Jacobian (..., k, n) (the paper's J_v: k = 3) and
+    grad L (..., n) of ``robot``.
 
     Returns:
         shape (..., action_size): n joint-velocity entries in action units, then a zero gripper entry if
@@ -153,6 +164,7 @@ class _Bias:
         log_loss: bool,
         max_speed: float,
         batched: bool,
+        task_space: str = "position",
         **projector,
     ):
         sim = getattr(env.unwrapped, "sim", None)
@@ -162,6 +174,14 @@ class _Bias:
             raise ValueError(f"step_size (alpha) must be finite and >= 0, got {step_size}")
         if not max_speed > 0:
             raise ValueError(f"max_speed must be > 0 rad/s (inf: no cap), got {max_speed}")
+        self.task_space = check_task_space(task_space)
+        if self.task_space != "position" and not hasattr(sim, "angular_jacobian"):
+            raise TypeError(f"task space {task_space!r} needs the env's angular-velocity Jacobian, {sim!r} has none")
+        if TASK_ROWS[self.task_space] >= sim.robot.dof:
+            raise ValueError(
+                f"task space {task_space!r} ({TASK_ROWS[self.task_space]} rows) leaves no nullspace to a "
+                f"{sim.robot.dof}-joint arm"
+            )
         self.sim = sim
         if isinstance(objective, str):
             objective = make_objective(objective, sim.model, sim.robot)
@@ -175,6 +195,42 @@ class _Bias:
         self.batch_shape = (sim.num_envs,) if batched else ()
         self.index: int | slice = slice(None) if batched else 0
         self.gradient = np.zeros(0)
+        self.constraint_rows: np.ndarray | None = None
+        """The rows (*batch, c, action_size) the next step's bias must also be orthogonal to (then dropped)."""
+
+    def constrain_next_step(self, rows: np.ndarray) -> None:
+        """Check and keep ``rows`` (*batch, c, action_size) for the next step; see ``RedundantActionBias``."""
+        robot = self.sim.robot
+        rows = np.asarray(rows, dtype=float)
+        if (
+            rows.ndim != len(self.batch_shape) + 2
+            or rows.shape[:-2] != self.batch_shape
+            or rows.shape[-1] != (robot.action_size)
+        ):
+            raise ValueError(
+                f"constraint rows must have shape {(*self.batch_shape, 'c', robot.action_size)}, got shape {rows.shape}"
+            )
+        if not np.isfinite(rows).all():
+            raise ValueError("the constraint rows hold NaN or inf entries")
+        total = TASK_ROWS[self.task_space] + rows.shape[-2]
+        if total >= robot.dof:
+            raise ValueError(
+                f"task space {self.task_space!r} ({TASK_ROWS[self.task_space]} rows) and {rows.shape[-2]} constraint "
+                f"row(s) leave no nullspace to a {robot.dof}-joint arm"
+            )
+        self.constraint_rows = rows
+
+    def _entries(self) -> tuple[list[list[Any]], list[Any]]:
+        """The entries of the rows the bias is projected off (the task Jacobian's, then the constraint rows handed in
+        for this step, at unit length, their joint entries; they are dropped) and of the loss's gradient."""
+        sim = self.sim
+        angular = None if self.task_space == "position" else sim.angular_jacobian
+        jacobian = task_jacobian(sim.jacobian, angular, self.task_space)
+        rows, gradient = checked_entries(jacobian[self.index], self.gradient[self.index])
+        extra, self.constraint_rows = self.constraint_rows, None
+        if extra is not None:
+            rows = rows + unit_rows(matrix_entries(extra[..., : sim.robot.dof]))
+        return rows, gradient
 
     def _update(self) -> np.ndarray:
         """Evaluate the objective at the current q; return its loss for ``info``."""
@@ -193,7 +249,7 @@ class _Bias:
     def step(self, env_step: Callable[[np.ndarray], tuple], actions: np.ndarray) -> tuple:
         robot = self.sim.robot
         actions = robot.check_actions(actions, self.batch_shape)
-        rows, gradient = checked_entries(self.sim.jacobian[self.index], self.gradient[self.index])
+        rows, gradient = self._entries()
         push = _bias_entries(rows, gradient, self.step_size, **self.projector, robot=robot)
         scale, clipped = _scale_entries(vector_entries(actions), push, self.limits, self.cap)
         bias = _as_action(scale, push, robot)
@@ -223,6 +279,8 @@ class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
         step_size: alpha, the gradient step (rad/s per unit gradient).
         log_loss: descend log L (gradient grad L / L, the same for L scaled by any constant) instead of L.
         max_speed: the largest joint speed (rad/s) of the executed bias (ours; inf: no cap, the paper).
+        task_space: the hand's velocities the bias leaves unchanged: ``position`` (the paper's), ``position-yaw``
+            or ``pose`` (see ``psrab.bias.task_space``).
         threshold, max_damping: of the damped pseudo-inverse (see ``psrab.bias.nullspace``).
     """
 
@@ -233,6 +291,7 @@ class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
         step_size: float = 1.0,
         log_loss: bool = False,
         max_speed: float = np.inf,
+        task_space: str = "position",
         threshold: float = SINGULAR_THRESHOLD,
         max_damping: float = MAX_DAMPING,
     ):
@@ -242,12 +301,21 @@ class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
             step_size=step_size,
             log_loss=log_loss,
             max_speed=max_speed,
+            task_space=task_space,
             threshold=threshold,
             max_damping=max_damping,
         )
         gym.Wrapper.__init__(self, env)
         self.bias = _Bias(
-            env, objective, step_size, log_loss, max_speed, False, threshold=threshold, max_damping=max_damping
+            env,
+            objective,
+            step_size,
+            log_loss,
+            max_speed,
+            False,
+            task_space,
+            threshold=threshold,
+            max_damping=max_damping,
         )
 
     @property
@@ -259,6 +327,16 @@ class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def step(self, action: np.ndarray) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         return self.bias.step(self.env.step, action)
+
+    def constrain_next_step(self, rows: np.ndarray) -> None:
+        """Make the next step's bias orthogonal to ``rows`` (c, action_size) as well, below the task rows.
+
+        Only the rows' directions over the joints count (they are used at unit length; the gripper's entries are not
+        read). After that one step the rows are dropped. E.g. a critic's grad_a Q(s, a) at the action a about to be
+        stepped: Q(s, a + s b) = Q(s, a) to first order. Raises ValueError for a wrong shape, NaN, or rows that with
+        the task's leave the arm no nullspace.
+        """
+        self.bias.constrain_next_step(rows)
 
 
 class BatchedRedundantActionBias(VectorWrapper):
@@ -275,12 +353,21 @@ class BatchedRedundantActionBias(VectorWrapper):
         step_size: float = 1.0,
         log_loss: bool = False,
         max_speed: float = np.inf,
+        task_space: str = "position",
         threshold: float = SINGULAR_THRESHOLD,
         max_damping: float = MAX_DAMPING,
     ):
         super().__init__(env)
         self.bias = _Bias(
-            env, objective, step_size, log_loss, max_speed, True, threshold=threshold, max_damping=max_damping
+            env,
+            objective,
+            step_size,
+            log_loss,
+            max_speed,
+            True,
+            task_space,
+            threshold=threshold,
+            max_damping=max_damping,
         )
 
     @property
@@ -292,3 +379,16 @@ class BatchedRedundantActionBias(VectorWrapper):
 
     def step(self, actions: np.ndarray) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
         return self.bias.step(self.env.step, actions)
+
+    def constrain_next_step(self, rows: np.ndarray) -> None:
+        """:meth:`RedundantActionBias.constrain_next_step` for every env: ``rows`` (B, c, action_size)."""
+        self.bias.constrain_next_step(rows)
+
+
+def bias_wrapper_of(env: Any) -> RedundantActionBias | BatchedRedundantActionBias | None:
+    """The bias wrapper in ``env``'s chain of wrappers (``env`` itself, or one it wraps); None when unbiased."""
+    while env is not None:
+        if isinstance(env, RedundantActionBias | BatchedRedundantActionBias):
+            return env
+        env = getattr(env, "env", None)
+    return None

@@ -53,6 +53,7 @@ def make_arm_env(
     bias_step_size: float = 1.0,
     bias_log_loss: bool = False,
     bias_max_speed: float = np.inf,
+    bias_task_space: str = "position",
     l1_penalty: float = 0.0,
     **options: Any,
 ) -> gym.Env | VectorEnv:
@@ -71,6 +72,8 @@ def make_arm_env(
         bias_step_size: alpha of the bias (rad/s per unit gradient).
         bias_log_loss: the bias descends log L instead of L (see ``psrab.bias.wrapper``).
         bias_max_speed: the largest joint speed (rad/s) of the executed bias (inf: no cap).
+        bias_task_space: the hand's velocities the bias leaves unchanged: ``position`` (the paper's), ``position-yaw``
+            or ``pose`` (see ``psrab.bias.task_space``).
         l1_penalty: the reward-shaping baseline's weight of L1 in the reward (batched envs only; 0: none).
         options: the task's own options (pick-and-lift's ``grasp``) and, for a single env, ``ArmEnv``'s
             (``render_mode``, ``width``, ``height``, ``camera``).
@@ -90,7 +93,14 @@ def make_arm_env(
         if bias is not None and bias != "none":
             objective = bias_objective(bias, env.unwrapped.sim.model, robot, reference_pose, bias_weights)
             wrapper = RedundantActionBias if num_envs is None else BatchedRedundantActionBias
-            env = wrapper(env, objective, step_size=bias_step_size, log_loss=bias_log_loss, max_speed=bias_max_speed)
+            env = wrapper(
+                env,
+                objective,
+                step_size=bias_step_size,
+                log_loss=bias_log_loss,
+                max_speed=bias_max_speed,
+                task_space=bias_task_space,
+            )
         if l1_penalty > 0:
             env = L1RewardPenalty(env, l1_penalty)
     except (TypeError, ValueError):

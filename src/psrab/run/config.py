@@ -15,6 +15,7 @@ from typing import Any, Literal
 import numpy as np
 
 from psrab.bias.objectives import OBJECTIVES
+from psrab.bias.task_space import TASK_ROWS, TASK_SPACES
 from psrab.envs.pick_and_lift import FRICTION_GRASP, GRASPS
 from psrab.envs.registration import TASKS, robot_tasks
 from psrab.learn.openai_es import ESConfig
@@ -31,6 +32,7 @@ Algorithm = Literal[*ALGORITHMS]
 TaskName = Literal[*TASKS]
 RobotName = Literal[*ROBOTS]
 BiasName = Literal["none", *OBJECTIVES]
+TaskSpaceName = Literal[*TASK_SPACES]
 GraspName = Literal[*GRASPS]
 Backend = Literal["local", "ray"]
 
@@ -53,6 +55,17 @@ class BiasConfig:
     (Panda: the authors')."""
     weights: tuple[float, ...] = ()
     """Diagonal of W in L1, one weight per joint; empty: 1 for every joint of the robot (authors: identity)."""
+    task_space: TaskSpaceName = "position"
+    """The hand's velocities the bias leaves unchanged (ours beyond position): position (the paper's: the tip's
+    linear velocity, 3 rows), position-yaw (and the hand's rate about the world vertical, 4 rows), pose (and its
+    whole angular velocity, 6 rows: a 7-DoF arm keeps a 1-D nullspace). A config.json without it is position."""
+    critic: bool = False
+    """TD3 only (ours; the paper's proposed extension): each training step's bias also lies in the nullspace of
+    g = grad_a Q1(s, a) over the arm's joints (the online critic at the action about to be stepped), so Q1 of the
+    executed action equals Q1(s, a) to first order. During the random warm-up and the demonstrations (no trained
+    critic yet), in validation and in ``evaluate``, ``render`` and ``view`` (the policy ships without its critic) the
+    bias is the kinematic one of ``task_space``. Not with ``pose`` on a 7-DoF arm (no nullspace left), the Ray
+    backend, or ``td3.act_while_updating``."""
 
 
 def preset_values(name: str, algorithm: str, task: str) -> dict[str, Any]:
@@ -148,6 +161,7 @@ class TrainConfig:
             raise ValueError(f"td3.demo_tilt_gain applies to pick-and-lift's demonstrator only, not to {self.task!r}")
         if self.grasp != FRICTION_GRASP and self.task != "pick-and-lift":
             raise ValueError(f"grasp = {self.grasp!r} applies to pick-and-lift only, not to {self.task!r}")
+        self._check_bias_nullspace()
         if self.bias.objective == "obstacle" and self.task != "reach-obstacle":
             raise ValueError(f"the obstacle objective needs the reach-obstacle task, not {self.task!r}")
         if self.l1_penalty < 0:
@@ -161,11 +175,36 @@ class TrainConfig:
                 )
         check_config_seeds(self)
 
+    def _check_bias_nullspace(self) -> None:
+        """The task space and the critic's row apply to a bias, and must leave the arm a nullspace."""
+        bias, dof = self.bias, self.robot_description.dof
+        if bias.objective == "none" and (bias.task_space != "position" or bias.critic):
+            raise ValueError(
+                f"bias.task_space ({bias.task_space!r}) and bias.critic ({bias.critic}) shape a bias, but "
+                "bias.objective is 'none': choose an objective or leave them at position and False"
+            )
+        if bias.critic:
+            if self.algorithm != "td3":
+                raise ValueError(f"bias.critic needs TD3's critic; algorithm is {self.algorithm!r}")
+            if TASK_ROWS[bias.task_space] + 1 >= dof:
+                raise ValueError(
+                    f"bias.critic with task space {bias.task_space!r}: its {TASK_ROWS[bias.task_space]} rows and the "
+                    f"critic's leave a {dof}-joint arm no nullspace; use position or position-yaw"
+                )
+            if self.backend != "local":
+                raise ValueError("bias.critic runs with the local backend only: the Ray workers have no critic")
+            if self.td3.act_while_updating:
+                raise ValueError("bias.critic needs the critic of the acting actor: turn td3.act_while_updating off")
+
     @property
     def name(self) -> str:
-        """The run's folder name (the robot is named when it is not the Panda)."""
+        """The run's folder name (the robot is named when it is not the Panda; the task space and the critic's row
+        when they are not the paper's)."""
         robot = "" if self.robot == "panda" else f"{self.robot}-"
-        return self.run_name or f"{self.algorithm}-{robot}{self.task}-{self.bias.objective}-seed{self.seed}"
+        bias = self.bias.objective
+        bias += "" if self.bias.task_space == "position" else f"-{self.bias.task_space}"
+        bias += "-critic" if self.bias.critic else ""
+        return self.run_name or f"{self.algorithm}-{robot}{self.task}-{bias}-seed{self.seed}"
 
     @property
     def robot_description(self) -> Robot:

@@ -27,10 +27,16 @@ def run_objective(config: TrainConfig, model: mujoco.MjModel) -> SecondaryObject
 
 
 def bias_options(config: TrainConfig) -> dict[str, Any]:
-    """The bias wrapper's keyword arguments of a run: its step size, whether it descends log L, its speed cap."""
+    """The bias wrapper's keyword arguments of a run: its step size, whether it descends log L, its speed cap, its
+    task space."""
     bias = config.bias
     max_speed = np.inf if bias.max_speed is None else bias.max_speed
-    return {"step_size": bias.step_size, "log_loss": bias.log_loss, "max_speed": max_speed}
+    return {
+        "step_size": bias.step_size,
+        "log_loss": bias.log_loss,
+        "max_speed": max_speed,
+        "task_space": bias.task_space,
+    }
 
 
 def task_options(config: TrainConfig) -> dict[str, Any]:
@@ -58,6 +64,7 @@ def make_env(config: TrainConfig, num_envs: int | None, shaped: bool = True, **o
         bias_step_size=bias["step_size"],
         bias_log_loss=bias["log_loss"],
         bias_max_speed=bias["max_speed"],
+        bias_task_space=bias["task_space"],
         l1_penalty=config.l1_penalty if shaped and num_envs is not None else 0.0,
         **task_options(config),
         **options,
