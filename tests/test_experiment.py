@@ -43,7 +43,7 @@ def test_tiny_spec_runs_end_to_end_and_the_report_matches_the_runs(tmp_path, spe
     assert [d.name for d in run_dirs] == ["es-reach-none-pen0-seed0", "es-reach-reference-pen0-seed0"]
     report = write_report([tmp_path / "experiments" / "tiny"], tmp_path / "report", filmstrip_episodes=False)
     text = report.read_text()
-    summary = json.loads((tmp_path / "report" / "report.json").read_text())["es/reach"]
+    summary = json.loads((tmp_path / "report" / "report.json").read_text())["sections"]["es/reach"]["conditions"]
     for run_dir in run_dirs:
         with (run_dir / "metrics.csv").open() as file:
             last = list(csv.DictReader(file))[-1]
@@ -142,10 +142,12 @@ def test_conditions_set_the_bias_step_size_log_loss_and_cap_and_name_their_runs(
 
 
 def test_a_ratio_over_a_zero_baseline_is_printed_as_not_available():
-    from psrab.report.report import _test_cells
+    from psrab.report.render import comparison_cells
 
-    assert _test_cells({"ratio": float("nan"), "t": 1.0, "df": 2.0, "p_value": 0.42}) == "n/a | 1.00 (2.0) | 0.42"
-    assert _test_cells({"ratio": 0.5, "t": float("nan"), "df": 2.0, "p_value": float("nan")}) == "0.500 | n/a | n/a"
+    assert comparison_cells({"ratio": float("nan"), "t": 1.0, "df": 2.0, "p_value": 0.42}) == "n/a | 1.00 (2.0) | 0.42"
+    assert (
+        comparison_cells({"ratio": 0.5, "t": float("nan"), "df": 2.0, "p_value": float("nan")}) == "0.500 | n/a | n/a"
+    )
 
 
 def test_a_grid_over_robots_runs_each_robot_and_keeps_the_pandas_run_names(tmp_path):
@@ -204,7 +206,7 @@ def test_the_string_none_for_a_field_that_cannot_be_none_is_refused_naming_it(tm
 def test_a_from_scratch_run_is_not_labelled_with_a_demonstrator():
     from pathlib import Path
 
-    from psrab.report.report import Run, label_conditions
+    from psrab.report.conditions import Run, label_conditions
 
     configs = Path(__file__).parents[1] / "configs"
     scratch = load_spec(configs / "pick_and_lift_from_scratch.toml").runs("quick", "experiments")

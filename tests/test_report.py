@@ -10,9 +10,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from psrab.report.report import load_runs, summarise, write_report
+from psrab.bias import ReferencePose
+from psrab.bias.optimality_gap import nullspace_minimum
+from psrab.report.conditions import load_runs
+from psrab.report.report import render_report, write_report
+from psrab.report.summary import summarise
 from psrab.run.config import BiasConfig, TrainConfig, preset, replace, to_dict
 from psrab.run.experiment import FINAL_EPISODES_FILE
+from psrab.run.final_measures import FINAL_MEASURES_FILE
+from psrab.run.seeds import VALIDATION_SEED
 
 OLD_COLUMNS = [
     "episodes",
@@ -36,8 +42,20 @@ OLD_COLUMNS = [
 """The metrics.csv header of the published runs (before val_secondary_loss was split by quantity)."""
 
 
-def finished_run(folder: Path, config: TrainConfig, success: float, secondary_loss: float = 0.5) -> Path:
-    """A finished-looking run folder: ``config.json``, two metrics.csv rows in the old columns, final episodes."""
+def conditions(folders: list[Path], section: str) -> dict[str, dict]:
+    """The summary's conditions of one (algorithm, task) section of the runs under ``folders``."""
+    return summarise(load_runs(folders), folders)["sections"][section]["conditions"]
+
+
+def finished_run(
+    folder: Path,
+    config: TrainConfig,
+    success: float,
+    secondary_loss: float = 0.5,
+    measures: dict[str, np.ndarray] | None = None,
+) -> Path:
+    """A finished-looking run folder: ``config.json``, two metrics.csv rows in the old columns, final episodes (10)
+    and, if given, ``final_measures.npz`` with ``measures`` (the seeds are added)."""
     run = folder / config.name
     run.mkdir(parents=True)
     (run / "config.json").write_text(json.dumps(to_dict(config)))
@@ -60,6 +78,8 @@ def finished_run(folder: Path, config: TrainConfig, success: float, secondary_lo
         any_table_contact=np.zeros(10),
         any_arm_table_contact=np.zeros(10),
     )
+    if measures is not None:
+        np.savez(run / FINAL_MEASURES_FILE, seeds=VALIDATION_SEED + episodes, **measures)
     return run
 
 
@@ -74,7 +94,7 @@ def test_runs_that_differ_in_a_learner_setting_are_two_conditions_named_by_it(tm
             base = replace(base, bias=upright if seed else BiasConfig("reference"))
             config = replace(base, seed=seed, td3=td3, runs_dir=str(tmp_path / folder), nthread=1 + seed)
             finished_run(tmp_path / folder, config, success=0.3 + 0.2 * seed + (0.4 if hidden[0] == 64 else 0))
-    entry = summarise(load_runs([tmp_path / "small", tmp_path / "large"]))["td3/pick-and-lift"]
+    entry = conditions([tmp_path / "small", tmp_path / "large"], "td3/pick-and-lift")
     assert sorted(entry) == ["bias=reference, td3.hidden_sizes (256, 256)", "bias=reference, td3.hidden_sizes (64, 64)"]
     assert [row["seeds"] for row in entry.values()] == [[0, 1], [0, 1]]  # nthread does not split a condition
     assert entry["bias=reference, td3.hidden_sizes (64, 64)"]["success"]["mean"] == pytest.approx(0.8)
@@ -93,7 +113,7 @@ def test_labels_name_the_bias_settings_in_which_conditions_differ(tmp_path):
     for index, bias in enumerate(biases.values()):
         config = replace(base, bias=bias or BiasConfig("none"), l1_penalty=0.0 if bias else 0.1)
         finished_run(tmp_path / "runs", replace(config, run_name=f"run{index}"), success=0.5)
-    entry = summarise(load_runs([tmp_path / "runs"]))["td3/reach"]
+    entry = conditions([tmp_path / "runs"], "td3/reach")
     assert sorted(entry) == sorted(biases)
     assert {label: row.get("baseline") for label, row in entry.items()} == {
         label: None if label == "bias=none" else "bias=none" for label in biases
@@ -114,7 +134,7 @@ def test_runs_are_compared_with_the_no_bias_runs_of_their_own_demonstrator(tmp_p
                 base, seed=seed, bias=BiasConfig(objective), td3=td3, run_name=f"{gain}-{objective}-{seed}"
             )
             finished_run(tmp_path / "runs", config, success)
-    entry = summarise(load_runs([tmp_path / "runs"]))["td3/pick-and-lift"]
+    entry = conditions([tmp_path / "runs"], "td3/pick-and-lift")
     free = ", demos steer the tilt at 3/s"
     assert sorted(entry) == sorted(["bias=none", "bias=reference", f"bias=none{free}", f"bias=reference{free}"])
     assert entry["bias=reference"]["vs_none"]["success"]["ratio"] == pytest.approx(0.45 / 0.85)
@@ -168,3 +188,59 @@ def json_config(run: Path) -> TrainConfig:
     from psrab.run.config import read_run_config
 
     return read_run_config(run)
+
+
+def test_the_report_renders_from_its_json_alone_and_prints_the_l1_gap_or_says_what_is_not_stored(tmp_path):
+    """Seed 0 of each condition stored its final joint positions and hand angles, seed 1 did not (a published run
+    without its policy): the gap and flip tables use seed 0, name seed 1 as not stored, and report.md is drawn again,
+    the same, from report.json after the raw runs are gone."""
+    base = preset("quick", "td3", "reach")
+    robot = base.robot_description
+    rng = np.random.default_rng(0)
+    final_q = np.clip(robot.upright_pose + rng.uniform(-0.5, 0.5, (10, robot.dof)), robot.q_min, robot.q_max)
+    angles = np.array([10.0, 20.0, 95.0, 30.0, 100.0, 40.0, 50.0, 60.0, 70.0, 80.0])  # 2 of 10 flipped
+    raw = tmp_path / "raw"
+    for objective in ("none", "reference"):
+        for seed in (0, 1):
+            config = replace(base, bias=BiasConfig(objective), seed=seed, run_name=f"{objective}-seed{seed}")
+            measures = {"final_qpos": final_q, "final_down_angle": angles} if seed == 0 else None
+            finished_run(raw, config, success=0.5, measures=measures)
+    out = tmp_path / "report"
+    text = write_report([raw], out, filmstrip_episodes=False).read_text()
+    least = nullspace_minimum(robot, ReferencePose(robot=robot), final_q)
+    ratio = least.start_loss.mean() / least.loss.mean()
+    assert ratio > 1.2  # the start poses are not nullspace minima
+    gap_row = f"| bias=reference | 1 | {least.start_loss.mean():.3f} | {least.loss.mean():.3f} | {ratio:.3f} |"
+    assert gap_row + f" {ratio:.2f} |" in text.splitlines()
+    assert "| bias=none | 1 | 10 | 0.200 | 0.20 | 55.000 |  |" in text.splitlines()  # median of the angles by hand
+    assert "- final joint positions (L1 optimality gap): 2 runs (none-seed1, reference-seed1)" in text.splitlines()
+    summary = json.loads((out / "report.json").read_text())
+    assert summary["sections"]["td3/reach"]["conditions"]["bias=reference"]["l1_gap"]["seeds"] == [0]
+    for run in raw.iterdir():
+        for file in run.iterdir():
+            file.unlink()
+        run.rmdir()
+    (out / "report.md").unlink()
+    assert render_report(out / "report.json", out, filmstrip_episodes=False).read_text() == text
+
+
+def test_the_distance_table_pools_the_stored_cube_distances_of_each_condition(tmp_path):
+    base = preset("quick", "td3", "pick-and-lift")
+    distances = np.array([0.30, 0.40, 0.45, 0.49, 0.50, 0.70, 0.60, 0.66, 0.20, 0.55])
+    for seed in (0, 1):  # success: episodes 0-4 of 10 (success 0.5), no table contact
+        finished_run(tmp_path / "runs", replace(base, seed=seed), 0.5, measures={"cube_distance": distances})
+    text = write_report([tmp_path / "runs"], tmp_path / "report", filmstrip_episodes=False).read_text()
+    lines = text.splitlines()
+    assert "| condition | n seeds | 0-0.35 m | 0.35-0.5 m | 0.5-0.65 m | >= 0.65 m |" in lines
+    # By hand, per seed: < 0.35 m: episodes 0 (success) and 8; 0.35-0.5: 1-3 (all success); 0.5-0.65: 4 (success),
+    # 6, 9; >= 0.65: 5, 7.
+    assert "| bias=none | 2 | 4: 0.50 / 0.00 | 6: 1.00 / 0.00 | 6: 0.33 / 0.00 | 4: 0.00 / 0.00 |" in lines
+    assert "| bias=none | 0 | not stored | | | |" in lines  # no grasp tilts stored
+
+
+def test_final_measures_of_other_task_seeds_are_refused(tmp_path):
+    config = preset("quick", "td3", "reach")
+    run = finished_run(tmp_path / "runs", config, 0.5)
+    np.savez(run / FINAL_MEASURES_FILE, seeds=np.arange(10), final_down_angle=np.zeros(10))
+    with pytest.raises(ValueError, match=r"holds task seeds 0\.\.9 \(10\), not the final episodes' 1000000000\.\."):
+        write_report([tmp_path / "runs"], tmp_path / "report", filmstrip_episodes=False)

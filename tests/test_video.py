@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from psrab.cli import main
-from psrab.report.report import Run, _comparison_video, label_conditions
+from psrab.report.conditions import Run, label_conditions
+from psrab.report.summary import compared_runs
 from psrab.run.config import replace
 from psrab.run.evaluate import load_run
 from psrab.run.video import PANEL_GAP, annotate, render_runs, side_by_side, status_line
@@ -65,8 +66,13 @@ def test_annotation_writes_on_bands_and_leaves_the_middle():
 def test_report_video_compares_the_plain_agent_with_the_next_condition(make_run, tmp_path):
     runs = [make_run("b1", "reference", seed=1), make_run("n0", "none", seed=0)]
     members = [Run(path, load_run(path)[0], {}, {}) for path in runs]
-    assert _comparison_video(label_conditions(members[:1]), tmp_path / "one.mp4") is None
+
+    def by_condition(labelled: list[Run]) -> dict[str, list[Run]]:
+        return {run.condition: [other for other in labelled if other.condition == run.condition] for run in labelled}
+
+    assert compared_runs(by_condition(label_conditions(members[:1]))) is None
     shaped = Run(runs[1], replace(members[1].config, l1_penalty=0.1), {}, {})  # a reward-shaping baseline beside them
-    video, labels = _comparison_video(label_conditions([shaped, *members]), tmp_path / "compare.mp4")
-    assert labels == ("bias=none", "bias=reference")
+    compared = compared_runs(by_condition(label_conditions([shaped, *members])))
+    assert compared == {"labels": ["bias=none", "bias=reference"], "runs": [str(runs[1]), str(runs[0])]}
+    video = render_runs(compared["runs"], tmp_path / "compare.mp4", width=320, height=240)
     assert imageio.mimread(str(video), memtest=False)[0].shape == (240, 2 * 320 + PANEL_GAP, 3)

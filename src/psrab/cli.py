@@ -6,7 +6,7 @@ psrab train ALGORITHM TASK [--bias OBJECTIVE] [--robot panda|iiwa14] [--preset q
 psrab train --resume runs/NAME
 psrab config show ALGORITHM TASK [--preset quick|paper] [--bias OBJECTIVE] [--any.config-field V] [--explain]
 psrab config show --spec configs/SPEC.toml [--run NAME] [--preset quick|paper] [--explain]
-psrab evaluate RUN [--episodes N] [--policy last|best]
+psrab evaluate RUN [--episodes N] [--policy last|best] [--final]
 psrab render RUN [RUN_B] [--out episode.mp4] [--seed S] [--episodes N] [--width W --height H] [--policy last|best]
 psrab view RUN [--episodes N] [--seed S] [--steps N] [--policy last|best]
 psrab experiment configs/SPEC.toml [--budget quick|paper] [--out experiments] [--shard K/N]
@@ -196,8 +196,19 @@ def _evaluate(argv: list[str]) -> None:
     parser = CommandParser(prog="psrab evaluate", description="Greedy episodes of a finished run.")
     parser.add_argument("run", type=Path)
     parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument(
+        "--final",
+        action="store_true",
+        help="instead: (re)measure the final episodes' joint positions and hand angles into final_measures.npz "
+        "with the last policy, for psrab report",
+    )
     add_policy_option(parser)
     args = parser.parse_args(argv)
+    if args.final:
+        from psrab.run.experiment import measure_finished_run
+
+        print(f"wrote {measure_finished_run(args.run)}")
+        return
     from psrab.run.evaluate import evaluate_run
 
     metrics = evaluate_run(args.run, args.episodes, args.policy)

@@ -4,41 +4,18 @@ The upright reference pose holds the tip 0.34 m in front of the base, well above
 less than about 0.5 m from the base folds the arm more than 1 rad away from that pose (about 1.5 rad for a cube
 0.4 m away), where the paper's bias (alpha = 1: ``|qd_0| ~ |q - q_ref|`` rad/s) is as fast as the whole
 +-1 rad/s action range, so the policy cannot hold the pose against it. Binning the final episodes by that
-distance shows whether a condition's failures (and its table contacts) are such layouts.
+distance (stored as ``cube_distance`` when the run is evaluated, :mod:`psrab.run.final_measures`) shows whether a
+condition's failures (and its table contacts) are such layouts.
 """
 
 from __future__ import annotations
 
 import itertools
-from typing import Any
 
 import numpy as np
 
-from psrab.envs import BatchedArmEnv, make_task
-from psrab.run.config import TrainConfig
-from psrab.run.environment import task_options
-from psrab.run.seeds import VALIDATION_SEED
-
 DISTANCE_EDGES = (0.0, 0.35, 0.5, 0.65, np.inf)
 """Bin edges (m) of the cube's horizontal distance from the robot base."""
-
-
-def cube_distances(config: TrainConfig, episodes: int, first_seed: int = VALIDATION_SEED) -> np.ndarray:
-    """Horizontal distances (m, shape (episodes,)) of the cube from the robot base at the start of episodes
-    with task seeds ``first_seed + i`` (default: the validation seeds, whose order ``final_episodes.npz`` keeps)."""
-    if config.task != "pick-and-lift":
-        raise ValueError(f"cube distances need the pick-and-lift task, not {config.task!r}")
-    env = BatchedArmEnv(make_task(config.task, config.robot, **task_options(config)), episodes)
-    env.reset(seed=list(range(first_seed, first_seed + episodes)))
-    distances = distances_from_base(env.sim)
-    env.close()
-    return distances
-
-
-def distances_from_base(sim: Any) -> np.ndarray:
-    """Horizontal distances (m, shape (B,)) of each env's cube from the robot base, in the current layouts of a
-    pick-and-lift ``ArmSimulation`` (the base stands at the world origin)."""
-    return np.linalg.norm(np.asarray(sim.layout["cube"])[:, :2], axis=1)
 
 
 def means_by_distance(

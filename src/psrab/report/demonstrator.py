@@ -11,11 +11,10 @@ from __future__ import annotations
 import numpy as np
 
 from psrab.learn.vector_env import reset_ended
-from psrab.report.cube_distance import distances_from_base
-from psrab.report.grasp import note_first_grasp_tilts
 from psrab.run.config import TrainConfig, replace
 from psrab.run.demonstrations import make_controller, perturb_joint_actions
 from psrab.run.environment import make_env
+from psrab.run.final_measures import distances_from_base, note_first_grasp_tilts
 from psrab.run.seeds import DEMONSTRATOR_SEED
 
 
@@ -29,7 +28,7 @@ def demonstrator_outcomes(
     Returns:
         ``success`` (episodes,) bool; ``distance`` (episodes,) m, the cube's from the base; ``l1`` (episodes,),
         at the end; ``tilt`` (episodes,) degrees, the hand's approach tilt at the first grasp
-        (:func:`psrab.report.grasp.approach_tilt`; NaN without a grasp); ``largest_bias`` (steps x batch,) rad/s,
+        (:func:`psrab.run.final_measures.approach_tilt`; NaN without a grasp); ``largest_bias`` (steps x batch,) rad/s,
         the executed bias's largest joint entry per step (empty without a bias).
     """
     if config.task != "pick-and-lift":

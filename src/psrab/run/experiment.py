@@ -30,7 +30,8 @@ part of the grid, so finished and interrupted experiments are still found and re
 ``run_experiment`` runs every run of a spec; finished runs are skipped and interrupted ones resumed, so
 the same command continues an experiment after any interruption. Each finished run also gets
 ``final_episodes.npz``: per-episode results of ``final_episodes`` greedy episodes, for the report's
-confidence intervals and tests.
+confidence intervals and tests, and ``final_measures.npz``: the final joint positions, hand angles and layouts of the
+same episodes (:mod:`psrab.run.final_measures`), so that the report does not simulate.
 """
 
 from __future__ import annotations
@@ -46,8 +47,9 @@ from typing import Any
 
 import numpy as np
 
-from psrab.run.config import TrainConfig, preset, replace
+from psrab.run.config import TrainConfig, preset, read_run_config, replace
 from psrab.run.environment import make_env
+from psrab.run.final_measures import FINAL_MEASURES_FILE, measure_final_episodes
 from psrab.run.policy import Policy
 from psrab.run.presets import PRESET_NAMES
 from psrab.run.train import train
@@ -226,7 +228,8 @@ def run_status(config: TrainConfig) -> str:
 
 
 def finish_run(config: TrainConfig, episodes: int) -> Path:
-    """Write ``final_episodes.npz``: per-episode results of the final policy over the validation seeds."""
+    """Write ``final_episodes.npz``, per-episode results of the final policy over the validation seeds, and
+    ``final_measures.npz``, what the report shows of the same episodes (:mod:`psrab.run.final_measures`)."""
     run_dir = Path(config.runs_dir) / config.name
     policy, _ = Policy.load(run_dir / "policy.npz")
     env = make_env(config, min(config.num_envs, max(episodes, 1)), shaped=False)
@@ -236,7 +239,25 @@ def finish_run(config: TrainConfig, episodes: int) -> Path:
     arrays.update({f"final_{k}": v[0] for k, v in evaluation.final_info.items()})
     arrays.update({f"any_{k}": v[0] for k, v in evaluation.any_info.items()})
     np.savez(run_dir / FINAL_EPISODES_FILE, **arrays)
+    np.savez(run_dir / FINAL_MEASURES_FILE, **measure_final_episodes(config, policy, episodes))
     return run_dir
+
+
+def measure_finished_run(run_dir: str | Path) -> Path:
+    """(Re)write a finished run's ``final_measures.npz`` over as many episodes as its ``final_episodes.npz`` holds,
+    with its last policy (``policy.npz``), or the layouts' measures only where the policy is missing (published runs
+    that kept only a few policies); return its path."""
+    run_dir = Path(run_dir)
+    final = run_dir / FINAL_EPISODES_FILE
+    if not final.is_file():
+        raise FileNotFoundError(f"{run_dir} has no {FINAL_EPISODES_FILE}: it is not a finished run")
+    with np.load(final) as archive:
+        episodes = len(archive["returns"])
+    policy_path = run_dir / "policy.npz"
+    policy = Policy.load(policy_path)[0] if policy_path.is_file() else None
+    path = run_dir / FINAL_MEASURES_FILE
+    np.savez(path, **measure_final_episodes(read_run_config(run_dir), policy, episodes))
+    return path
 
 
 def parse_shard(text: str) -> tuple[int, int]:
