@@ -68,15 +68,18 @@ def bias_action(
     step_size: float = 1.0,
     threshold: float = SINGULAR_THRESHOLD,
     max_damping: float = MAX_DAMPING,
+    constraint_rows: np.ndarray | None = None,
 ) -> np.ndarray:
     """The bias b = (-alpha N grad L / action_scale, 0) for a task Jacobian (..., k, n) (the paper's J_v: k = 3) and
-    grad L (..., n) of ``robot``.
+    grad L (..., n) of ``robot``; with ``constraint_rows`` (..., c, action_size) N is the nullspace projector of the
+    task rows and those rows below them, as in ``RedundantActionBias.constrain_next_step``.
 
     Returns:
         shape (..., action_size): n joint-velocity entries in action units, then a zero gripper entry if
         ``robot`` has a gripper.
     """
     rows, gradient_entries = checked_entries(jacobian, gradient)
+    rows = _with_constraints(rows, constraint_rows, robot)
     return _as_action(1.0, _bias_entries(rows, gradient_entries, step_size, threshold, max_damping, robot), robot)
 
 
@@ -109,6 +112,14 @@ def _bias_entries(
     """The n joint entries of b = -alpha N grad L / action_scale, from J_v's rows and grad L's entries."""
     projected = projection_entries(rows, gradient, threshold, max_damping)
     return [-step_size * p / robot.action_scale for p in projected]
+
+
+def _with_constraints(rows: list[list[Any]], constraint_rows: np.ndarray | None, robot: Robot) -> list[list[Any]]:
+    """The task rows' entries, then those of the constraint rows (..., c, action_size) at unit length over the joints
+    (the gripper's entries are not read)."""
+    if constraint_rows is None:
+        return rows
+    return rows + unit_rows(matrix_entries(np.asarray(constraint_rows, dtype=float)[..., : robot.dof]))
 
 
 def _action_limits(robot: Robot, max_speed: float) -> tuple[list[float], float]:
@@ -228,9 +239,7 @@ class _Bias:
         jacobian = task_jacobian(sim.jacobian, angular, self.task_space)
         rows, gradient = checked_entries(jacobian[self.index], self.gradient[self.index])
         extra, self.constraint_rows = self.constraint_rows, None
-        if extra is not None:
-            rows = rows + unit_rows(matrix_entries(extra[..., : sim.robot.dof]))
-        return rows, gradient
+        return _with_constraints(rows, extra, sim.robot), gradient
 
     def _update(self) -> np.ndarray:
         """Evaluate the objective at the current q; return its loss for ``info``."""

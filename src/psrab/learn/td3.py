@@ -197,6 +197,13 @@ def critic_apply(params: MLPParams, obs: jax.Array, action: jax.Array) -> jax.Ar
 
 
 @jax.jit
+def critic_action_gradient(critic_params: MLPParams, obs: jax.Array, action: jax.Array) -> jax.Array:
+    """grad_a Q(s, a) of one critic: obs ``(B, obs_dim)``, action ``(B, act_dim)`` -> ``(B, act_dim)`` (Q per action
+    unit). Each row's Q depends on its own action only, so the gradient of their sum is every row's own."""
+    return jax.grad(lambda a: jnp.sum(critic_apply(critic_params, obs, a)))(action)
+
+
+@jax.jit
 def act(actor_params: MLPParams, obs: jax.Array) -> jax.Array:
     """Greedy action pi(s): obs ``(..., obs_dim)`` -> action ``(..., act_dim)`` in [-1, 1]."""
     return actor_apply(actor_params, obs, HIDDEN_ACTIVATION)

@@ -5,7 +5,9 @@ As in "Policy search with redundant action bias" (CoRL 2021, sec. 3 / 5.1): unti
 random actions, otherwise the greedy action plus N(0, 0.4) noise (:func:`psrab.learn.td3.exploration_action`).
 Every env step adds B transitions to one replay buffer (:meth:`ReplayBuffer.add_batch`) with the
 UNBIASED action the learner chose and ``terminated`` only (truncation is not terminal). Ended
-episodes are reset with the next task seeds, so a run is reproducible from its seeds.
+episodes are reset with the next task seeds, so a run is reproducible from its seeds. An ``action_hook`` sees each
+observation and action the actor's policy is about to step (after the warm-up), e.g. to hand the env's bias the
+critic's gradient at that action (``psrab.run.agents.td3``).
 
 The env is a ``gymnasium.vector.VectorEnv`` with autoreset DISABLED (see :mod:`psrab.learn.vector_env`).
 """
@@ -13,7 +15,7 @@ The env is a ``gymnasium.vector.VectorEnv`` with autoreset DISABLED (see :mod:`p
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
 import jax
@@ -86,6 +88,8 @@ class TD3Collector:
             reset order) uses ``first_episode_seed + k``.
         final_info_keys: info keys recorded at each episode's last step (when present).
         any_info_keys: info keys recorded as "truthy at any step" (when present).
+        action_hook: called with the observations (B, obs_dim) and the actions (B, act_dim) of each step after the
+            warm-up, just before the env steps them; None: nothing.
     """
 
     def __init__(
@@ -99,8 +103,10 @@ class TD3Collector:
         first_episode_seed: int = 0,
         final_info_keys: Sequence[str] = FINAL_INFO_KEYS,
         any_info_keys: Sequence[str] = ANY_INFO_KEYS,
+        action_hook: Callable[[npt.NDArray[np.float32], npt.NDArray[np.float32]], None] | None = None,
     ) -> None:
         self.env = env
+        self.action_hook = action_hook
         self.buffer = buffer
         self.num_envs = int(env.num_envs)
         self.warmup_steps = int(warmup_steps)
@@ -148,6 +154,8 @@ class TD3Collector:
             action = np.asarray(
                 exploration_action(actor_params, self._obs, action_key, epsilon, self.exploration_noise)
             )
+            if self.action_hook is not None:
+                self.action_hook(self._obs, action)
         next_obs, reward, terminated, truncated, info = self.env.step(action)
         next_obs = np.asarray(next_obs, np.float32)
         terminated = np.asarray(terminated, bool)

@@ -4,11 +4,17 @@ head, and optionally the update of one step in a second thread while the next st
 Its train state: the TD3 networks and optimisers (:class:`psrab.learn.td3.TD3State`), the actor the workers act
 with while an update runs, the replay buffer, the collector (worker RNGs, episode counters, env states) and the
 batch-sampling RNG. :meth:`TD3Learner.checkpoint_state` and :meth:`TD3Learner.restore` are its one serializer.
+
+With ``bias.critic`` (ours, the paper's proposal) every step after the warm-up hands the env's bias the online
+critic's gradient g = grad_a Q1(s, a) at the action about to be stepped, as a constraint row
+(``RedundantActionBias.constrain_next_step``): the executed action's Q1 then equals Q1(s, a) to first order. The
+warm-up, the demonstrations and every env outside training (validation, evaluation) have the kinematic bias.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Any
 
@@ -17,11 +23,13 @@ import jax.numpy as jnp
 import numpy as np
 from gymnasium.vector import VectorEnv
 
+from psrab.bias.wrapper import bias_wrapper_of
 from psrab.learn.networks import flatten_mlp, pytree_from_arrays, pytree_to_arrays
 from psrab.learn.replay import ReplayBuffer
 from psrab.learn.td3 import (
     HIDDEN_ACTIVATION,
     TD3State,
+    critic_action_gradient,
     epsilon_schedule,
     td3_init,
     td3_state_from_arrays,
@@ -64,6 +72,8 @@ class TD3Learner:
             "exploration_noise": td3.exploration_noise,
             "first_episode_seed": training_seeds(config.seed).start,
         }
+        if config.bias.critic:
+            collector_args["action_hook"] = self._critic_row_hook(env)
         backend = backend_of(config)
         self.collector: ExperienceCollector = backend.td3_collector(config, env, self.buffer, **collector_args)
         self.rng = np.random.default_rng(config.seed + 2)
@@ -73,6 +83,19 @@ class TD3Learner:
         self.acting_actor = _copy_tree(self.state.actor) if self._updates else None
         """With ``td3.act_while_updating``, the actor the envs act with while an update runs (else None)."""
         self._pending: Future[TD3State] | None = None
+
+    def _critic_row_hook(self, env: VectorEnv) -> Callable[[np.ndarray, np.ndarray], None]:
+        """The collector's action hook of ``bias.critic``: hands the bias of ``env`` the row g = grad_a Q1(s, a)
+        (B, 1, act_dim) of the online critic (the config refuses ``act_while_updating``: it is the acting actor's)."""
+        bias = bias_wrapper_of(env)
+        if bias is None:
+            raise ValueError("bias.critic needs a biased env; this run's env has no bias wrapper")
+
+        def hand_critic_row(obs: np.ndarray, action: np.ndarray) -> None:
+            gradient = critic_action_gradient(self.state.critics[0], obs, action)
+            bias.constrain_next_step(np.asarray(gradient, dtype=float)[:, None, :])
+
+        return hand_critic_row
 
     def _settle(self) -> TD3State:
         """The state after every update started so far (waits for the running one)."""
