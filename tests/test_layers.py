@@ -1,5 +1,6 @@
-"""psrab's packages import only downward (DESIGN.md: robot <- bias <- envs <- learn <- run <- cli, ``scale`` and
-``report`` beside and above ``run``), so no import cycle can form between them; ``learn`` knows no MuJoCo."""
+"""psrab's packages import only downward (DESIGN.md: robot <- bias <- envs <- learn <- run <- cli; ``integrations``
+(the adapters of ``psrab.wrap``) beside ``envs``, ``scale`` beside ``run``, ``report`` above it), so no import cycle
+can form between them; ``learn`` knows no MuJoCo."""
 
 from __future__ import annotations
 
@@ -7,7 +8,18 @@ import ast
 from pathlib import Path
 
 SOURCE = Path(__file__).resolve().parents[1] / "src" / "psrab"
-LEVELS = {"offscreen": 0, "robot": 1, "bias": 2, "envs": 3, "learn": 4, "run": 5, "scale": 5, "report": 6, "cli": 7}
+LEVELS = {
+    "offscreen": 0,
+    "robot": 1,
+    "bias": 2,
+    "envs": 3,
+    "integrations": 3,
+    "learn": 4,
+    "run": 5,
+    "scale": 5,
+    "report": 6,
+    "cli": 7,
+}
 """Each package's level: a module may import from its own level or below (lazy imports in functions included)."""
 
 
