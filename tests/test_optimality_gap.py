@@ -72,3 +72,18 @@ def test_a_joint_limit_holds_its_joint_and_the_others_keep_the_tip():
     assert result.converged.all()
     assert result.tip_drift.max() < 1e-6
     assert result.projected_gradient.max() < 1e-6  # over the joints the limits leave free
+
+
+def test_the_reports_gap_starts_within_the_limits_from_a_final_q_that_passed_one():
+    """The simulator's joint limits are soft: published final q pass them by up to 8 mrad (measured)."""
+    from psrab.report.l1_gap import run_gap
+    from psrab.run.config import preset
+
+    config = preset("quick", "td3", "reach")
+    robot = config.robot_description
+    final_q = final_like_poses(robot, 3)
+    final_q[0, 1] = robot.q_max[1] + 0.008
+    gap = run_gap(config, final_q)
+    assert gap["final_l1"] == pytest.approx(ReferencePose(robot=robot)(final_q)[0].mean())
+    assert gap["converged_share"] == 1.0 and gap["largest_tip_drift_m"] < 0.01
+    assert gap["ratio"] > 1

@@ -18,10 +18,12 @@ from psrab.run.config import TrainConfig
 
 def run_gap(config: TrainConfig, final_qpos: np.ndarray) -> dict[str, float]:
     """Of one run's final joint positions (episodes, n) in rad: the mean final L1 and the mean nullspace-minimum L1
-    (rad^2), their ratio, the share of episodes whose descent converged and the largest tip drift (m)."""
+    (rad^2), their ratio, the share of episodes whose descent converged and the largest tip drift (m). The descent
+    starts from q clipped to the joint limits (the simulator's are soft: a final q may pass one by a few mrad)."""
     robot = config.robot_description
-    result = nullspace_minimum(robot, ReferencePose(config.reference_pose, robot=robot), final_qpos)
-    final, least = float(result.start_loss.mean()), float(result.loss.mean())
+    l1 = ReferencePose(config.reference_pose, robot=robot)
+    result = nullspace_minimum(robot, l1, np.clip(final_qpos, robot.q_min, robot.q_max))
+    final, least = float(l1(final_qpos)[0].mean()), float(result.loss.mean())
     return {
         "final_l1": final,
         "nullspace_min_l1": least,
