@@ -239,7 +239,10 @@ def projection_entries(rows: Entries, vector: list[Any], threshold: float, max_d
     """The n entries of N v, v - J^T (J J^T + lambda^2 I)^-1 J v, for J given by its k ``rows`` and v by its entries
     (floats for one, arrays for a batch; see :func:`checked_entries`)."""
     x = _solve_damped_gram(rows, [_dot(row, vector) for row in rows], threshold, max_damping)
-    return [vk - _dot([row[j] for row in rows], x) for j, vk in enumerate(vector)]
+    if len(rows) == 3:  # J^T x written out, as _dot sums: the paper's case, on every step, without a call per joint
+        x0, x1, x2 = x
+        return [vk - (r0 * x0 + r1 * x1 + r2 * x2) for vk, r0, r1, r2 in zip(vector, *rows, strict=True)]
+    return [vk - _dot(column, x) for vk, column in zip(vector, zip(*rows, strict=True), strict=True)]
 
 
 def unit_rows(rows: Entries) -> Entries:
