@@ -1,0 +1,147 @@
+"""What a from-scratch TD3 pick-and-lift agent does instead of lifting: its critic, its gripper output, the physics.
+
+For a run folder (``config.json``, ``policy.npz``, ``checkpoint.npz``) it prints:
+
+- the critic against the rewards: the median of ``Q1(s, pi(s))`` over the newest ``NEWEST`` transitions of the
+  replay buffer, beside their mean reward / (1 - gamma) (the value of earning that reward for ever), and the share
+  of the actor's action entries there that are saturated (``|a| > 0.95``);
+
+and it plays greedy episodes on the validation seeds and prints, over the steps where the tip is within ``NEAR``
+of the ungrasped cube:
+
+- the actor's gripper output before tanh (``a[7] = tanh(x)``; the gripper closes when ``a[7] > 0``): a median far
+  below 0 with |x| >> 1 means tanh is saturated and the actor gradient (times ``1 - tanh(x)^2``) cannot reopen it;
+- the critic: ``Q1(s, a)`` with the actor's action against the same action with the gripper closed (``a[7] = 1``),
+  and ``dQ1/da[7]`` at the actor's action (what the actor would follow without the saturation);
+- the physics: the episode replayed to its first such step, then the actor's actions with the gripper closed for
+  ``CLOSE_STEPS`` steps, and whether the cube is then grasped.
+
+Usage: ``python diagnosis.py RUN_DIR [EPISODES]`` (CPU; ~1 min for 10 episodes).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from psrab.learn.networks import actor_apply, mlp_apply, unflatten_mlp
+from psrab.learn.td3 import critic_apply
+from psrab.run.checkpoint import load_checkpoint
+from psrab.run.config import read_run_config
+from psrab.run.environment import make_env
+from psrab.run.policy import Policy
+from psrab.run.seeds import VALIDATION_SEED
+
+NEAR = 0.02
+"""Tip-to-cube distance (m) below which a step counts as hovering at the cube."""
+CLOSE_STEPS = 5
+"""Control steps (0.25 s) with the gripper closed in the physics probe."""
+GRIPPER = 7
+"""Index of the gripper command in the action."""
+NEWEST = 50_000
+"""Transitions of the replay buffer (the newest) on which the critic is compared with the rewards."""
+
+
+def network(arrays: dict[str, np.ndarray], prefix: str) -> list[dict[str, jax.Array]]:
+    """The MLP stored under ``prefix`` (``td3.actor``, ``td3.critics.0``) in a checkpoint's arrays."""
+    depth = prefix.count(".") + 1
+    layers = sorted({int(k.split(".")[depth]) for k in arrays if k.startswith(f"{prefix}.")})
+    return [{"W": jnp.asarray(arrays[f"{prefix}.{i}.W"]), "b": jnp.asarray(arrays[f"{prefix}.{i}.b"])} for i in layers]
+
+
+def critic_against_rewards(arrays: dict[str, np.ndarray], gamma: float) -> None:
+    """Print the critic's value of the newest buffer transitions beside what their rewards are worth."""
+    size, position = int(arrays["buffer.size"]), int(arrays["buffer.position"])
+    newest = (position - 1 - np.arange(min(NEWEST, size))) % len(arrays["buffer.reward"])
+    obs = jnp.asarray(arrays["buffer.obs"][newest])
+    action = actor_apply(network(arrays, "td3.actor"), obs)
+    q = critic_apply(network(arrays, "td3.critics.0"), obs, action)
+    reward = float(arrays["buffer.reward"][newest].mean())
+    print(
+        f"  newest {len(newest)} transitions: Q1(s, pi(s)) median {float(jnp.median(q)):.1f}, max {float(q.max()):.0f};"
+    )
+    print(f"  their mean reward {reward:.2f} per step, / (1 - gamma) = {reward / (1 - gamma):.1f}")
+    print(f"  share of the actor's action entries there with |a| > 0.95: {float(jnp.mean(jnp.abs(action) > 0.95)):.2f}")
+
+
+def main(run_dir: str, episodes: int) -> None:
+    config = read_run_config(run_dir)
+    policy, _ = Policy.load(f"{run_dir}/policy.npz")
+    actor = unflatten_mlp(jnp.asarray(policy.flat), policy.layer_sizes)
+    arrays, _ = load_checkpoint(f"{run_dir}/checkpoint.npz")
+    critic = network(arrays, "td3.critics.0")
+    print(f"{run_dir}:")
+    critic_against_rewards(arrays, config.td3.gamma)
+    q_gradient = jax.grad(lambda a, s: critic_apply(critic, s, a))
+    env = make_env(config, None, shaped=False)
+    pre, q_actor, q_closed, gradient, probes = [], [], [], [], []
+    for episode in range(episodes):
+        seed = VALIDATION_SEED + episode
+        obs, _ = env.reset(seed=seed)
+        actions: list[np.ndarray] = []
+        for _ in range(100):
+            obs32 = jnp.asarray(obs, jnp.float32)
+            x = np.asarray(mlp_apply(actor, obs32, "relu"))  # the output layer before tanh
+            action = np.tanh(x)
+            if _hovering(env):
+                if len(probes) < episode + 1:
+                    probes.append(_grasps_when_closed(env, actor, seed, actions))
+                closed = action.copy()
+                closed[GRIPPER] = 1.0
+                pre.append(float(x[GRIPPER]))
+                q_actor.append(float(critic_apply(critic, obs32, jnp.asarray(action, jnp.float32))))
+                q_closed.append(float(critic_apply(critic, obs32, jnp.asarray(closed, jnp.float32))))
+                gradient.append(float(q_gradient(jnp.asarray(action, jnp.float32), obs32)[GRIPPER]))
+            actions.append(action)
+            obs, *_ = env.step(action)
+        while len(probes) < episode + 1:
+            probes.append(np.nan)  # never hovered
+    if not pre:
+        print(f"  the tip never came within {NEAR} m of an ungrasped cube in {episodes} greedy episodes")
+        return
+    print(f"  {len(pre)} steps within {NEAR} m of the ungrasped cube in {episodes} greedy episodes")
+    print(f"  gripper output before tanh: median {np.median(pre):.2f}, range [{min(pre):.2f}, {max(pre):.2f}]")
+    print(f"  share of those steps closing (a[7] > 0): {np.mean(np.array(pre) > 0):.2f}")
+    print(f"  Q1(s, pi(s)) median {np.median(q_actor):.1f}; with the gripper closed {np.median(q_closed):.1f}")
+    print(f"  share where the critic prefers closing: {np.mean(np.array(q_closed) > np.array(q_actor)):.2f}")
+    print(f"  dQ1/da[7] at pi(s): median {np.median(gradient):.3g}")
+    hovered = [p for p in probes if not np.isnan(p)]
+    print(
+        f"  closing at the first such step for {CLOSE_STEPS} steps grasps in {np.mean(hovered):.2f} of {len(hovered)}"
+    )
+
+
+def _hovering(env) -> bool:
+    """Whether the tip is within ``NEAR`` of the cube and the cube is not grasped (the env's current state)."""
+    sim = env.unwrapped.sim
+    cube = sim.qpos[0, sim.task._cube_qpos : sim.task._cube_qpos + 3]
+    return bool(np.linalg.norm(sim.tip[0] - cube) < NEAR and not sim.attached[0])
+
+
+def _grasps_when_closed(env, actor, seed: int, actions: list[np.ndarray]) -> float:
+    """Replay ``actions`` from a reset with ``seed``, then act greedily with the gripper closed for ``CLOSE_STEPS``
+    steps: 1.0 if the cube is then grasped, else 0.0. The env is left replayed to where the caller was."""
+    obs = _replay(env, seed, actions)
+    grasped = False
+    for _ in range(CLOSE_STEPS):
+        closed = np.tanh(np.asarray(mlp_apply(actor, jnp.asarray(obs, jnp.float32), "relu")))
+        closed[GRIPPER] = 1.0
+        obs, _, _, _, info = env.step(closed)
+        grasped = bool(info["grasped"])
+    _replay(env, seed, actions)
+    return float(grasped)
+
+
+def _replay(env, seed: int, actions: list[np.ndarray]) -> np.ndarray:
+    """Reset with ``seed`` and step ``actions`` (the env is deterministic); the last observation."""
+    obs, _ = env.reset(seed=seed)
+    for action in actions:
+        obs, *_ = env.step(action)
+    return obs
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 10)
