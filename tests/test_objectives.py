@@ -186,9 +186,8 @@ def test_bias_weights_follow_the_robot_and_published_configs_read_back_the_same(
     from psrab.run.config import TrainConfig, preset, read_run_config, replace
     from psrab.run.environment import run_objective
 
-    published = sorted(Path(__file__).parents[1].glob("docs/results/raw/*/*reference*/config.json"))
-    assert published
-    config = read_run_config(published[0].parent)
+    # a run of Fig. 2 as published (runs trained since write the empty default)
+    config = read_run_config(Path(__file__).parents[1] / "docs/results/raw/fig2-reach/td3-reach-reference-pen0-seed0")
     assert config.bias.weights == (1.0,) * 7
     default = replace(config, bias=dataclasses.replace(config.bias, weights=()))
     for objective in (run_objective(config, None), run_objective(default, None)):
