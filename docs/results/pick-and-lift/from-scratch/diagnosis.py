@@ -13,8 +13,9 @@ of the ungrasped cube:
   below 0 with |x| >> 1 means tanh is saturated and the actor gradient (times ``1 - tanh(x)^2``) cannot reopen it;
 - the critic: ``Q1(s, a)`` with the actor's action against the same action with the gripper closed (``a[7] = 1``),
   and ``dQ1/da[7]`` at the actor's action (what the actor would follow without the saturation);
-- the physics: the episode replayed to its first such step, then the actor's actions with the gripper closed for
-  ``CLOSE_STEPS`` steps, and whether the cube is then grasped.
+- the physics and the reward: the episode replayed to its first such step, then the actor's arm commands with the
+  gripper closed for ``CLOSE_STEPS`` steps: whether the cube is then grasped, the reward of that last step and the
+  tip's distance from the cube's centre, beside the reward of the hovering step.
 
 Usage: ``python diagnosis.py RUN_DIR [EPISODES]`` (CPU; ~1 min for 10 episodes).
 """
@@ -37,8 +38,8 @@ from psrab.run.seeds import VALIDATION_SEED
 
 NEAR = 0.02
 """Tip-to-cube distance (m) below which a step counts as hovering at the cube."""
-CLOSE_STEPS = 5
-"""Control steps (0.25 s) with the gripper closed in the physics probe."""
+CLOSE_STEPS = 10
+"""Control steps (0.5 s) with the gripper closed in the physics probe."""
 GRIPPER = 7
 """Index of the gripper command in the action."""
 NEWEST = 50_000
@@ -82,13 +83,15 @@ def main(run_dir: str, episodes: int) -> None:
         seed = VALIDATION_SEED + episode
         obs, _ = env.reset(seed=seed)
         actions: list[np.ndarray] = []
+        last_reward, probed = np.nan, False
         for _ in range(100):
             obs32 = jnp.asarray(obs, jnp.float32)
             x = np.asarray(mlp_apply(actor, obs32, "relu"))  # the output layer before tanh
             action = np.tanh(x)
             if _hovering(env):
-                if len(probes) < episode + 1:
-                    probes.append(_grasps_when_closed(env, actor, seed, actions))
+                if not probed:  # the physics probe at the episode's first hovering step
+                    probed = True
+                    probes.append((last_reward, *_grasps_when_closed(env, actor, seed, actions)))
                 closed = action.copy()
                 closed[GRIPPER] = 1.0
                 pre.append(float(x[GRIPPER]))
@@ -96,9 +99,7 @@ def main(run_dir: str, episodes: int) -> None:
                 q_closed.append(float(critic_apply(critic, obs32, jnp.asarray(closed, jnp.float32))))
                 gradient.append(float(q_gradient(jnp.asarray(action, jnp.float32), obs32)[GRIPPER]))
             actions.append(action)
-            obs, *_ = env.step(action)
-        while len(probes) < episode + 1:
-            probes.append(np.nan)  # never hovered
+            obs, last_reward, *_ = env.step(action)
     if not pre:
         print(f"  the tip never came within {NEAR} m of an ungrasped cube in {episodes} greedy episodes")
         return
@@ -108,9 +109,12 @@ def main(run_dir: str, episodes: int) -> None:
     print(f"  Q1(s, pi(s)) median {np.median(q_actor):.1f}; with the gripper closed {np.median(q_closed):.1f}")
     print(f"  share where the critic prefers closing: {np.mean(np.array(q_closed) > np.array(q_actor)):.2f}")
     print(f"  dQ1/da[7] at pi(s): median {np.median(gradient):.3g}")
-    hovered = [p for p in probes if not np.isnan(p)]
+    hover_reward, grasped, held_reward, distance = np.array(probes).T
+    print(f"  closing at the first such step for {CLOSE_STEPS} steps grasps in {int(grasped.sum())} of {len(probes)};")
+    print(f"  reward of that hovering step: median {np.median(hover_reward):.2f}; of the last closed step where it")
     print(
-        f"  closing at the first such step for {CLOSE_STEPS} steps grasps in {np.mean(hovered):.2f} of {len(hovered)}"
+        f"  grasped: median {np.median(held_reward[grasped > 0]):.2f}, the tip {np.median(distance[grasped > 0]):.3f} m"
+        " from the cube's centre"
     )
 
 
@@ -121,18 +125,18 @@ def _hovering(env) -> bool:
     return bool(np.linalg.norm(sim.tip[0] - cube) < NEAR and not sim.attached[0])
 
 
-def _grasps_when_closed(env, actor, seed: int, actions: list[np.ndarray]) -> float:
-    """Replay ``actions`` from a reset with ``seed``, then act greedily with the gripper closed for ``CLOSE_STEPS``
-    steps: 1.0 if the cube is then grasped, else 0.0. The env is left replayed to where the caller was."""
+def _grasps_when_closed(env, actor, seed: int, actions: list[np.ndarray]) -> tuple[float, float, float]:
+    """Replay ``actions`` from a reset with ``seed``, then the actor's arm commands with the gripper closed for
+    ``CLOSE_STEPS`` steps: (1.0 if the cube is then grasped else 0.0, that step's reward, the tip's distance (m) from
+    the cube's centre). The env is left replayed to where the caller was."""
     obs = _replay(env, seed, actions)
-    grasped = False
     for _ in range(CLOSE_STEPS):
         closed = np.tanh(np.asarray(mlp_apply(actor, jnp.asarray(obs, jnp.float32), "relu")))
         closed[GRIPPER] = 1.0
-        obs, _, _, _, info = env.step(closed)
-        grasped = bool(info["grasped"])
+        obs, reward, _, _, info = env.step(closed)
+    distance = float(np.linalg.norm(info["tip_position"] - info["cube_position"]))
     _replay(env, seed, actions)
-    return float(grasped)
+    return float(info["grasped"]), float(reward), distance
 
 
 def _replay(env, seed: int, actions: list[np.ndarray]) -> np.ndarray:
