@@ -22,24 +22,20 @@ import numpy as np
 from psrab.bias.arm import ArmDescription, ArmState
 from psrab.bias.nullspace import MAX_DAMPING, SINGULAR_THRESHOLD, entries_to_array, vector_entries
 from psrab.bias.objectives import JointLimitAvoidance, ReferencePose, SecondaryObjective
-from psrab.bias.wrapper import _scale_entries
-from psrab.robot.limits import ArmLimits
+from psrab.bias.wrapper import _scale_entries, bound_objective, check_step_size, descent_gradient
 
 DESCRIBED_ARM_OBJECTIVES = {"reference": ReferencePose, "joint-limits": JointLimitAvoidance}
 """The objectives a described arm takes by name (``ObstacleClearance`` needs its geoms named: pass an instance)."""
 
 
-def _objective(objective: str | SecondaryObjective, limits: ArmLimits) -> SecondaryObjective:
-    if isinstance(objective, str):
-        if objective not in DESCRIBED_ARM_OBJECTIVES:
-            raise ValueError(
-                f"unknown objective {objective!r} for a described arm; choose one of {list(DESCRIBED_ARM_OBJECTIVES)}"
-                " or pass an objective (ObstacleClearance(model, obstacle_geoms=..., link_geoms=...))"
-            )
-        objective = DESCRIBED_ARM_OBJECTIVES[objective]()
-    elif not callable(getattr(objective, "bind", None)):
-        raise TypeError(f"objective must be a name or a SecondaryObjective (with bind(robot)), got {objective!r}")
-    return objective.bind(limits)
+def _named_objective(name: str) -> SecondaryObjective:
+    """The unbound objective called ``name`` among ``DESCRIBED_ARM_OBJECTIVES``."""
+    if name not in DESCRIBED_ARM_OBJECTIVES:
+        raise ValueError(
+            f"unknown objective {name!r} for a described arm; choose one of {list(DESCRIBED_ARM_OBJECTIVES)}"
+            " or pass an objective (ObstacleClearance(model, obstacle_geoms=..., link_geoms=...))"
+        )
+    return DESCRIBED_ARM_OBJECTIVES[name]()
 
 
 def _arm_box(space: gym.Space, arm: ArmDescription) -> np.ndarray:
@@ -83,17 +79,15 @@ class ArmActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
             self, arm=arm, objective=objective, step_size=step_size, reference_pose=reference_pose, log_loss=log_loss
         )
         gym.Wrapper.__init__(self, env)
-        if not (np.isfinite(step_size) and step_size >= 0):
-            raise ValueError(f"step_size (alpha) must be finite and >= 0, got {step_size}")
+        self.step_size, self.log_loss = check_step_size(step_size), bool(log_loss)
         self.arm = arm
         self.state: ArmState = arm.state(env.unwrapped)
         limits = arm.limits(self.state.model)
         if reference_pose is not None:
             limits = dataclasses.replace(limits, upright_pose=np.asarray(reference_pose, dtype=float))
         self.limits = limits
-        self.objective = _objective(objective, limits)
+        self.objective = bound_objective(objective, _named_objective, limits)
         self.reference = None if limits.upright_pose is None else ReferencePose(robot=limits)
-        self.step_size, self.log_loss = float(step_size), bool(log_loss)
         self.projector = {"threshold": threshold, "max_damping": max_damping}
         self.box = _arm_box(env.action_space, arm)
         self.gradient = np.zeros(arm.dof)
@@ -102,9 +96,7 @@ class ArmActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
         """Evaluate the objective at the current q (its gradient for the next step); its loss and L1 into info."""
         q = self.state.q()
         loss, gradient = self.objective(q)
-        if self.log_loss:
-            gradient = gradient / loss if loss > 0 else np.zeros_like(gradient)
-        self.gradient = gradient
+        self.gradient = descent_gradient(loss, gradient, self.log_loss)
         info["secondary_loss"] = float(loss)
         if self.reference is not None:
             info["l1"] = float(self.reference(q)[0])

@@ -38,6 +38,7 @@ it is slow, it is the paper's bias unchanged.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from typing import Any
 
@@ -163,6 +164,43 @@ def _same_as_env_l1(objective: SecondaryObjective, sim: Any) -> SecondaryObjecti
     return l1 if same else objective
 
 
+def check_step_size(step_size: float) -> float:
+    """alpha as a float; refused unless finite and >= 0."""
+    if not (np.isfinite(step_size) and step_size >= 0):
+        raise ValueError(f"step_size (alpha) must be finite and >= 0, got {step_size}")
+    return float(step_size)
+
+
+def bound_objective(
+    objective: str | SecondaryObjective, named: Callable[[str], SecondaryObjective], robot: Any
+) -> SecondaryObjective:
+    """``objective`` bound to ``robot`` (a ``Robot`` or ``ArmLimits``): a name is built by ``named`` first; anything
+    without ``bind`` is refused."""
+    if isinstance(objective, str):
+        objective = named(objective)
+    elif not callable(getattr(objective, "bind", None)):
+        raise TypeError(f"objective must be a name or a SecondaryObjective (with bind(robot)), got {objective!r}")
+    return objective.bind(robot)
+
+
+def descent_gradient(loss: Any, gradient: np.ndarray, log_loss: bool) -> np.ndarray:
+    """The gradient the bias descends: grad L, or grad log L = grad L / L with ``log_loss`` (0 where L is 0);
+    ``loss`` (...), ``gradient`` (..., n)."""
+    if not log_loss:
+        return gradient
+    loss_column = np.asarray(loss, dtype=float)[..., None]
+    return np.divide(gradient, loss_column, out=np.zeros_like(gradient), where=loss_column > 0)
+
+
+def _check_nullspace_left(task_space: str, constraint_rows: int, dof: int) -> None:
+    """Refuse a task space and ``constraint_rows`` extra rows that leave a ``dof``-joint arm no nullspace."""
+    task_rows = TASK_ROWS[task_space]
+    if task_rows + constraint_rows < dof:
+        return
+    rows = f"and {constraint_rows} constraint row(s) leave" if constraint_rows else "leaves"
+    raise ValueError(f"task space {task_space!r} ({task_rows} rows) {rows} no nullspace to a {dof}-joint arm")
+
+
 class _Bias:
     """What both wrappers do: the objective, its step size, the loss and gradient at the current q, and
     the biased step. ``index`` picks env 0 of a single env's batch of one, or the whole batch."""
@@ -181,25 +219,16 @@ class _Bias:
         sim = getattr(env.unwrapped, "sim", None)
         if not all(hasattr(sim, name) for name in ("arm_q", "jacobian", "l1", "model", "num_envs", "robot")):
             raise TypeError(f"the redundant action bias needs a psrab env (ArmEnv or BatchedArmEnv), got {sim!r}")
-        if not (np.isfinite(step_size) and step_size >= 0):
-            raise ValueError(f"step_size (alpha) must be finite and >= 0, got {step_size}")
+        self.step_size = check_step_size(step_size)
         if not max_speed > 0:
             raise ValueError(f"max_speed must be > 0 rad/s (inf: no cap), got {max_speed}")
         self.task_space = check_task_space(task_space)
         if self.task_space != "position" and not hasattr(sim, "angular_jacobian"):
             raise TypeError(f"task space {task_space!r} needs the env's angular-velocity Jacobian, {sim!r} has none")
-        if TASK_ROWS[self.task_space] >= sim.robot.dof:
-            raise ValueError(
-                f"task space {task_space!r} ({TASK_ROWS[self.task_space]} rows) leaves no nullspace to a "
-                f"{sim.robot.dof}-joint arm"
-            )
+        _check_nullspace_left(self.task_space, 0, sim.robot.dof)
         self.sim = sim
-        if isinstance(objective, str):
-            objective = make_objective(objective, sim.model, sim.robot)
-        elif not callable(getattr(objective, "bind", None)):
-            raise TypeError(f"objective must be a name or a SecondaryObjective (with bind(robot)), got {objective!r}")
-        self.objective = _same_as_env_l1(objective.bind(sim.robot), sim)
-        self.step_size = float(step_size)
+        named = functools.partial(make_objective, model=sim.model, robot=sim.robot)
+        self.objective = _same_as_env_l1(bound_objective(objective, named, sim.robot), sim)
         self.log_loss = bool(log_loss)
         self.projector = projector
         self.limits, self.cap = _action_limits(sim.robot, float(max_speed))
@@ -223,12 +252,7 @@ class _Bias:
             )
         if not np.isfinite(rows).all():
             raise ValueError("the constraint rows hold NaN or inf entries")
-        total = TASK_ROWS[self.task_space] + rows.shape[-2]
-        if total >= robot.dof:
-            raise ValueError(
-                f"task space {self.task_space!r} ({TASK_ROWS[self.task_space]} rows) and {rows.shape[-2]} constraint "
-                f"row(s) leave no nullspace to a {robot.dof}-joint arm"
-            )
+        _check_nullspace_left(self.task_space, rows.shape[-2], robot.dof)
         self.constraint_rows = rows
 
     def _entries(self) -> tuple[list[list[Any]], list[Any]]:
@@ -244,10 +268,7 @@ class _Bias:
     def _update(self) -> np.ndarray:
         """Evaluate the objective at the current q; return its loss for ``info``."""
         loss, gradient = self.sim.l1_value if self.objective is self.sim.l1 else self.objective(self.sim.arm_q)
-        if self.log_loss:
-            loss_column = np.asarray(loss, dtype=float)[..., None]
-            gradient = np.divide(gradient, loss_column, out=np.zeros_like(gradient), where=loss_column > 0)
-        self.gradient = gradient
+        self.gradient = descent_gradient(loss, gradient, self.log_loss)
         return loss[self.index]
 
     def reset(self, result: tuple[Any, dict[str, Any]]) -> tuple[Any, dict[str, Any]]:
