@@ -10,6 +10,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from psrab.learn.replay import Batch
 from psrab.learn.td3 import (
@@ -17,6 +19,7 @@ from psrab.learn.td3 import (
     act,
     epsilon_schedule,
     exploration_action,
+    hold_start_probability,
     td3_init,
     td3_state_from_arrays,
     td3_state_to_arrays,
@@ -86,14 +89,15 @@ def test_exploration_action() -> None:
     obs = jax.random.normal(jax.random.PRNGKey(1), (4000, OBS))
     greedy = np.asarray(act(state.actor, obs))
     key = jax.random.PRNGKey(2)
-    np.testing.assert_allclose(exploration_action(state.actor, obs, key, 0.0, 0.0), greedy, atol=1e-6)
-    uniform = np.asarray(exploration_action(state.actor, obs, key, 1.0, 0.0))
-    assert np.all(np.abs(uniform) <= 1.0)
+    np.testing.assert_allclose(exploration_action(state.actor, obs, key, 0.0, 0.0)[0], greedy, atol=1e-6)
+    uniform, drew_random = map(np.asarray, exploration_action(state.actor, obs, key, 1.0, 0.0))
+    assert np.all(np.abs(uniform) <= 1.0) and drew_random.all()
     assert abs(uniform.mean()) < 0.05 and abs(uniform.std() - 1 / np.sqrt(3)) < 0.02  # U(-1, 1)
-    half = np.asarray(exploration_action(state.actor, obs, key, 0.5, 0.0))
+    half, drew_random = map(np.asarray, exploration_action(state.actor, obs, key, 0.5, 0.0))
     random_rows = np.any(np.abs(half - greedy) > 1e-6, axis=1)
     assert abs(random_rows.mean() - 0.5) < 0.04  # a share epsilon of whole rows is random
-    noisy = np.asarray(exploration_action(state.actor, obs, key, 0.0, 0.4))
+    np.testing.assert_array_equal(drew_random, random_rows)  # and the flags name them
+    noisy = np.asarray(exploration_action(state.actor, obs, key, 0.0, 0.4)[0])
     assert np.all(np.abs(noisy) <= 1.0)
     inner = np.abs(greedy) < 0.3  # away from the clip: noise is N(0, 0.4)
     assert abs(np.std((noisy - greedy)[inner]) - 0.4) < 0.03
@@ -112,6 +116,15 @@ def _batch(key: jax.Array, size: int = 32) -> Batch:
 
 def _flat(tree) -> np.ndarray:
     return np.concatenate([np.ravel(x) for x in jax.tree_util.tree_leaves(tree)])
+
+
+@given(st.floats(0.0, 1.0), st.integers(1, 100))
+def test_hold_start_probability_keeps_the_share_of_random_steps(epsilon: float, hold: int) -> None:
+    p = hold_start_probability(epsilon, hold)
+    assert 0.0 <= p <= epsilon  # a hold never starts more often than a per-step draw
+    share = p * hold / (p * hold + 1.0 - p)  # steps inside holds over all steps, in the long run
+    assert share == pytest.approx(epsilon, abs=1e-12)
+    assert hold_start_probability(epsilon, 1) == epsilon
 
 
 def test_policy_delay_and_polyak() -> None:
@@ -190,6 +203,8 @@ def test_config_validation() -> None:
         TD3Config(policy_delay=0)
     with pytest.raises(ValueError, match="tau"):
         TD3Config(tau=0.0)
+    with pytest.raises(ValueError, match="random_action_hold must be >= 1 env step, got 0"):
+        TD3Config(random_action_hold=0)
     with pytest.raises(ValueError, match=r"batch_size 256 exceeds buffer_capacity 200: .* never update"):
         TD3Config(batch_size=256, buffer_capacity=200)
     from_list = TD3Config(hidden_sizes=[16, 16])  # e.g. from a CLI: stored as a tuple, hashable for jit

@@ -68,6 +68,40 @@ def test_terminations_partial_resets_and_greedy_actions() -> None:
     assert np.all(np.linalg.norm(terminal_next[:, :2] - terminal_next[:, 2:], axis=1) < 0.6)
 
 
+def _greedy_run(epsilon: float, hold: int, steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """Actions (steps, B, act_dim) of a collector without noise, and whether each row was the greedy action."""
+    buffer = ReplayBuffer(steps * B, 4, 2)
+    collector = TD3Collector(
+        point_reach_vector_env(B), buffer, seed=4, warmup_steps=0, exploration_noise=0.0, random_action_hold=hold
+    )
+    state = td3_init(jax.random.PRNGKey(5), 4, 2, CONFIG)
+    for _ in range(steps):
+        collector.step(state.actor, epsilon)
+    data = buffer.state_dict()
+    greedy = np.all(np.abs(np.asarray(data["action"]) - np.asarray(act(state.actor, data["obs"]))) < 1e-6, axis=1)
+    return np.asarray(data["action"]).reshape(steps, B, 2), greedy.reshape(steps, B)
+
+
+def test_random_actions_are_held_for_their_steps_and_end_with_the_episode() -> None:
+    actions, greedy = _greedy_run(epsilon=1.0, hold=4, steps=50)  # two 25-step episodes, every step random
+    assert not greedy.any()
+    for episode in (actions[:25], actions[25:]):
+        blocks = [episode[start : start + 4] for start in range(0, 25, 4)]  # 6 holds of 4 steps, then one cut at 1
+        for block in blocks:
+            np.testing.assert_array_equal(block, np.broadcast_to(block[0], block.shape))
+        firsts = np.stack([block[0] for block in blocks])
+        assert np.all(np.abs(np.diff(firsts, axis=0)) > 0)  # each hold draws a new action
+    assert np.all(actions[25] != actions[24])  # the new episode starts a new hold
+
+
+def test_held_random_actions_keep_the_share_epsilon() -> None:
+    _, greedy = _greedy_run(epsilon=0.3, hold=5, steps=2000)
+    # 0.3 in the long run, a little less where a hold is cut by an episode's end (25 steps)
+    assert 0.25 < 1.0 - greedy.mean() < 0.31
+    _, per_step = _greedy_run(epsilon=0.3, hold=1, steps=2000)
+    assert abs((1.0 - per_step.mean()) - 0.3) < 0.02
+
+
 def test_state_dict_round_trip() -> None:
     def make() -> TD3Collector:
         return TD3Collector(

@@ -75,6 +75,11 @@ class TD3Config:
     """Share of purely random actions right after warm-up (see :func:`epsilon_schedule`)."""
     epsilon_end: float = 0.2
     """Share of purely random actions at the end of training."""
+    random_action_hold: int = 1
+    """Env steps for which each uniform random action of the exploration is held (ours; temporally extended
+    epsilon-greedy, Dabney et al. 2021, at a fixed duration; 1: a fresh draw at every step, as the authors'). A hold
+    starts with the probability that keeps the share of random steps at epsilon (:func:`hold_start_probability`).
+    The warm-up's random actions are drawn afresh at every step whatever this is."""
     buffer_capacity: int = 1_000_000
     """Replay buffer capacity in transitions."""
     warmup_steps: int = 500_000
@@ -114,6 +119,8 @@ class TD3Config:
             raise ValueError(f"gamma must be in [0, 1], got {self.gamma}")
         if not 0.0 < self.tau <= 1.0:
             raise ValueError(f"tau must be in (0, 1], got {self.tau}")
+        if self.random_action_hold < 1:
+            raise ValueError(f"random_action_hold must be >= 1 env step, got {self.random_action_hold}")
         for name in ("epsilon_start", "epsilon_end"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
@@ -217,7 +224,7 @@ def random_action(key: jax.Array, shape: tuple[int, ...]) -> jax.Array:
 @jax.jit
 def exploration_action(
     actor_params: MLPParams, obs: jax.Array, key: jax.Array, epsilon: float, noise_std: float
-) -> jax.Array:
+) -> tuple[jax.Array, jax.Array]:
     """Exploration policy of the authors' TD3.
 
     For each row independently: with probability ``epsilon`` a uniform random action in [-1, 1];
@@ -231,14 +238,23 @@ def exploration_action(
         noise_std: exploration noise std (config.exploration_noise, 0.4).
 
     Returns:
-        ``(B, act_dim)`` float32 actions in [-1, 1].
+        ``(B, act_dim)`` float32 actions in [-1, 1], and ``(B,)`` bools: True where the row is uniform random.
     """
     greedy = act(actor_params, obs)
     choice_key, uniform_key, noise_key = jax.random.split(key, 3)
     noisy = jnp.clip(greedy + noise_std * jax.random.normal(noise_key, greedy.shape), -1.0, 1.0)
     uniform = random_action(uniform_key, greedy.shape)
     use_uniform = jax.random.uniform(choice_key, (*greedy.shape[:-1], 1)) < epsilon
-    return jnp.where(use_uniform, uniform, noisy)
+    return jnp.where(use_uniform, uniform, noisy), use_uniform[..., 0]
+
+
+def hold_start_probability(epsilon: float, hold: int) -> float:
+    """Probability, at a step outside a hold, of starting to hold a random action for ``hold`` steps such that the
+    long-run share of random steps is ``epsilon``: the p of ``p hold / (p hold + 1 - p) = epsilon``; ``epsilon``
+    itself when ``hold`` is 1."""
+    if hold == 1:
+        return float(epsilon)
+    return float(epsilon / (hold * (1.0 - epsilon) + epsilon))
 
 
 def epsilon_schedule(step: int, total_steps: int, start: float = 0.9, end: float = 0.2) -> float:

@@ -2,7 +2,8 @@
 
 As in "Policy search with redundant action bias" (CoRL 2021, sec. 3 / 5.1): until the buffer holds
 ``warmup_steps`` transitions the policy is purely random; afterwards a share epsilon of uniform
-random actions, otherwise the greedy action plus N(0, 0.4) noise (:func:`psrab.learn.td3.exploration_action`).
+random actions, otherwise the greedy action plus N(0, 0.4) noise (:func:`psrab.learn.td3.exploration_action`);
+with ``random_action_hold`` k > 1 a worker keeps each random action for k steps (``TD3Config.random_action_hold``).
 Every env step adds B transitions to one replay buffer (:meth:`ReplayBuffer.add_batch`) with the
 UNBIASED action the learner chose and ``terminated`` only (truncation is not terminal). Ended
 episodes are reset with the next task seeds, so a run is reproducible from its seeds. An ``action_hook`` sees each
@@ -25,7 +26,7 @@ import numpy.typing as npt
 from psrab.learn.metrics import ANY_INFO_KEYS, FINAL_INFO_KEYS
 from psrab.learn.networks import MLPParams
 from psrab.learn.replay import ReplayBuffer
-from psrab.learn.td3 import exploration_action, random_action
+from psrab.learn.td3 import exploration_action, hold_start_probability, random_action
 from psrab.learn.vector_env import EpisodeInfoTracker, LockstepVectorEnv, reset_ended
 
 
@@ -84,6 +85,8 @@ class TD3Collector:
         seed: seed of the exploration PRNG key.
         warmup_steps: purely random actions while ``buffer.size < warmup_steps``.
         exploration_noise: Gaussian exploration std (TD3Config.exploration_noise).
+        random_action_hold: env steps each random action after the warm-up is held (TD3Config.random_action_hold);
+            a hold ends early when its episode does.
         first_episode_seed: reset seed of the first episode; episode k (counted over all workers, in
             reset order) uses ``first_episode_seed + k``.
         final_info_keys: info keys recorded at each episode's last step (when present).
@@ -100,6 +103,7 @@ class TD3Collector:
         seed: int,
         warmup_steps: int,
         exploration_noise: float,
+        random_action_hold: int = 1,
         first_episode_seed: int = 0,
         final_info_keys: Sequence[str] = FINAL_INFO_KEYS,
         any_info_keys: Sequence[str] = ANY_INFO_KEYS,
@@ -111,6 +115,9 @@ class TD3Collector:
         self.num_envs = int(env.num_envs)
         self.warmup_steps = int(warmup_steps)
         self.exploration_noise = float(exploration_noise)
+        if random_action_hold < 1:
+            raise ValueError(f"random_action_hold must be >= 1 env step, got {random_action_hold}")
+        self.random_action_hold = int(random_action_hold)
         self._info = EpisodeInfoTracker(self.num_envs, final_info_keys, any_info_keys)
         self._key = jax.random.PRNGKey(seed)
         self._next_episode_seed = int(first_episode_seed)
@@ -129,6 +136,9 @@ class TD3Collector:
         self._obs = reset_ended(self.env, np.ones(n, bool), self._episode_seeds)
         self._returns = np.zeros(n)
         self._lengths = np.zeros(n, np.int64)
+        self._held_action = np.zeros((n, self.buffer.act_dim), np.float32)
+        self._hold_left = np.zeros(n, np.int64)
+        """Steps each worker still holds ``_held_action`` for (0: not holding)."""
         self._info.clear(slice(None))
 
     def step(self, actor_params: MLPParams, epsilon: float) -> CompletedEpisodes:
@@ -151,9 +161,11 @@ class TD3Collector:
         if self.buffer.size < self.warmup_steps:
             action = np.asarray(random_action(action_key, shape))
         else:
-            action = np.asarray(
-                exploration_action(actor_params, self._obs, action_key, epsilon, self.exploration_noise)
-            )
+            start = hold_start_probability(epsilon, self.random_action_hold)
+            action, drew_random = exploration_action(actor_params, self._obs, action_key, start, self.exploration_noise)
+            action = np.array(action)
+            if self.random_action_hold > 1:
+                self._hold(action, np.asarray(drew_random))
             if self.action_hook is not None:
                 self.action_hook(self._obs, action)
         next_obs, reward, terminated, truncated, info = self.env.step(action)
@@ -183,8 +195,18 @@ class TD3Collector:
             self._episode_seeds[done] = new_seeds
             self._returns[done] = 0.0
             self._lengths[done] = 0
+            self._hold_left[done] = 0
             self._info.clear(done)
         return completed
+
+    def _hold(self, action: npt.NDArray[np.float32], drew_random: npt.NDArray[np.bool_]) -> None:
+        """Replace, in place, the rows of ``action`` (B, act_dim) of workers inside a hold by their held random
+        action, and start a hold where a worker outside one drew a random row (``drew_random``, (B,))."""
+        holding = self._hold_left > 0
+        action[holding] = self._held_action[holding]
+        starts = drew_random & ~holding
+        self._held_action[starts] = action[starts]
+        self._hold_left = np.where(holding, self._hold_left - 1, np.where(starts, self.random_action_hold - 1, 0))
 
     def state_dict(self) -> dict[str, np.ndarray | int]:
         """Exploration key and counters as numpy arrays / ints (for ``.npz``).

@@ -399,10 +399,11 @@ class RayTD3Collector:
 
     Args:
         config: the run's configuration: ``num_envs`` envs in all, split over ``ray_workers`` actors
-            (``np.array_split`` sizes); ``td3.warmup_steps`` and ``td3.exploration_noise`` unless given.
+            (``np.array_split`` sizes); ``td3.warmup_steps``, ``td3.exploration_noise`` and ``td3.random_action_hold``
+            unless given.
         buffer: the learner's replay buffer; each :meth:`step` adds ``num_envs`` transitions to it.
-        seed, warmup_steps, exploration_noise, first_episode_seed, final_info_keys, any_info_keys: as for
-            :class:`TD3Collector` (worker 0 uses them as they are; see the module docstring for w > 0).
+        seed, warmup_steps, exploration_noise, random_action_hold, first_episode_seed, final_info_keys, any_info_keys:
+            as for :class:`TD3Collector` (worker 0 uses them as they are; see the module docstring for w > 0).
     """
 
     def __init__(
@@ -413,6 +414,7 @@ class RayTD3Collector:
         seed: int,
         warmup_steps: int | None = None,
         exploration_noise: float | None = None,
+        random_action_hold: int | None = None,
         first_episode_seed: int = 0,
         final_info_keys: Sequence[str] = FINAL_INFO_KEYS,
         any_info_keys: Sequence[str] = ANY_INFO_KEYS,
@@ -430,6 +432,9 @@ class RayTD3Collector:
                 "warmup_steps": self.warmup_steps,
                 "exploration_noise": float(
                     config.td3.exploration_noise if exploration_noise is None else exploration_noise
+                ),
+                "random_action_hold": int(
+                    config.td3.random_action_hold if random_action_hold is None else random_action_hold
                 ),
                 "first_episode_seed": int(first_episode_seed) + worker_seed_offset(w, self.num_workers),
                 "final_info_keys": tuple(final_info_keys),

@@ -70,6 +70,7 @@ class TD3Learner:
             "seed": config.seed + 1,
             "warmup_steps": self.warmup_size,
             "exploration_noise": td3.exploration_noise,
+            "random_action_hold": td3.random_action_hold,
             "first_episode_seed": training_seeds(config.seed).start,
         }
         if config.bias.critic:
