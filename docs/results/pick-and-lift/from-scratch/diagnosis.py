@@ -88,7 +88,7 @@ def main(run_dir: str, episodes: int) -> None:
             obs32 = jnp.asarray(obs, jnp.float32)
             x = np.asarray(mlp_apply(actor, obs32, "relu"))  # the output layer before tanh
             action = np.tanh(x)
-            if _hovering(env):
+            if hovering(env):
                 if not probed:  # the physics probe at the episode's first hovering step
                     probed = True
                     probes.append((last_reward, *_grasps_when_closed(env, actor, seed, actions)))
@@ -118,7 +118,7 @@ def main(run_dir: str, episodes: int) -> None:
     )
 
 
-def _hovering(env) -> bool:
+def hovering(env) -> bool:
     """Whether the tip is within ``NEAR`` of the cube and the cube is not grasped (the env's current state)."""
     sim = env.unwrapped.sim
     cube = sim.qpos[0, sim.task._cube_qpos : sim.task._cube_qpos + 3]
@@ -129,17 +129,17 @@ def _grasps_when_closed(env, actor, seed: int, actions: list[np.ndarray]) -> tup
     """Replay ``actions`` from a reset with ``seed``, then the actor's arm commands with the gripper closed for
     ``CLOSE_STEPS`` steps: (1.0 if the cube is then grasped else 0.0, that step's reward, the tip's distance (m) from
     the cube's centre). The env is left replayed to where the caller was."""
-    obs = _replay(env, seed, actions)
+    obs = replay(env, seed, actions)
     for _ in range(CLOSE_STEPS):
         closed = np.tanh(np.asarray(mlp_apply(actor, jnp.asarray(obs, jnp.float32), "relu")))
         closed[GRIPPER] = 1.0
         obs, reward, _, _, info = env.step(closed)
     distance = float(np.linalg.norm(info["tip_position"] - info["cube_position"]))
-    _replay(env, seed, actions)
+    replay(env, seed, actions)
     return float(info["grasped"]), float(reward), distance
 
 
-def _replay(env, seed: int, actions: list[np.ndarray]) -> np.ndarray:
+def replay(env, seed: int, actions: list[np.ndarray]) -> np.ndarray:
     """Reset with ``seed`` and step ``actions`` (the env is deterministic); the last observation."""
     obs, _ = env.reset(seed=seed)
     for action in actions:
