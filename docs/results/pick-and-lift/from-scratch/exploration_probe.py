@@ -1,8 +1,10 @@
 """Which exploration puts a lift in the replay buffer: branch a hovering from-scratch agent into exploring episodes.
 
-For a run folder (``config.json``, ``policy.npz``) this plays greedy episodes on the validation seeds to the first
-step where the tip hovers within ``NEAR`` of the ungrasped cube, then continues each of them ``BRANCHES`` times to
-the episode's end under each exploration scheme of ``SCHEMES``, and prints, per scheme, the share of branches that:
+For a run folder (``config.json``, ``policy.npz``) this first prints what its greedy episodes do with the cube
+(the step of the first grasp, the share of steps grasped, the grasped cube's highest rise and its closest approach
+to the lift target, the share of steps touching the table). It then plays greedy episodes on the validation seeds to
+the first step where the tip hovers within ``NEAR`` of the ungrasped cube, continues each of them ``BRANCHES`` times
+to the episode's end under each exploration scheme of ``SCHEMES``, and prints, per scheme, the share of branches that:
 
 - grasp the cube at some step, and hold it for at least ``HELD`` consecutive steps;
 - lift it: the grasped cube's centre at least ``LIFT`` above where it rested;
@@ -10,6 +12,7 @@ the episode's end under each exploration scheme of ``SCHEMES``, and prints, per 
 
 The schemes, each at the share of random actions ``EPSILON`` (a recipe run's at about 0.9M of its 2M steps):
 
+- ``greedy``: no exploration, the actor's own action (one branch: it is deterministic);
 - ``per-step``: the recipe's exploration (``psrab.learn.td3.exploration_action``): each step, with probability
   epsilon a uniform random action, else the greedy action plus N(0, 0.4) noise, clipped to [-1, 1];
 - ``held-K``: as ``per-step``, but a random action, once drawn, is kept for K steps, as ``td3.random_action_hold``
@@ -50,12 +53,14 @@ NEAR_TARGET = 0.10
 """Distance (m) of the grasped cube from the lift target that counts as near it (success: 0.05)."""
 GRIPPER = 7
 """Index of the gripper command in the action."""
-SCHEMES = ("per-step", "held-5", "held-10", "gripper-closed")
+SCHEMES = ("greedy", "per-step", "held-5", "held-10", "gripper-closed")
 
 
 def explore(scheme: str, greedy: np.ndarray, rng: np.random.Generator, hold: dict[str, object]) -> np.ndarray:
     """The exploring action under ``scheme`` for the greedy action ``greedy`` (act_dim,); ``hold`` carries a
     held-K scheme's random action and the steps it has left."""
+    if scheme == "greedy":
+        return greedy
     if scheme.startswith("held-"):
         steps = int(scheme.split("-")[1])
         if hold.get("left", 0) > 0:
@@ -83,7 +88,9 @@ def main(run_dir: str, episodes: int) -> None:
     def greedy(obs: np.ndarray) -> np.ndarray:
         return np.asarray(actor_apply(actor, jnp.asarray(obs, jnp.float32)), np.float64)
 
+    greedy_episodes(env, greedy, episodes)
     counts = {scheme: np.zeros(5) for scheme in SCHEMES}
+    branches = {scheme: 1 if scheme == "greedy" else BRANCHES for scheme in SCHEMES}
     branched = 0
     for episode in range(episodes):
         seed = VALIDATION_SEED + episode
@@ -96,7 +103,7 @@ def main(run_dir: str, episodes: int) -> None:
             continue
         branched += 1
         for scheme in SCHEMES:
-            for branch in range(BRANCHES):
+            for branch in range(branches[scheme]):
                 rng = np.random.default_rng([seed, branch, SCHEMES.index(scheme)])
                 obs = replay(env, seed, prefix)
                 rest_z = float(env.unwrapped.sim.qpos[0, env.unwrapped.sim.task._cube_qpos + 2])
@@ -113,12 +120,43 @@ def main(run_dir: str, episodes: int) -> None:
                         near |= 0.1 / max(float(info["reward_lift"]), 1e-9) <= NEAR_TARGET
                     success |= bool(info["is_success"])
                 counts[scheme] += [longest > 0, longest >= HELD, lifted, near, success]
-    print(f"{run_dir}: {branched} of {episodes} greedy episodes hover at the cube; {BRANCHES} branches each")
+    print(f"{run_dir}: {branched} of {episodes} greedy episodes hover at the cube; {BRANCHES} exploring branches each")
+    if not branched:
+        return
     print(f"| scheme | grasp | hold >= {HELD} steps | lift >= {LIFT} m | within {NEAR_TARGET} m of target | success |")
     print("|---|---:|---:|---:|---:|---:|")
     for scheme, count in counts.items():
-        shares = " | ".join(f"{c / max(branched * BRANCHES, 1):.3f}" for c in count)
+        shares = " | ".join(f"{c / max(branched * branches[scheme], 1):.3f}" for c in count)
         print(f"| {scheme} | {shares} |")
+
+
+def greedy_episodes(env, greedy, episodes: int) -> None:
+    """Print, over ``episodes`` greedy episodes on the validation seeds, what the agent does with the cube."""
+    first, held, rise, closest, contact = [], [], [], [], []
+    for episode in range(episodes):
+        obs, _ = env.reset(seed=VALIDATION_SEED + episode)
+        rest_z = float(env.unwrapped.sim.qpos[0, env.unwrapped.sim.task._cube_qpos + 2])
+        grasped, heights, distances, touching = [], [rest_z], [np.inf], []
+        for _ in range(100):
+            obs, _, _, _, info = env.step(greedy(obs))
+            grasped.append(bool(info["grasped"]))
+            touching.append(bool(info["table_contact"]))
+            if grasped[-1]:
+                heights.append(float(info["cube_position"][2]))
+                distances.append(0.1 / max(float(info["reward_lift"]), 1e-9))
+        first.append(grasped.index(True) if any(grasped) else np.nan)
+        held.append(np.mean(grasped))
+        rise.append(max(heights) - rest_z)
+        closest.append(min(distances))
+        contact.append(np.mean(touching))
+    grasping = int(np.sum(np.isfinite(first)))
+    print(f"greedy, {episodes} episodes: {grasping} grasp; touching the table {np.mean(contact):.2f} of the steps")
+    if grasping:
+        print(
+            f"  first grasp at step {np.nanmedian(first):.0f} (median), grasped {np.mean(held):.2f} of the steps, "
+            f"the grasped cube's highest rise {np.median(rise) * 100:.1f} cm (median; max {np.max(rise) * 100:.1f}), "
+            f"closest to the target {np.median(closest):.2f} m (median; min {np.min(closest):.2f})"
+        )
 
 
 if __name__ == "__main__":
