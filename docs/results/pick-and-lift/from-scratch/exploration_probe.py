@@ -106,7 +106,7 @@ def main(run_dir: str, episodes: int) -> None:
             for branch in range(branches[scheme]):
                 rng = np.random.default_rng([seed, branch, SCHEMES.index(scheme)])
                 obs = replay(env, seed, prefix)
-                rest_z = float(env.unwrapped.sim.qpos[0, env.unwrapped.sim.task._cube_qpos + 2])
+                rest_z = cube_height(env)
                 hold: dict[str, object] = {}
                 run = longest = 0
                 lifted = near = success = False
@@ -117,7 +117,7 @@ def main(run_dir: str, episodes: int) -> None:
                     longest = max(longest, run)
                     if grasped:
                         lifted |= float(info["cube_position"][2]) - rest_z >= LIFT
-                        near |= 0.1 / max(float(info["reward_lift"]), 1e-9) <= NEAR_TARGET
+                        near |= target_distance(info) <= NEAR_TARGET
                     success |= bool(info["is_success"])
                 counts[scheme] += [longest > 0, longest >= HELD, lifted, near, success]
     print(f"{run_dir}: {branched} of {episodes} greedy episodes hover at the cube; {BRANCHES} exploring branches each")
@@ -130,12 +130,24 @@ def main(run_dir: str, episodes: int) -> None:
         print(f"| {scheme} | {shares} |")
 
 
+def cube_height(env) -> float:
+    """Height (m) of the cube's centre in the env's current state."""
+    sim = env.unwrapped.sim
+    return float(sim.qpos[0, sim.task._cube_qpos + 2])
+
+
+def target_distance(info: dict) -> float:
+    """Distance (m) of the grasped cube from the lift target, read off the step's lift term ``0.1 / distance``
+    (capped at 10, so any distance under 1 cm reads as 1 cm)."""
+    return 0.1 / max(float(info["reward_lift"]), 1e-9)
+
+
 def greedy_episodes(env, greedy, episodes: int) -> None:
     """Print, over ``episodes`` greedy episodes on the validation seeds, what the agent does with the cube."""
     first, held, rise, closest, contact = [], [], [], [], []
     for episode in range(episodes):
         obs, _ = env.reset(seed=VALIDATION_SEED + episode)
-        rest_z = float(env.unwrapped.sim.qpos[0, env.unwrapped.sim.task._cube_qpos + 2])
+        rest_z = cube_height(env)
         grasped, heights, distances, touching = [], [rest_z], [np.inf], []
         for _ in range(100):
             obs, _, _, _, info = env.step(greedy(obs))
@@ -143,7 +155,7 @@ def greedy_episodes(env, greedy, episodes: int) -> None:
             touching.append(bool(info["table_contact"]))
             if grasped[-1]:
                 heights.append(float(info["cube_position"][2]))
-                distances.append(0.1 / max(float(info["reward_lift"]), 1e-9))
+                distances.append(target_distance(info))
         first.append(grasped.index(True) if any(grasped) else np.nan)
         held.append(np.mean(grasped))
         rise.append(max(heights) - rest_z)
