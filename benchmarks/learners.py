@@ -142,6 +142,7 @@ def random_batch(rng: np.random.Generator, shape: tuple[int, ...]) -> Batch:
         reward=rng.standard_normal(shape).astype(np.float32),
         next_obs=rng.standard_normal((*shape, OBS_DIM)).astype(np.float32),
         terminated=np.zeros(shape, np.float32),
+        horizon=np.ones(shape, np.float32),
     )
 
 

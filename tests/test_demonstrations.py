@@ -45,6 +45,19 @@ def test_the_buffer_gets_the_unbiased_actions_of_successful_scripted_episodes():
     assert max(biases) > 0.1  # the executed actions differed from the stored ones
 
 
+def test_n_step_demonstrations_sum_the_rewards_of_the_same_episodes():
+    config = replace(preset("quick", "td3", "pick-and-lift"), num_envs=2, nthread=0)
+    one, three = ReplayBuffer(1000, 35, 8), ReplayBuffer(1000, 35, 8)
+    add_demonstrations(make_env(config, 2), one, "pick-and-lift", episodes=1, first_seed=100)
+    add_demonstrations(make_env(config, 2), three, "pick-and-lift", episodes=1, first_seed=100, n_step=3, gamma=0.5)
+    rewards, got = one.state_dict()["reward"], three.state_dict()
+    assert three.size == 100  # one transition per step, the last two spanning 2 and 1 steps
+    np.testing.assert_array_equal(got["horizon"], [3.0] * 98 + [2.0, 1.0])
+    padded = np.concatenate([rewards, [0.0, 0.0]])
+    np.testing.assert_allclose(got["reward"], padded[:-2] + 0.5 * padded[1:-1] + 0.25 * padded[2:], rtol=1e-6)
+    np.testing.assert_array_equal(got["next_obs"][:98], one.state_dict()["next_obs"][2:])
+
+
 def test_demonstrations_count_apart_from_the_warmup_and_sit_in_the_checkpointed_buffer():
     config = preset("quick", "td3", "pick-and-lift")
     config = replace(config, num_envs=2, nthread=0, td3=dataclasses.replace(config.td3, demo_episodes=2))

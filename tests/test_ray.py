@@ -167,6 +167,31 @@ def test_td3_collector_workers_feed_the_buffer_in_worker_order() -> None:
         collector.close()
 
 
+def test_td3_collector_workers_write_n_step_transitions_as_a_local_collector() -> None:
+    """With n_step 3, the Ray buffer holds worker 0's n-step transitions exactly as a local collector of its envs."""
+    config = dataclasses.replace(TD3_CONFIG, td3=dataclasses.replace(TD3_CONFIG.td3, n_step=3, gamma=0.9))
+    env = make_env(config, 2)
+    obs_dim, act_dim = env.single_observation_space.shape[0], env.single_action_space.shape[0]
+    actor = td3_init(jax.random.PRNGKey(0), obs_dim, act_dim, config.td3).actor
+    args = {"seed": 1, "warmup_steps": 20, "exploration_noise": 0.4, "first_episode_seed": 100}
+    buffer, local_buffer = ReplayBuffer(1000, obs_dim, act_dim), ReplayBuffer(1000, obs_dim, act_dim)
+    collector = make_td3_collector(config, buffer, **args)
+    local = TD3Collector(env, local_buffer, **{**args, "warmup_steps": 10, "n_step": 3, "gamma": 0.9})
+    try:
+        for _ in range(42):  # over the end of the 40-step episodes
+            collector.step(actor, 0.3)
+            local.step(actor, 0.3)
+        data, want = buffer.state_dict(), local_buffer.state_dict()
+        assert buffer.size == 2 * local_buffer.size == 4 * 40  # the new episodes' 2 steps still wait for a third
+        local_obs = {row.tobytes() for row in np.asarray(want["obs"])}
+        rows = [i for i, row in enumerate(np.asarray(data["obs"])) if row.tobytes() in local_obs]  # worker 0's
+        assert set(np.asarray(data["horizon"])) == {1.0, 2.0, 3.0}
+        for name in ("obs", "action", "reward", "next_obs", "terminated", "horizon"):
+            np.testing.assert_array_equal(np.asarray(data[name])[rows], want[name], err_msg=name)
+    finally:
+        collector.close()
+
+
 def metrics_rows(run_dir: Path) -> list[dict[str, str]]:
     with (run_dir / "metrics.csv").open() as f:
         return list(csv.DictReader(f))

@@ -73,6 +73,24 @@ def test_interrupted_and_resumed_run_ends_bit_identical(tmp_path, algorithm):
     assert without_time(rows(reference)) == without_time(rows(resumed))
 
 
+def test_an_n_step_run_resumes_bit_identical_and_stores_n_step_transitions(tmp_path):
+    def config(runs_dir):
+        base = tiny("td3", runs_dir)
+        return replace(base, td3=dataclasses.replace(base.td3, n_step=3))
+
+    reference = train(config(tmp_path / "whole"), show_progress=False)
+    interrupted = config(tmp_path / "cut")
+    train(interrupted, show_progress=False, stop_after=1)
+    resumed = train(interrupted, resume=True, show_progress=False)
+    reference_arrays, _ = load_checkpoint(reference / "checkpoint.npz")
+    resumed_arrays, _ = load_checkpoint(resumed / "checkpoint.npz")
+    for name, value in reference_arrays.items():
+        np.testing.assert_array_equal(value, resumed_arrays[name], err_msg=name)
+    horizon = reference_arrays["buffer.horizon"]
+    # 40-step episodes run full length: 38 transitions of 3 steps in each, then one of 2 and one of 1
+    assert len(horizon) == 24 * 40 and np.mean(horizon == 3) == 38 / 40 and np.sum(horizon == 1) == 24
+
+
 def tiny_pick_and_lift(runs_dir) -> TrainConfig:
     """TD3 on pick-and-lift with 4 scripted demonstrations at the head of the buffer; two rounds of 4 episodes."""
     config = preset("quick", "td3", "pick-and-lift")

@@ -15,7 +15,7 @@ def _transitions(start: int, count: int) -> tuple[np.ndarray, ...]:
     i = np.arange(start, start + count, dtype=np.float32)
     obs = np.stack([i, -i, 2 * i], axis=1)
     action = np.stack([i / 1000, -i / 1000], axis=1)
-    return obs, action, 10 * i, obs + 0.5, (i % 3 == 0)
+    return obs, action, 10 * i, obs + 0.5, (i % 3 == 0), 1 + i % 4
 
 
 def _assert_consistent(batch) -> None:
@@ -25,6 +25,7 @@ def _assert_consistent(batch) -> None:
     np.testing.assert_allclose(batch.reward, 10 * i)
     np.testing.assert_allclose(batch.next_obs, batch.obs + 0.5)
     np.testing.assert_array_equal(batch.terminated, (i % 3 == 0).astype(np.float32))
+    np.testing.assert_array_equal(batch.horizon, 1 + i % 4)
 
 
 def test_add_and_sample() -> None:
@@ -56,13 +57,15 @@ def test_wrap_around_keeps_newest() -> None:
 def test_rejects_bad_batches_without_change() -> None:
     buffer = ReplayBuffer(10, 3, 2)
     buffer.add_batch(*_transitions(0, 2))
-    obs, action, reward, next_obs, terminated = _transitions(2, 2)
+    obs, action, reward, next_obs, terminated, _ = _transitions(2, 2)
     with pytest.raises(ValueError, match="action must have shape"):
         buffer.add_batch(obs, action[:, :1], reward, next_obs, terminated)
     bad = reward.copy()
     bad[1] = np.nan
     with pytest.raises(ValueError, match="reward contains non-finite"):
         buffer.add_batch(obs, action, bad, next_obs, terminated)
+    with pytest.raises(ValueError, match=r"horizon must be >= 1 env step, got \[0.\]"):
+        buffer.add_batch(obs, action, reward, next_obs, terminated, [1, 0])
     assert buffer.size == 2
     assert set(buffer.sample(np.random.default_rng(0), 100).obs[:, 0].astype(int)) == {0, 1}
     with pytest.raises(ValueError, match="empty"):
@@ -125,3 +128,13 @@ def test_protected_head_round_trip_and_checks() -> None:
         partial = ReplayBuffer(10, 3, 2, protected=4)
         partial.add_batch(*_transitions(0, 2))
         partial.sample(np.random.default_rng(0), 5, protected_only=True)
+
+
+def test_transitions_without_a_horizon_are_one_step() -> None:
+    buffer = ReplayBuffer(8, 3, 2)
+    buffer.add_batch(*_transitions(0, 3)[:5])  # no horizon given
+    np.testing.assert_array_equal(buffer.state_dict()["horizon"], [1, 1, 1])
+    saved_before_n_step = {k: v for k, v in buffer.state_dict().items() if k != "horizon"}
+    restored = ReplayBuffer(8, 3, 2)
+    restored.load_state_dict(saved_before_n_step)
+    np.testing.assert_array_equal(restored.sample(np.random.default_rng(0), 20).horizon, np.ones(20))

@@ -50,6 +50,7 @@ def test_target_hand_computed() -> None:
         reward=jnp.asarray([1.0, -1.0, 0.5]),
         next_obs=next_obs,
         terminated=jnp.asarray([0.0, 1.0, 0.0]),
+        horizon=jnp.ones(3),
         noise=noise,
         gamma=0.9,
         target_noise=0.1,
@@ -66,12 +67,27 @@ def test_target_hand_computed() -> None:
         reward=jnp.asarray([-1.0]),
         next_obs=next_obs[1:2],
         terminated=jnp.asarray([0.0]),
+        horizon=jnp.ones(1),
         noise=noise[1:2],
         gamma=0.9,
         target_noise=0.1,
         target_noise_clip=0.5,
     )
     np.testing.assert_allclose(y_continuing, [-1.0 + 0.9 * 3.5], rtol=1e-6)
+    # n-step transitions bootstrap with gamma^horizon: rows 0 and 2 spanning 3 and 2 env steps
+    y_n_step = td3_target(
+        actor,
+        (q1, q2),
+        reward=jnp.asarray([1.0, -1.0, 0.5]),
+        next_obs=next_obs,
+        terminated=jnp.asarray([0.0, 1.0, 0.0]),
+        horizon=jnp.asarray([3.0, 5.0, 2.0]),
+        noise=noise,
+        gamma=0.9,
+        target_noise=0.1,
+        target_noise_clip=0.5,
+    )
+    np.testing.assert_allclose(y_n_step, [1 + 0.729 * 4.76211716, -1.0, 0.5 + 0.81 * 2], rtol=1e-6)
 
 
 def test_epsilon_schedule() -> None:
@@ -111,6 +127,7 @@ def _batch(key: jax.Array, size: int = 32) -> Batch:
         reward=np.asarray(jax.random.normal(k[2], (size,))),
         next_obs=np.asarray(jax.random.normal(k[3], (size, OBS))),
         terminated=np.zeros(size, np.float32),
+        horizon=np.ones(size, np.float32),
     )
 
 
@@ -225,6 +242,7 @@ def test_behaviour_cloning_loss_hand_computed() -> None:
         reward=np.zeros(2, np.float32),
         next_obs=np.zeros((2, 1), np.float32),
         terminated=np.zeros(2, np.float32),
+        horizon=np.ones(2, np.float32),
     )
     for c in (1.0, -1.0):
         critic = [_layer([[0.0], [c]], [5.0]), _layer([[1.0]], [0.0])]

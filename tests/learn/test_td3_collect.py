@@ -68,6 +68,33 @@ def test_terminations_partial_resets_and_greedy_actions() -> None:
     assert np.all(np.linalg.norm(terminal_next[:, :2] - terminal_next[:, 2:], axis=1) < 0.6)
 
 
+def test_n_step_transitions_sum_the_one_step_rewards_of_the_same_steps() -> None:
+    def run(n_step: int) -> dict[str, np.ndarray]:
+        buffer = ReplayBuffer(1000, 4, 2)
+        collector = TD3Collector(
+            point_reach_vector_env(B, reach_radius=0.6), buffer, seed=2, warmup_steps=10_000, exploration_noise=0.4,
+            n_step=n_step, gamma=0.9,
+        )  # fmt: skip
+        state = td3_init(jax.random.PRNGKey(0), 4, 2, CONFIG)
+        for _ in range(60):
+            collector.step(state.actor, 0.5)
+        return {k: np.asarray(v) for k, v in buffer.state_dict().items() if np.ndim(v)}
+
+    one, three = run(1), run(3)  # the same random actions: the writer draws nothing
+    steps = {tuple(o): t for t, o in enumerate(one["obs"])}  # each observation is met once
+    assert one["terminated"].sum() > 0 and three["horizon"].min() < 3  # episodes that end, early and at the limit
+    assert len(one["obs"]) - len(three["obs"]) <= 2 * B  # all but the last two steps of unfinished episodes
+    for obs, reward, next_obs, terminated, horizon in zip(
+        three["obs"], three["reward"], three["next_obs"], three["terminated"], three["horizon"], strict=True
+    ):
+        t = steps[tuple(obs)]
+        chain = [t + k * B for k in range(int(horizon))]  # the worker's next steps (lockstep rows t, t + B, ...)
+        np.testing.assert_allclose(reward, sum(0.9**k * one["reward"][i] for k, i in enumerate(chain)), rtol=1e-5)
+        np.testing.assert_array_equal(next_obs, one["next_obs"][chain[-1]])
+        assert terminated == one["terminated"][chain[-1]]
+        assert horizon == 3 or one["terminated"][chain[-1]] or steps.get(tuple(one["next_obs"][chain[-1]])) is None
+
+
 def _greedy_run(epsilon: float, hold: int, steps: int) -> tuple[np.ndarray, np.ndarray]:
     """Actions (steps, B, act_dim) of a collector without noise, and whether each row was the greedy action."""
     buffer = ReplayBuffer(steps * B, 4, 2)

@@ -4,7 +4,8 @@
 1e6 transitions. The buffer stores whatever action the learner passes: the UNBIASED policy action
 ``a``, never the executed ``a_hat = a + b`` (the bias is part of the environment from the learner's
 point of view). Only ``terminated`` is stored: time-limit truncation is not a terminal state and
-must not cut the bootstrap.
+must not cut the bootstrap. Each transition also stores its ``horizon``, the env steps from s to s' (1, or up to n
+with n-step returns, :mod:`psrab.learn.n_step`).
 
 The buffer is plain numpy; :meth:`ReplayBuffer.state_dict` gives numpy arrays and ints only, ready for
 ``np.savez`` (no pickle).
@@ -31,6 +32,8 @@ class Batch(NamedTuple):
     """Next observations s', shape ``(..., obs_dim)``."""
     terminated: npt.NDArray[np.float32]
     """1.0 where s' is terminal (never for truncation), else 0.0, shape ``(...)``."""
+    horizon: npt.NDArray[np.float32]
+    """Env steps from s to s' (1 for a one-step transition; r is then their discounted sum), shape ``(...)``."""
 
 
 _FIELDS = Batch._fields
@@ -63,6 +66,7 @@ class ReplayBuffer:
             reward=np.zeros((self.capacity,), np.float32),
             next_obs=np.zeros((self.capacity, self.obs_dim), np.float32),
             terminated=np.zeros((self.capacity,), np.float32),
+            horizon=np.ones((self.capacity,), np.float32),
         )
         self._position = 0  # next slot to write
         self._size = 0
@@ -82,6 +86,7 @@ class ReplayBuffer:
             "reward": (batch,),
             "next_obs": (batch, self.obs_dim),
             "terminated": (batch,),
+            "horizon": (batch,),
         }
 
     def add_batch(
@@ -91,6 +96,7 @@ class ReplayBuffer:
         reward: npt.ArrayLike,
         next_obs: npt.ArrayLike,
         terminated: npt.ArrayLike,
+        horizon: npt.ArrayLike | None = None,
     ) -> None:
         """Append B transitions at once (one per env worker).
 
@@ -101,6 +107,8 @@ class ReplayBuffer:
             next_obs: ``(B, obs_dim)``, the observation after the step (the real final observation at an
                 episode end, not the one after a reset).
             terminated: ``(B,)`` bool or 0/1; truncation must be passed as False.
+            horizon: ``(B,)`` env steps from obs to next_obs, each >= 1 (reward then sums their discounted rewards);
+                None: 1 for all (one-step transitions).
 
         Raises:
             ValueError: on a wrong shape or a non-finite value; the buffer is then unchanged.
@@ -115,11 +123,14 @@ class ReplayBuffer:
         if values["reward"].ndim != 1:
             raise ValueError(f"reward must have shape (B,), got {values['reward'].shape}")
         batch = values["reward"].shape[0]
+        values["horizon"] = np.ones(batch, np.float32) if horizon is None else np.asarray(horizon, np.float32)
         for name, shape in self._field_shapes(batch).items():
             if values[name].shape != shape:
                 raise ValueError(f"{name} must have shape {shape}, got {values[name].shape}")
             if not np.all(np.isfinite(values[name])):
                 raise ValueError(f"{name} contains non-finite values")
+        if not np.all(values["horizon"] >= 1):
+            raise ValueError(f"horizon must be >= 1 env step, got {values['horizon'][values['horizon'] < 1]}")
         writable = self.capacity - self.protected
         if batch > writable:  # only the newest ones survive
             values = {name: v[-writable:] for name, v in values.items()}
@@ -168,6 +179,8 @@ class ReplayBuffer:
     def load_state_dict(self, state: dict[str, npt.ArrayLike]) -> None:
         """Restore from :meth:`state_dict` output (or the arrays of an ``np.load``-ed ``.npz``).
 
+        A state without ``horizon`` (saved before n-step returns existed) holds one-step transitions: horizon 1.
+
         Raises:
             ValueError: if capacity or array shapes do not match this buffer.
         """
@@ -180,7 +193,8 @@ class ReplayBuffer:
             )
         if not (0 <= size <= capacity and 0 <= position < capacity):
             raise ValueError(f"inconsistent state: size={size}, position={position}, capacity={capacity}")
-        arrays = {name: np.asarray(state[name], np.float32) for name in _FIELDS}
+        one_step = {"horizon": np.ones(size)} if "horizon" not in state else {}  # saved before n-step returns
+        arrays = {name: np.asarray({**state, **one_step}[name], np.float32) for name in _FIELDS}
         for name, shape in self._field_shapes(size).items():
             if arrays[name].shape != shape:
                 raise ValueError(f"state[{name!r}] must have shape {shape}, got {arrays[name].shape}")

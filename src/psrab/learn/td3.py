@@ -61,6 +61,9 @@ class TD3Config:
     workers each step of all of them brings ``floor(r * steps) - floor(r * (steps - B))`` updates."""
     gamma: float = 0.99
     """Discount factor."""
+    n_step: int = 1
+    """Env steps each stored transition spans: its reward is the discounted sum of n rewards and it bootstraps with
+    gamma^n (n-step returns, ours; 1: one-step, as the paper). Fewer at an episode's end (:mod:`psrab.learn.n_step`)."""
     tau: float = 0.001
     """Polyak factor of the target networks: target <- tau * online + (1 - tau) * target."""
     target_noise: float = 0.1
@@ -119,6 +122,8 @@ class TD3Config:
             raise ValueError(f"gamma must be in [0, 1], got {self.gamma}")
         if not 0.0 < self.tau <= 1.0:
             raise ValueError(f"tau must be in (0, 1], got {self.tau}")
+        if self.n_step < 1:
+            raise ValueError(f"n_step must be >= 1 env step, got {self.n_step}")
         if self.random_action_hold < 1:
             raise ValueError(f"random_action_hold must be >= 1 env step, got {self.random_action_hold}")
         for name in ("epsilon_start", "epsilon_end"):
@@ -277,6 +282,7 @@ def td3_target(
     reward: jax.Array,
     next_obs: jax.Array,
     terminated: jax.Array,
+    horizon: jax.Array,
     noise: jax.Array,
     *,
     gamma: float,
@@ -286,13 +292,15 @@ def td3_target(
     """TD3 bootstrap target with clipped double-Q and target-policy smoothing.
 
     ``a' = clip(pi'(s') + clip(target_noise * noise, -c, c), -1, 1)`` and
-    ``y = r + gamma * (1 - terminated) * min(Q1'(s', a'), Q2'(s', a'))``.
+    ``y = r + gamma^horizon * (1 - terminated) * min(Q1'(s', a'), Q2'(s', a'))`` (``r`` sums the discounted
+    rewards of ``horizon`` env steps; for one-step transitions, horizon 1, the usual ``r + gamma ...``).
 
     Args:
         actor_target, critics_target: target networks.
         reward: ``(B,)``.
         next_obs: ``(B, obs_dim)``.
         terminated: ``(B,)``, 1 for a true terminal state; truncation must be 0.
+        horizon: ``(B,)``, env steps from the transition's s to s' (>= 1).
         noise: ``(B, act_dim)`` standard-normal draws (scaled by ``target_noise`` here).
         gamma, target_noise, target_noise_clip: as in :class:`TD3Config`.
 
@@ -303,7 +311,7 @@ def td3_target(
     next_action = jnp.clip(actor_apply(actor_target, next_obs, HIDDEN_ACTIVATION) + smoothing, -1.0, 1.0)
     q1 = critic_apply(critics_target[0], next_obs, next_action)
     q2 = critic_apply(critics_target[1], next_obs, next_action)
-    target = reward + gamma * (1.0 - terminated) * jnp.minimum(q1, q2)
+    target = reward + gamma**horizon * (1.0 - terminated) * jnp.minimum(q1, q2)
     return jax.lax.stop_gradient(target)
 
 
@@ -342,6 +350,7 @@ def _update(
         jnp.asarray(batch.reward),
         jnp.asarray(batch.next_obs),
         jnp.asarray(batch.terminated),
+        jnp.asarray(batch.horizon),
         noise,
         gamma=config.gamma,
         target_noise=config.target_noise,

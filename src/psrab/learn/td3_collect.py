@@ -4,8 +4,9 @@ As in "Policy search with redundant action bias" (CoRL 2021, sec. 3 / 5.1): unti
 ``warmup_steps`` transitions the policy is purely random; afterwards a share epsilon of uniform
 random actions, otherwise the greedy action plus N(0, 0.4) noise (:func:`psrab.learn.td3.exploration_action`);
 with ``random_action_hold`` k > 1 a worker keeps each random action for k steps (``TD3Config.random_action_hold``).
-Every env step adds B transitions to one replay buffer (:meth:`ReplayBuffer.add_batch`) with the
-UNBIASED action the learner chose and ``terminated`` only (truncation is not terminal). Ended
+Every env step hands B transitions to one replay buffer (through :class:`~psrab.learn.n_step.NStepWriter`, which
+with ``n_step`` n > 1 writes them as n-step transitions) with the UNBIASED action the learner chose and ``terminated``
+only (truncation is not terminal). Ended
 episodes are reset with the next task seeds, so a run is reproducible from its seeds. An ``action_hook`` sees each
 observation and action the actor's policy is about to step (after the warm-up), e.g. to hand the env's bias the
 critic's gradient at that action (``psrab.run.agents.td3``).
@@ -24,6 +25,7 @@ import numpy as np
 import numpy.typing as npt
 
 from psrab.learn.metrics import ANY_INFO_KEYS, FINAL_INFO_KEYS
+from psrab.learn.n_step import NStepWriter
 from psrab.learn.networks import MLPParams
 from psrab.learn.replay import ReplayBuffer
 from psrab.learn.td3 import exploration_action, hold_start_probability, random_action
@@ -59,7 +61,7 @@ class ExperienceCollector(Protocol):
     ``psrab.scale.ray.RayTD3Collector`` (Ray actors)."""
 
     num_envs: int
-    """B, the transitions each :meth:`step` adds to the replay buffer."""
+    """B, the env workers each :meth:`step` advances by one env step."""
     env_steps: int
     """Transitions collected so far."""
 
@@ -87,6 +89,8 @@ class TD3Collector:
         exploration_noise: Gaussian exploration std (TD3Config.exploration_noise).
         random_action_hold: env steps each random action after the warm-up is held (TD3Config.random_action_hold);
             a hold ends early when its episode does.
+        n_step: env steps each transition written to ``buffer`` spans (TD3Config.n_step; :class:`NStepWriter`).
+        gamma: the discount of an n-step transition's rewards (TD3Config.gamma; unused with ``n_step`` 1).
         first_episode_seed: reset seed of the first episode; episode k (counted over all workers, in
             reset order) uses ``first_episode_seed + k``.
         final_info_keys: info keys recorded at each episode's last step (when present).
@@ -104,6 +108,8 @@ class TD3Collector:
         warmup_steps: int,
         exploration_noise: float,
         random_action_hold: int = 1,
+        n_step: int = 1,
+        gamma: float = 0.99,
         first_episode_seed: int = 0,
         final_info_keys: Sequence[str] = FINAL_INFO_KEYS,
         any_info_keys: Sequence[str] = ANY_INFO_KEYS,
@@ -118,6 +124,7 @@ class TD3Collector:
         if random_action_hold < 1:
             raise ValueError(f"random_action_hold must be >= 1 env step, got {random_action_hold}")
         self.random_action_hold = int(random_action_hold)
+        self._writer = NStepWriter(buffer, self.num_envs, n_step, gamma)
         self._info = EpisodeInfoTracker(self.num_envs, final_info_keys, any_info_keys)
         self._key = jax.random.PRNGKey(seed)
         self._next_episode_seed = int(first_episode_seed)
@@ -142,7 +149,8 @@ class TD3Collector:
         self._info.clear(slice(None))
 
     def step(self, actor_params: MLPParams, epsilon: float) -> CompletedEpisodes:
-        """Advance all B workers by one env step and add the B transitions to the buffer.
+        """Advance all B workers by one env step and hand the B transitions to the buffer (with ``n_step`` > 1, the
+        buffer gets the n-step transitions this step completed).
 
         Args:
             actor_params: current online actor (unused during warm-up).
@@ -172,7 +180,7 @@ class TD3Collector:
         next_obs = np.asarray(next_obs, np.float32)
         terminated = np.asarray(terminated, bool)
         ended = terminated | np.asarray(truncated, bool)
-        self.buffer.add_batch(self._obs, action, reward, next_obs, terminated)
+        self._writer.add(self._obs, action, reward, next_obs, terminated, ended)
         self.env_steps += self.num_envs
 
         self._returns += np.asarray(reward, np.float64)
@@ -230,3 +238,4 @@ class TD3Collector:
         self._next_episode_seed = int(np.asarray(state["next_episode_seed"]))
         self.env_steps = int(np.asarray(state["env_steps"]))
         self._obs = None
+        self._writer.clear()

@@ -18,6 +18,7 @@ import numpy as np
 from gymnasium.vector import VectorEnv
 
 from psrab.envs.scripted import JacobianReacher, ScriptedPickAndLift
+from psrab.learn.n_step import NStepWriter
 from psrab.learn.replay import ReplayBuffer
 from psrab.learn.vector_env import reset_ended
 
@@ -66,12 +67,15 @@ def add_demonstrations(
     first_seed: int,
     noise: float = 0.0,
     tilt_gain: float | None = None,
+    n_step: int = 1,
+    gamma: float = 0.99,
 ) -> int:
     """Add the transitions of ``episodes`` successful scripted episodes of ``task`` to ``buffer``.
 
     Args:
         env: the run's batched env (a ``VectorEnv`` over a ``BatchedArmEnv``, autoreset disabled).
-        buffer: the replay buffer; gets ``episodes * episode_steps`` transitions, episode after episode.
+        buffer: the replay buffer; gets ``episodes * episode_steps`` transitions, episode after episode (one per
+            env step, also with ``n_step`` > 1: an episode's last ones then span fewer steps).
         task: the task name (a key of ``CONTROLLERS``).
         episodes: successful episodes wanted.
         first_seed: reset seed of the first scripted episode; later ones take the next seeds. It also seeds the
@@ -80,6 +84,8 @@ def add_demonstrations(
             noised); the buffer stores the executed, noisy actions.
         tilt_gain: pick-and-lift only: steer the hand's tilt at this gain (1/s) in the nullspace of position and
             yaw (``ScriptedPickAndLift``'s ``tilt_gain``); None: the whole orientation is steered.
+        n_step, gamma: written as n-step transitions of this discount, as the agent's own (``td3.n_step``,
+            :class:`~psrab.learn.n_step.NStepWriter`); 1: one-step.
     Returns:
         the number of scripted episodes run (successful or not).
     Raises:
@@ -87,6 +93,7 @@ def add_demonstrations(
             ``MAX_ATTEMPTS_PER_DEMO * episodes`` scripted episodes succeed.
     """
     controller = make_controller(task, tilt_gain)
+    writer = NStepWriter(buffer, 1, n_step, gamma)
     rng = np.random.default_rng(first_seed)
     joints = env.unwrapped.sim.robot.dof
     num_envs, added, attempts = int(env.num_envs), 0, 0
@@ -107,6 +114,7 @@ def add_demonstrations(
             obs = next_obs
         attempts += num_envs
         for i in np.flatnonzero(success & ~unstable)[: episodes - added]:
-            buffer.add_batch(*(np.stack([step[k][i] for step in steps]) for k in range(5)))
+            for t, step in enumerate(steps):
+                writer.add(*(field[i : i + 1] for field in step), ended=np.array([t == len(steps) - 1]))
             added += 1
     return attempts

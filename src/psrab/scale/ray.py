@@ -343,12 +343,16 @@ class ScratchBuffer:
         self.size = 0
         self.pending: list[tuple[np.ndarray, ...]] = []
 
-    def add_batch(self, obs: Any, action: Any, reward: Any, next_obs: Any, terminated: Any) -> None:
-        """Keep ``(obs (B, obs_dim), action (B, act_dim), reward (B,), next_obs, terminated (B,))``."""
-        self.pending.append(tuple(np.array(v) for v in (obs, action, reward, next_obs, terminated)))
+    def add_batch(
+        self, obs: Any, action: Any, reward: Any, next_obs: Any, terminated: Any, horizon: Any = None
+    ) -> None:
+        """Keep ``(obs (M, obs_dim), action (M, act_dim), reward (M,), next_obs, terminated (M,), horizon (M,))`` (M
+        transitions: B_w one-step ones, or as many n-step ones as the step completed; horizon None: 1 for all)."""
+        horizon = np.ones(len(reward)) if horizon is None else horizon
+        self.pending.append(tuple(np.array(v) for v in (obs, action, reward, next_obs, terminated, horizon)))
 
     def take(self) -> tuple[np.ndarray, ...]:
-        """The transitions added since the last call, concatenated: 5 arrays of leading size B_w * steps."""
+        """The transitions added since the last call, concatenated: 6 arrays of the same leading size."""
         out = tuple(np.concatenate(field) for field in zip(*self.pending, strict=True))
         self.pending = []
         return out
@@ -376,7 +380,7 @@ class TD3Worker:
     def step(
         self, actor_params: MLPParams | None, epsilon: float, learner_buffer_size: int
     ) -> tuple[tuple[np.ndarray, ...], CompletedEpisodes, dict[str, Any]]:
-        """One collector step; returns (the B_w transitions, the episodes that ended, the new state_dict)."""
+        """One collector step; returns (the transitions it wrote, the episodes that ended, the new state_dict)."""
         self.buffer.size = int(learner_buffer_size)
         completed = self.collector.step(actor_params, epsilon)  # type: ignore[arg-type]
         return self.buffer.take(), completed, self.collector.state_dict()
@@ -399,10 +403,12 @@ class RayTD3Collector:
 
     Args:
         config: the run's configuration: ``num_envs`` envs in all, split over ``ray_workers`` actors
-            (``np.array_split`` sizes); ``td3.warmup_steps``, ``td3.exploration_noise`` and ``td3.random_action_hold``
-            unless given.
-        buffer: the learner's replay buffer; each :meth:`step` adds ``num_envs`` transitions to it.
-        seed, warmup_steps, exploration_noise, random_action_hold, first_episode_seed, final_info_keys, any_info_keys:
+            (``np.array_split`` sizes); ``td3.warmup_steps``, ``td3.exploration_noise``, ``td3.random_action_hold``,
+            ``td3.n_step`` and ``td3.gamma`` unless given.
+        buffer: the learner's replay buffer; each :meth:`step` adds the transitions of ``num_envs`` env steps to it
+            (``num_envs`` one-step ones; with ``n_step`` > 1 the n-step ones the step completed).
+        seed, warmup_steps, exploration_noise, random_action_hold, n_step, gamma, first_episode_seed, final_info_keys,
+        any_info_keys:
             as for :class:`TD3Collector` (worker 0 uses them as they are; see the module docstring for w > 0).
     """
 
@@ -415,6 +421,8 @@ class RayTD3Collector:
         warmup_steps: int | None = None,
         exploration_noise: float | None = None,
         random_action_hold: int | None = None,
+        n_step: int | None = None,
+        gamma: float | None = None,
         first_episode_seed: int = 0,
         final_info_keys: Sequence[str] = FINAL_INFO_KEYS,
         any_info_keys: Sequence[str] = ANY_INFO_KEYS,
@@ -436,6 +444,8 @@ class RayTD3Collector:
                 "random_action_hold": int(
                     config.td3.random_action_hold if random_action_hold is None else random_action_hold
                 ),
+                "n_step": int(config.td3.n_step if n_step is None else n_step),
+                "gamma": float(config.td3.gamma if gamma is None else gamma),
                 "first_episode_seed": int(first_episode_seed) + worker_seed_offset(w, self.num_workers),
                 "final_info_keys": tuple(final_info_keys),
                 "any_info_keys": tuple(any_info_keys),
@@ -454,7 +464,7 @@ class RayTD3Collector:
         return self._remote.remote(self.config, self.worker_envs[w], self._args[w], state)
 
     def step(self, actor_params: MLPParams, epsilon: float) -> CompletedEpisodes:
-        """Advance every worker's envs by one step; add the ``num_envs`` transitions to the buffer.
+        """Advance every worker's envs by one step; add their transitions to the buffer (see ``buffer``).
 
         Args:
             actor_params: the online actor (sent as numpy arrays; not sent during warm-up).

@@ -71,6 +71,8 @@ class TD3Learner:
             "warmup_steps": self.warmup_size,
             "exploration_noise": td3.exploration_noise,
             "random_action_hold": td3.random_action_hold,
+            "n_step": td3.n_step,
+            "gamma": td3.gamma,
             "first_episode_seed": training_seeds(config.seed).start,
         }
         if config.bias.critic:
@@ -116,7 +118,15 @@ class TD3Learner:
             return None
         seed = demonstration_seeds(self.config.seed).start
         attempts = add_demonstrations(
-            self.env, self.buffer, self.config.task, td3.demo_episodes, seed, td3.demo_noise, td3.demo_tilt_gain
+            self.env,
+            self.buffer,
+            self.config.task,
+            td3.demo_episodes,
+            seed,
+            td3.demo_noise,
+            td3.demo_tilt_gain,
+            td3.n_step,
+            td3.gamma,
         )
         return (
             f"{self.demo_transitions} transitions of {td3.demo_episodes} successful scripted episodes "
