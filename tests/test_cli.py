@@ -100,6 +100,18 @@ def test_resume_takes_no_other_options_and_extends_a_run(capsys, tmp_path, inter
     assert capsys.readouterr().out.splitlines()[-1].startswith("last validation after 32 episodes")
 
 
+def test_a_copied_run_resumes_in_the_copy_and_leaves_the_original_alone(capsys, tmp_path, interrupted_run):
+    original = tmp_path / interrupted_run.name
+    shutil.copytree(interrupted_run, original)
+    copy = tmp_path / "extended-copy"
+    shutil.copytree(original, copy)
+    before = {path.name: path.read_bytes() for path in original.iterdir() if path.is_file()}
+    main(["train", "--resume", str(copy), "--total-episodes", "32", "--no-progress"])
+    assert f"run written to {copy}\n" in capsys.readouterr().out
+    assert (copy / "policy.npz").exists() and not (original / "policy.npz").exists()
+    assert {path.name: path.read_bytes() for path in original.iterdir() if path.is_file()} == before
+
+
 @pytest.mark.parametrize(
     ("argv", "message"),
     [

@@ -69,8 +69,8 @@ def _train(argv: list[str]) -> None:
             given = " ".join([*filter(None, [known.algorithm, known.task]), *rest])
             raise ValueError(f"with --resume, only --total-episodes may be given, got {given}")
         saved = read_run_config(known.resume)
-        run_dir = train(
-            replace(saved, runs_dir=str(known.resume.parent)),
+        run_dir = train(  # in the folder named, also when it was copied or renamed from the one its config names
+            replace(saved, runs_dir=str(known.resume.parent), run_name=known.resume.name),
             resume=True,
             show_progress=not known.no_progress,
             extend_to=known.total_episodes,
