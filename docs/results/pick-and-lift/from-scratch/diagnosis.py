@@ -3,7 +3,8 @@
 For a run folder (``config.json``, ``policy.npz``, ``checkpoint.npz``) it prints:
 
 - the critic against the rewards: the median of ``Q1(s, pi(s))`` over the newest ``NEWEST`` transitions of the
-  replay buffer, beside their mean reward / (1 - gamma) (the value of earning that reward for ever), and the share
+  replay buffer, beside their mean reward / (1 - gamma) (the value of earning that reward for ever; for n-step
+  transitions the reward per step of the same discounted sum), and the share
   of the actor's action entries there that are saturated (``|a| > 0.95``);
 
 and it plays greedy episodes on the validation seeds and prints, over the steps where the tip is within ``NEAR``
@@ -60,7 +61,9 @@ def critic_against_rewards(arrays: dict[str, np.ndarray], gamma: float) -> None:
     obs = jnp.asarray(arrays["buffer.obs"][newest])
     action = actor_apply(network(arrays, "td3.actor"), obs)
     q = critic_apply(network(arrays, "td3.critics.0"), obs, action)
-    reward = float(arrays["buffer.reward"][newest].mean())
+    # an n-step transition's reward sums `horizon` discounted rewards: per step, the constant reward of the same sum
+    horizon = arrays["buffer.horizon"][newest] if "buffer.horizon" in arrays else 1.0
+    reward = float(np.mean(arrays["buffer.reward"][newest] * (1 - gamma) / (1 - gamma**horizon)))
     print(
         f"  newest {len(newest)} transitions: Q1(s, pi(s)) median {float(jnp.median(q)):.1f}, max {float(q.max()):.0f};"
     )
