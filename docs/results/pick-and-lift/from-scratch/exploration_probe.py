@@ -21,7 +21,8 @@ The schemes, each at the share of random actions ``EPSILON`` (a recipe run's at 
 - ``gripper-closed``: ``per-step`` with the gripper command forced closed (not a learner's scheme: it shows what
   the arm's exploration does with a cube that stays grasped).
 
-Usage: ``python exploration_probe.py RUN_DIR [EPISODES]`` (CPU; about a minute per episode).
+Usage: ``python exploration_probe.py RUN_DIR [EPISODES] [--greedy-only]`` (CPU; about a minute per episode, a second
+with ``--greedy-only``, which prints the greedy episodes' summary alone).
 """
 
 from __future__ import annotations
@@ -79,7 +80,7 @@ def explore(scheme: str, greedy: np.ndarray, rng: np.random.Generator, hold: dic
     return action
 
 
-def main(run_dir: str, episodes: int) -> None:
+def main(run_dir: str, episodes: int, greedy_only: bool = False) -> None:
     config = read_run_config(run_dir)
     policy, _ = Policy.load(f"{run_dir}/policy.npz")
     actor = unflatten_mlp(jnp.asarray(policy.flat), policy.layer_sizes)
@@ -89,6 +90,8 @@ def main(run_dir: str, episodes: int) -> None:
         return np.asarray(actor_apply(actor, jnp.asarray(obs, jnp.float32)), np.float64)
 
     greedy_episodes(env, greedy, episodes)
+    if greedy_only:
+        return
     counts = {scheme: np.zeros(5) for scheme in SCHEMES}
     branches = {scheme: 1 if scheme == "greedy" else BRANCHES for scheme in SCHEMES}
     branched = 0
@@ -172,4 +175,5 @@ def greedy_episodes(env, greedy, episodes: int) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 10)
+    arguments = [a for a in sys.argv[1:] if a != "--greedy-only"]
+    main(arguments[0], int(arguments[1]) if len(arguments) > 1 else 10, "--greedy-only" in sys.argv)
