@@ -164,13 +164,15 @@ def greedy_episodes(env, greedy, episodes: int) -> None:
         rise.append(max(heights) - rest_z)
         closest.append(min(distances))
         contact.append(np.mean(touching))
-    grasping = int(np.sum(np.isfinite(first)))
-    print(f"greedy, {episodes} episodes: {grasping} grasp; touching the table {np.mean(contact):.2f} of the steps")
-    if grasping:
+    grasps = np.isfinite(first)
+    print(f"greedy, {episodes} episodes: {grasps.sum()} grasp; touching the table {np.mean(contact):.2f} of the steps")
+    if grasps.any():
+        rise, closest = np.array(rise)[grasps], np.array(closest)[grasps]
         print(
-            f"  first grasp at step {np.nanmedian(first):.0f} (median), grasped {np.mean(held):.2f} of the steps, "
-            f"the grasped cube's highest rise {np.median(rise) * 100:.1f} cm (median; max {np.max(rise) * 100:.1f}), "
-            f"closest to the target {np.median(closest):.2f} m (median; min {np.min(closest):.2f})"
+            f"  first grasp at step {np.nanmedian(first):.0f} (median), grasped {np.mean(held):.2f} of the steps; "
+            f"in the episodes that grasp, the grasped cube's highest rise {np.median(rise) * 100:.1f} cm (median; max "
+            f"{np.max(rise) * 100:.1f}), closest to the target {np.median(closest):.2f} m (median; min "
+            f"{np.min(closest):.2f})"
         )
 
 
