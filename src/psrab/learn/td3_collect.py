@@ -63,7 +63,7 @@ class ExperienceCollector(Protocol):
     num_envs: int
     """B, the env workers each :meth:`step` advances by one env step."""
     env_steps: int
-    """Transitions collected so far."""
+    """Env steps taken so far, over all workers."""
 
     def step(self, actor_params: MLPParams, epsilon: float) -> CompletedEpisodes:
         """One env step of every worker; the episodes that ended at it."""
@@ -129,7 +129,7 @@ class TD3Collector:
         self._key = jax.random.PRNGKey(seed)
         self._next_episode_seed = int(first_episode_seed)
         self.env_steps = 0
-        """Transitions collected so far (B per :meth:`step`)."""
+        """Env steps taken so far, over all workers (B per :meth:`step`)."""
         self._obs: npt.NDArray[np.float32] | None = None
 
     def _take_seeds(self, count: int) -> npt.NDArray[np.int64]:

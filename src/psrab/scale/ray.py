@@ -457,7 +457,7 @@ class RayTD3Collector:
         wait_until_started(self.workers, "TD3")
         self._states: list[dict[str, Any] | None] = [None] * self.num_workers
         self.env_steps = 0
-        """Transitions collected so far (``num_envs`` per :meth:`step`)."""
+        """Env steps taken so far, over all envs (``num_envs`` per :meth:`step`)."""
         self.stats = {"replacements": 0}
 
     def _start(self, w: int, state: dict[str, Any] | None) -> Any:
