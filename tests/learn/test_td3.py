@@ -44,49 +44,30 @@ def test_target_hand_computed() -> None:
     next_obs = jnp.asarray([[0.5], [2.0], [0.0]])
     # raw draws 3, 10, -20 -> 0.1 * draw = 0.3 (kept), 1.0 -> 0.5, -2.0 -> -0.5 (noise clip)
     noise = jnp.asarray([[3.0], [10.0], [-20.0]])
-    y = td3_target(
-        actor,
-        (q1, q2),
-        reward=jnp.asarray([1.0, -1.0, 0.5]),
-        next_obs=next_obs,
-        terminated=jnp.asarray([0.0, 1.0, 0.0]),
-        horizon=jnp.ones(3),
-        noise=noise,
-        gamma=0.9,
-        target_noise=0.1,
-        target_noise_clip=0.5,
-    )
+
+    def target(reward, terminated, horizon, rows=slice(None)):
+        return td3_target(
+            actor,
+            (q1, q2),
+            reward=jnp.asarray(reward),
+            next_obs=next_obs[rows],
+            terminated=jnp.asarray(terminated),
+            horizon=jnp.asarray(horizon),
+            noise=noise[rows],
+            gamma=0.9,
+            target_noise=0.1,
+            target_noise_clip=0.5,
+        )
+
+    y = target([1.0, -1.0, 0.5], [0.0, 1.0, 0.0], [1.0, 1.0, 1.0])
     # row 0: a' = tanh(0.5) + 0.3 = 0.76211716; Q1 = 5.02423432, Q2 = 4.76211716 -> 1 + 0.9 * 4.76211716
     # row 1: terminal -> reward only (a' = min(tanh 2 + 0.5, 1) = 1 would give Q2 = 3.5)
     # row 2: a' = 0 - 0.5; Q1 = 2, Q2 = 4 -> 0.5 + 0.9 * 2
     np.testing.assert_allclose(y, [1 + 0.9 * 4.76211716, -1.0, 2.3], rtol=1e-6)
     # same row 1 not terminal: action clipped to 1, min(Q1 = 7, Q2 = 3.5)
-    y_continuing = td3_target(
-        actor,
-        (q1, q2),
-        reward=jnp.asarray([-1.0]),
-        next_obs=next_obs[1:2],
-        terminated=jnp.asarray([0.0]),
-        horizon=jnp.ones(1),
-        noise=noise[1:2],
-        gamma=0.9,
-        target_noise=0.1,
-        target_noise_clip=0.5,
-    )
-    np.testing.assert_allclose(y_continuing, [-1.0 + 0.9 * 3.5], rtol=1e-6)
+    np.testing.assert_allclose(target([-1.0], [0.0], [1.0], slice(1, 2)), [-1.0 + 0.9 * 3.5], rtol=1e-6)
     # n-step transitions bootstrap with gamma^horizon: rows 0 and 2 spanning 3 and 2 env steps
-    y_n_step = td3_target(
-        actor,
-        (q1, q2),
-        reward=jnp.asarray([1.0, -1.0, 0.5]),
-        next_obs=next_obs,
-        terminated=jnp.asarray([0.0, 1.0, 0.0]),
-        horizon=jnp.asarray([3.0, 5.0, 2.0]),
-        noise=noise,
-        gamma=0.9,
-        target_noise=0.1,
-        target_noise_clip=0.5,
-    )
+    y_n_step = target([1.0, -1.0, 0.5], [0.0, 1.0, 0.0], [3.0, 5.0, 2.0])
     np.testing.assert_allclose(y_n_step, [1 + 0.729 * 4.76211716, -1.0, 0.5 + 0.81 * 2], rtol=1e-6)
 
 
