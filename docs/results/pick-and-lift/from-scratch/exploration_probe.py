@@ -147,11 +147,11 @@ def target_distance(info: dict) -> float:
 
 def greedy_episodes(env, greedy, episodes: int) -> None:
     """Print, over ``episodes`` greedy episodes on the validation seeds, what the agent does with the cube."""
-    first, held, rise, closest, contact = [], [], [], [], []
+    first, held, rise, closest, offset, contact = [], [], [], [], [], []
     for episode in range(episodes):
         obs, _ = env.reset(seed=VALIDATION_SEED + episode)
-        rest_z = cube_height(env)
-        grasped, heights, distances, touching = [], [rest_z], [np.inf], []
+        rest_z, target = cube_height(env), np.asarray(env.unwrapped.sim.layout["target"][0])
+        grasped, heights, distances, offsets, touching = [], [rest_z], [np.inf], [np.full(3, np.nan)], []
         for _ in range(100):
             obs, _, _, _, info = env.step(greedy(obs))
             grasped.append(bool(info["grasped"]))
@@ -159,20 +159,23 @@ def greedy_episodes(env, greedy, episodes: int) -> None:
             if grasped[-1]:
                 heights.append(float(info["cube_position"][2]))
                 distances.append(target_distance(info))
+                offsets.append(np.asarray(info["cube_position"]) - target)
         first.append(grasped.index(True) if any(grasped) else np.nan)
         held.append(np.mean(grasped))
         rise.append(max(heights) - rest_z)
         closest.append(min(distances))
+        offset.append(offsets[int(np.argmin(distances))])  # the grasped cube's offset from the target there
         contact.append(np.mean(touching))
     grasps = np.isfinite(first)
     print(f"greedy, {episodes} episodes: {grasps.sum()} grasp; touching the table {np.mean(contact):.2f} of the steps")
     if grasps.any():
-        rise, closest = np.array(rise)[grasps], np.array(closest)[grasps]
+        rise, closest, offset = np.array(rise)[grasps], np.array(closest)[grasps], np.array(offset)[grasps]
         print(
             f"  first grasp at step {np.nanmedian(first):.0f} (median), grasped {np.mean(held):.2f} of the steps; "
             f"in the episodes that grasp, the grasped cube's highest rise {np.median(rise) * 100:.1f} cm (median; max "
             f"{np.max(rise) * 100:.1f}), closest to the target {np.median(closest):.2f} m (median; min "
-            f"{np.min(closest):.2f})"
+            f"{np.min(closest):.2f}), there {np.median(np.linalg.norm(offset[:, :2], axis=1)):.2f} m off it "
+            f"horizontally and {np.median(offset[:, 2]):+.2f} m vertically (medians)"
         )
 
 
