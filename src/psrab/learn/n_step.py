@@ -71,6 +71,9 @@ class NStepWriter:
             ValueError: on arrays of another leading size than B or a non-finite value; nothing is then taken or
                 written.
         """
+        if self.n_step == 1:  # one-step transitions as they come: the buffer checks them, unchanged if bad
+            self.buffer.add_batch(obs, action, reward, next_obs, terminated)
+            return
         obs, action, next_obs = (np.asarray(v, np.float32) for v in (obs, action, next_obs))
         reward = np.asarray(reward, np.float64)
         terminated, ended = np.asarray(terminated, bool), np.asarray(ended, bool)
@@ -80,9 +83,6 @@ class NStepWriter:
                 raise ValueError(f"{name} must have leading size B = {self.num_envs}, got shape {value.shape}")
             if not np.all(np.isfinite(value)):
                 raise ValueError(f"{name} contains non-finite values")
-        if self.n_step == 1:
-            self.buffer.add_batch(obs, action, reward, next_obs, terminated)
-            return
         workers: list[int] = []
         written: list[tuple[np.ndarray, np.ndarray, float, int]] = []
         for i, waiting in enumerate(self._waiting):
