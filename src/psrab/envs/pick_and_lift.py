@@ -128,11 +128,9 @@ class PickAndLiftTask(Task):
         grasped = readings.closing & np.all(readings.sensors[:, self._pads] > 0, axis=1)
         if self.attachment:  # once welded, the cube stays grasped until the gripper opens
             grasped |= readings.closing & readings.attached
-        success = grasped & (np.linalg.norm(cube - target, axis=-1) <= SUCCESS_DISTANCE)
-        approach = distance_reward(readings.tip, cube)
-        lift = grasped * distance_reward(cube, target)
+        lift, success = goal_terms(cube, target, grasped)
         terms = {
-            "reward_approach": approach,
+            "reward_approach": distance_reward(readings.tip, cube),
             "reward_lift": lift,
             "reward_grasp": GRASP_REWARD * grasped,
             "reward_success": SUCCESS_REWARD * success,
@@ -147,6 +145,42 @@ class PickAndLiftTask(Task):
 
     def show(self, data: mujoco.MjData, layout: dict[str, np.ndarray]) -> None:
         data.mocap_pos[self._target_marker] = layout["target"]
+
+    def goal_relabel(self, layout: dict[str, slice]) -> LiftTargetRelabel:
+        return LiftTargetRelabel(layout)
+
+
+def goal_terms(cube: np.ndarray, target: np.ndarray, grasped: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The reward's lift term ``grasped r_d(cube, target)`` and success (bool: grasped and within
+    ``SUCCESS_DISTANCE``) for cube and target positions (..., 3) in m and grasped flags (...): each of shape (...)."""
+    success = grasped & (np.linalg.norm(cube - target, axis=-1) <= SUCCESS_DISTANCE)
+    return grasped * distance_reward(cube, target), success
+
+
+class LiftTargetRelabel:
+    """Hindsight relabelling (``psrab.learn.hindsight``) of pick-and-lift's goal, the lift target: the cube's position
+    achieves it, and the reward's goal terms (lift and success bonus) are paid anew for another target; the approach
+    and grasp terms do not depend on it. Observations are flat, (N, obs_dim), laid out as ``layout``
+    (``ArmSimulation.observation_layout``).
+    """
+
+    def __init__(self, layout: dict[str, slice]):
+        start = layout["cube_pose"].start
+        self._cube, self._target, self._grasped = slice(start, start + 3), layout["target"], layout["grasped"]
+
+    def achieved(self, obs: np.ndarray) -> np.ndarray:
+        return np.array(obs[:, self._cube])
+
+    def with_goal(self, obs: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        relabelled = np.array(obs)
+        relabelled[:, self._target] = goal
+        return relabelled
+
+    def reward(self, reward: np.ndarray, next_obs: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        cube, grasped = next_obs[:, self._cube].astype(float), next_obs[:, self._grasped][:, 0] > 0.5
+        lift, success = goal_terms(cube, np.asarray(goal, float), grasped)
+        own_lift, own_success = goal_terms(cube, next_obs[:, self._target].astype(float), grasped)
+        return reward + (lift + SUCCESS_REWARD * success) - (own_lift + SUCCESS_REWARD * own_success)
 
 
 class PickAndLiftEnv(ArmEnv):

@@ -10,12 +10,15 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import mujoco
 import numpy as np
 
 from psrab.robot.description import ObservationPart, Robot
+
+if TYPE_CHECKING:
+    from psrab.learn.hindsight import GoalRelabel
 
 DISTANCE_REWARD_SCALE = 0.1
 """lambda of r_d (PSRAB authors)."""
@@ -133,6 +136,11 @@ class Task(ABC):
     @abstractmethod
     def evaluate(self, readings: StepReadings) -> TaskOutcome:
         """Observation part, reward, reward terms and success of a batch of steps."""
+
+    def goal_relabel(self, layout: dict[str, slice]) -> GoalRelabel | None:
+        """The task's hindsight relabelling of its goal (``psrab.learn.hindsight``) on observations laid out as
+        ``layout`` (``ArmSimulation.observation_layout``); None: the task has no goal to relabel."""
+        return None
 
     def show(self, data: mujoco.MjData, layout: dict[str, np.ndarray]) -> None:  # noqa: B027
         """Move the task's visual markers (non-colliding mocap bodies) in ``data`` to one episode's layout."""

@@ -64,6 +64,11 @@ class TD3Config:
     n_step: int = 1
     """Env steps each stored transition spans: its reward is the discounted sum of n rewards and it bootstraps with
     gamma^n (n-step returns, ours; 1: one-step, as the paper). Fewer at an episode's end (:mod:`psrab.learn.n_step`)."""
+    hindsight_goals: int = 0
+    """Relabelled copies of each transition written at its episode's end, each with a goal the episode achieved at
+    that step or later and the reward the task pays for it (hindsight experience replay, "future" strategy,
+    Andrychowicz et al. 2017, who used 4; ours; 0: none, as the paper; :mod:`psrab.learn.hindsight`). Needs a task
+    with a goal (pick-and-lift: the lift target, achieved by the cube), one-step returns and the local backend."""
     tau: float = 0.001
     """Polyak factor of the target networks: target <- tau * online + (1 - tau) * target."""
     target_noise: float = 0.1
@@ -126,6 +131,11 @@ class TD3Config:
             raise ValueError(f"n_step must be >= 1 env step, got {self.n_step}")
         if self.random_action_hold < 1:
             raise ValueError(f"random_action_hold must be >= 1 env step, got {self.random_action_hold}")
+        if self.hindsight_goals < 0 or (self.hindsight_goals and self.n_step != 1):
+            raise ValueError(
+                f"hindsight_goals must be >= 0 and needs one-step returns (n_step 1), got hindsight_goals "
+                f"{self.hindsight_goals} with n_step {self.n_step}"
+            )
         for name in ("epsilon_start", "epsilon_end"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")

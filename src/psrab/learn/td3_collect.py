@@ -6,7 +6,8 @@ random actions, otherwise the greedy action plus N(0, 0.4) noise (:func:`psrab.l
 with ``random_action_hold`` k > 1 a worker keeps each random action for k steps (``TD3Config.random_action_hold``).
 Every env step hands B transitions to one replay buffer (through :class:`~psrab.learn.n_step.NStepWriter`, which
 with ``n_step`` n > 1 writes them as n-step transitions) with the UNBIASED action the learner chose and ``terminated``
-only (truncation is not terminal). Ended
+only (truncation is not terminal); with ``hindsight_goals`` k > 0 each ended episode adds k copies of each of its
+transitions with relabelled goals (:class:`~psrab.learn.hindsight.HindsightWriter`). Ended
 episodes are reset with the next task seeds, so a run is reproducible from its seeds. An ``action_hook`` sees each
 observation and action the actor's policy is about to step (after the warm-up), e.g. to hand the env's bias the
 critic's gradient at that action (``psrab.run.agents.td3``).
@@ -24,6 +25,7 @@ import jax
 import numpy as np
 import numpy.typing as npt
 
+from psrab.learn.hindsight import GoalRelabel, HindsightWriter
 from psrab.learn.metrics import ANY_INFO_KEYS, FINAL_INFO_KEYS
 from psrab.learn.n_step import NStepWriter
 from psrab.learn.networks import MLPParams
@@ -97,6 +99,9 @@ class TD3Collector:
         any_info_keys: info keys recorded as "truthy at any step" (when present).
         action_hook: called with the observations (B, obs_dim) and the actions (B, act_dim) of each step after the
             warm-up, just before the env steps them; None: nothing.
+        hindsight_goals: relabelled copies of each transition written at its episode's end (TD3Config.hindsight_goals;
+            :class:`~psrab.learn.hindsight.HindsightWriter`, seeded by ``seed``); 0: none.
+        goal_relabel: the task's goal relabelling (``Task.goal_relabel``); needed when ``hindsight_goals`` > 0.
     """
 
     def __init__(
@@ -114,6 +119,8 @@ class TD3Collector:
         final_info_keys: Sequence[str] = FINAL_INFO_KEYS,
         any_info_keys: Sequence[str] = ANY_INFO_KEYS,
         action_hook: Callable[[npt.NDArray[np.float32], npt.NDArray[np.float32]], None] | None = None,
+        hindsight_goals: int = 0,
+        goal_relabel: GoalRelabel | None = None,
     ) -> None:
         self.env = env
         self.action_hook = action_hook
@@ -125,6 +132,14 @@ class TD3Collector:
             raise ValueError(f"random_action_hold must be >= 1 env step, got {random_action_hold}")
         self.random_action_hold = int(random_action_hold)
         self._writer = NStepWriter(buffer, self.num_envs, n_step, gamma)
+        self._hindsight: HindsightWriter | None = None
+        if hindsight_goals:
+            if goal_relabel is None or n_step != 1:
+                raise ValueError(
+                    f"hindsight_goals ({hindsight_goals}) needs a goal_relabel (got {goal_relabel!r}) and n_step 1 "
+                    f"(got {n_step})"
+                )
+            self._hindsight = HindsightWriter(buffer, goal_relabel, self.num_envs, hindsight_goals, seed)
         self._info = EpisodeInfoTracker(self.num_envs, final_info_keys, any_info_keys)
         self._key = jax.random.PRNGKey(seed)
         self._next_episode_seed = int(first_episode_seed)
@@ -181,6 +196,8 @@ class TD3Collector:
         terminated = np.asarray(terminated, bool)
         ended = terminated | np.asarray(truncated, bool)
         self._writer.add(self._obs, action, reward, next_obs, terminated, ended)
+        if self._hindsight is not None:
+            self._hindsight.add(self._obs, action, reward, next_obs, terminated, ended, self._episode_seeds)
         self.env_steps += self.num_envs
 
         self._returns += np.asarray(reward, np.float64)
@@ -239,3 +256,5 @@ class TD3Collector:
         self.env_steps = int(np.asarray(state["env_steps"]))
         self._obs = None
         self._writer.clear()
+        if self._hindsight is not None:
+            self._hindsight.clear()

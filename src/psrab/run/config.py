@@ -18,6 +18,7 @@ from psrab.bias.objectives import OBJECTIVES
 from psrab.bias.task_space import TASK_ROWS, TASK_SPACES
 from psrab.envs.pick_and_lift import FRICTION_GRASP, GRASPS
 from psrab.envs.registration import TASKS, robot_tasks
+from psrab.envs.task import Task
 from psrab.integrations.gymnasium_task import gymnasium_episode_steps, gymnasium_spec, is_gymnasium_task
 from psrab.learn.openai_es import ESConfig
 from psrab.learn.td3 import TD3Config
@@ -161,6 +162,8 @@ class TrainConfig:
         if self.grasp != FRICTION_GRASP and self.task != "pick-and-lift":
             raise ValueError(f"grasp = {self.grasp!r} applies to pick-and-lift only, not to {self.task!r}")
         self._check_bias_nullspace()
+        if self.algorithm == "td3" and self.td3.hindsight_goals:
+            self._check_hindsight()
         if self.bias.objective == "obstacle" and self.task != "reach-obstacle":
             raise ValueError(f"the obstacle objective needs the reach-obstacle task, not {self.task!r}")
         if self.l1_penalty < 0:
@@ -222,6 +225,16 @@ class TrainConfig:
                 raise ValueError("bias.critic runs with the local backend only: the Ray workers have no critic")
             if self.td3.act_while_updating:
                 raise ValueError("bias.critic needs the critic of the acting actor: turn td3.act_while_updating off")
+
+    def _check_hindsight(self) -> None:
+        """Hindsight relabelling needs a psrab task with a goal, and this process's collector."""
+        if self.gymnasium_task or TASKS[self.task].goal_relabel is Task.goal_relabel:
+            goal_tasks = [name for name, task in TASKS.items() if task.goal_relabel is not Task.goal_relabel]
+            raise ValueError(
+                f"td3.hindsight_goals needs a task with a goal to relabel ({goal_tasks}); {self.task!r} has none"
+            )
+        if self.backend != "local":
+            raise ValueError("td3.hindsight_goals runs with the local backend only: the Ray workers do not relabel")
 
     @property
     def name(self) -> str:

@@ -77,6 +77,10 @@ class TD3Learner:
         }
         if config.bias.critic:
             collector_args["action_hook"] = self._critic_row_hook(env)
+        if td3.hindsight_goals:  # the config has checked: a psrab task with a goal, the local backend
+            sim = env.unwrapped.sim
+            collector_args["hindsight_goals"] = td3.hindsight_goals
+            collector_args["goal_relabel"] = sim.task.goal_relabel(sim.observation_layout)
         backend = backend_of(config)
         self.collector: ExperienceCollector = backend.td3_collector(config, env, self.buffer, **collector_args)
         self.rng = np.random.default_rng(config.seed + 2)

@@ -1,0 +1,200 @@
+"""Hindsight relabelling: the relabelled rewards are the physics' own for that goal, every goal comes from the same
+episode at the same step or later, the draws are seeded, bad input changes nothing, and a run with it resumes."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from psrab.envs import BatchedArmEnv, make_task
+from psrab.envs.pick_and_lift import LiftTargetRelabel
+from psrab.envs.scripted import ScriptedPickAndLift
+from psrab.learn.hindsight import HindsightWriter
+from psrab.learn.replay import ReplayBuffer
+from psrab.learn.td3 import TD3Config
+from psrab.learn.td3_collect import TD3Collector
+from psrab.run.checkpoint import load_checkpoint
+from psrab.run.config import ValidationConfig, preset, replace
+from psrab.run.train import train
+
+
+def scripted_episodes(env: BatchedArmEnv, seed: int, actions: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """One round of full episodes from ``seed``: the scripted controller's (or ``actions``, (T, B, 8)), with each
+    step's observation, action, reward and next observation stacked to (T, B, ...)."""
+    obs, _ = env.reset(seed=seed)
+    steps: dict[str, list[np.ndarray]] = {"obs": [], "action": [], "reward": [], "next_obs": []}
+    for t in range(env.task.episode_steps):
+        action = ScriptedPickAndLift()(env) if actions is None else actions[t]
+        next_obs, reward, *_ = env.step(action)
+        for name, value in (("obs", obs), ("action", action), ("reward", reward), ("next_obs", next_obs)):
+            steps[name].append(np.array(value))
+        obs = next_obs
+    return {name: np.stack(values) for name, values in steps.items()}
+
+
+def test_relabelled_rewards_and_observations_are_what_the_physics_gives_for_that_target():
+    """Scripted attach-grasp episodes, replayed with their lift targets moved to where each cube was at step 60:
+    the rewards and observations of the replay equal the relabelled ones of the first run, and the relabelled
+    rewards pay the success bonus where the cube was grasped at that step."""
+    env = BatchedArmEnv(make_task("pick-and-lift", "panda", grasp="attach"), 4, nthread=0)
+    first = scripted_episodes(env, seed=3)
+    relabel = env.task.goal_relabel(env.sim.observation_layout)
+    goal = relabel.achieved(first["next_obs"][60])  # (B, 3)
+    again = scripted_episodes(env, seed=3, actions=first["action"])
+    assert np.array_equal(again["reward"], first["reward"])  # the replay itself is exact (same targets)
+    env.reset(seed=3)
+    layouts = [{key: value[i].copy() for key, value in env.sim.layout.items()} for i in range(4)]
+    for layout, target in zip(layouts, goal, strict=True):
+        layout["target"] = target.astype(float)
+    env.sim.reset(layouts)  # the same episodes, their targets moved
+    obs = env.sim.observe(env.sim.initial_outcome().observation)
+    assert np.array_equal(obs, relabel.with_goal(first["obs"][0], goal))
+    for t in range(env.task.episode_steps):
+        next_obs, reward, _, _, info = env.step(first["action"][t])
+        np.testing.assert_array_equal(next_obs, relabel.with_goal(first["next_obs"][t], goal))
+        np.testing.assert_allclose(relabel.reward(first["reward"][t], first["next_obs"][t], goal), reward, atol=1e-4)
+        if t == 60:  # the moved target is where the cube was: success wherever it was grasped
+            grasped = first["next_obs"][60][:, relabel._grasped][:, 0] > 0.5
+            assert grasped.any() and np.array_equal(info["is_success"], grasped)
+    # relabelled with its own target, a step keeps its reward exactly
+    own = first["next_obs"][60][:, relabel._target]
+    assert np.array_equal(relabel.reward(first["reward"][60], first["next_obs"][60], own), first["reward"][60])
+    env.close()
+
+
+class CountingRelabel:
+    """A toy goal task on observations ``[id, goal]``: the achieved goal is the id, the reward ``-|id' - goal|``."""
+
+    def achieved(self, obs: np.ndarray) -> np.ndarray:
+        return np.array(obs[:, :1])
+
+    def with_goal(self, obs: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        relabelled = np.array(obs)
+        relabelled[:, 1:] = goal
+        return relabelled
+
+    def reward(self, reward: np.ndarray, next_obs: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        return -np.abs(next_obs[:, 0] - goal[:, 0])
+
+
+def feed(writer: HindsightWriter, ends: np.ndarray) -> dict[tuple[int, int], tuple[int, int]]:
+    """Step ``writer`` through (T, B) episode ends; observation ids encode (worker, step), and next observations
+    carry the id of the step after. Returns the (episode start, end) step of each (worker, step)."""
+    steps, workers = ends.shape
+    span, start = {}, np.zeros(workers, int)
+    for t in range(steps):
+        ids = np.arange(workers) * 1000 + t
+        obs = np.stack([ids, np.full(workers, -1.0)], axis=1)
+        next_obs = np.stack([ids + 0.5, np.full(workers, -1.0)], axis=1)
+        writer.add(obs, np.full((workers, 1), t), np.zeros(workers), next_obs, np.zeros(workers, bool), ends[t],
+                   start * 7 + np.arange(workers))  # fmt: skip
+        for i in range(workers):
+            span[(i, t)] = (int(start[i]), t)
+            if ends[t, i]:
+                for s in range(start[i], t + 1):
+                    span[(i, s)] = (int(start[i]), t)
+                start[i] = t + 1
+    return span
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    workers=st.integers(1, 3),
+    k=st.integers(1, 4),
+    ends=st.lists(st.lists(st.booleans(), min_size=3, max_size=3), min_size=1, max_size=12),
+)
+def test_every_relabelled_goal_is_what_the_same_episode_achieved_then_or_later(workers, k, ends):
+    ends = np.array(ends)[:, :workers]
+    buffer = ReplayBuffer(10_000, 2, 1)
+    span = feed(HindsightWriter(buffer, CountingRelabel(), workers, k, seed=0), ends)
+    assert buffer.size == k * sum(1 for (i, _), (_, end) in span.items() if ends[end, i])  # ended episodes' steps
+    rows = buffer.state_dict()
+    for obs, action, reward, next_obs in zip(rows["obs"], rows["action"], rows["reward"], rows["next_obs"],
+                                             strict=True):  # fmt: skip
+        worker, step = divmod(int(obs[0]), 1000)
+        _, end = span[(worker, step)]
+        assert ends[end, worker] and action[0] == step
+        goal_step = obs[1] - 0.5 - worker * 1000
+        assert step <= goal_step <= end and goal_step == int(goal_step)  # a step of the same episode, t or later
+        assert next_obs[1] == obs[1] and reward == -abs(next_obs[0] - obs[1])
+
+
+def test_the_draws_follow_the_seeds_and_reach_every_future_step():
+    ends = np.zeros((40, 2), bool)
+    ends[-1] = True
+
+    def goals(seed: int) -> np.ndarray:
+        buffer = ReplayBuffer(1000, 2, 1)
+        feed(HindsightWriter(buffer, CountingRelabel(), 2, 4, seed=seed), ends)
+        return buffer.state_dict()["obs"][: buffer.size]
+
+    assert np.array_equal(goals(0), goals(0)) and not np.array_equal(goals(0), goals(1))
+    first_step = goals(0)[goals(0)[:, 0] == 0]  # worker 0's step 0: 4 goals drawn from steps 0..39
+    assert len(first_step) == 4 and len(set(first_step[:, 1])) > 1
+    last_step = goals(0)[goals(0)[:, 0] == 39]
+    assert np.all(last_step[:, 1] == 39.5)  # the last step can only take its own
+
+
+def test_bad_input_is_refused_and_changes_nothing():
+    buffer = ReplayBuffer(1000, 2, 1)
+    with pytest.raises(ValueError, match="goals_per_transition"):
+        HindsightWriter(buffer, CountingRelabel(), 2, 0, seed=0)
+    writer = HindsightWriter(buffer, CountingRelabel(), 2, 2, seed=0)
+    good = (np.zeros((2, 2)), np.zeros((2, 1)), np.zeros(2), np.ones((2, 2)), np.zeros(2, bool))
+    with pytest.raises(ValueError, match="reward contains non-finite"):
+        writer.add(good[0], good[1], np.array([0.0, np.nan]), good[3], good[4], np.ones(2, bool), np.arange(2))
+    with pytest.raises(ValueError, match=r"obs must have leading size B = 2, got shape \(3, 2\)"):
+        writer.add(np.zeros((3, 2)), *good[1:], np.ones(2, bool), np.arange(2))
+    assert buffer.size == 0
+    writer.add(*good, np.ones(2, bool), np.arange(2))  # the refused steps were not kept: one step per episode
+    assert buffer.size == 2 * 2
+
+
+def test_the_collector_writes_k_relabelled_copies_per_step_and_the_config_refuses_what_cannot_relabel():
+    task = make_task("pick-and-lift", "panda", grasp="attach")
+    env = BatchedArmEnv(task, 2, nthread=0)
+    buffer = ReplayBuffer(10_000, env.single_observation_space.shape[0], 8)
+    relabel = env.sim.task.goal_relabel(env.sim.observation_layout)
+    assert isinstance(relabel, LiftTargetRelabel)
+    collector = TD3Collector(env, buffer, seed=0, warmup_steps=10_000, exploration_noise=0.4, hindsight_goals=3,
+                             goal_relabel=relabel)  # fmt: skip
+    for _ in range(task.episode_steps):
+        collector.step(None, 1.0)
+    assert buffer.size == 2 * 100 * (1 + 3)
+    with pytest.raises(ValueError, match="needs a goal_relabel"):
+        TD3Collector(env, buffer, seed=0, warmup_steps=0, exploration_noise=0.4, hindsight_goals=3)
+    env.close()
+    with pytest.raises(ValueError, match="needs one-step returns"):
+        TD3Config(hindsight_goals=4, n_step=3)
+    with pytest.raises(ValueError, match=r"needs a task with a goal to relabel \(\['pick-and-lift'\]\); 'reach'"):
+        base = preset("quick", "td3", "reach")
+        replace(base, td3=dataclasses.replace(base.td3, hindsight_goals=4))
+    with pytest.raises(ValueError, match="local backend only"):
+        base = preset("quick", "td3", "pick-and-lift")
+        replace(base, backend="ray", td3=dataclasses.replace(base.td3, hindsight_goals=4))
+
+
+def test_a_run_with_hindsight_resumes_bit_identical(tmp_path):
+    """TD3 on pick-and-lift with 2 relabelled goals per transition, killed after its first round and resumed."""
+
+    def config(runs_dir):
+        base = preset("quick", "td3", "pick-and-lift")
+        td3 = dataclasses.replace(base.td3, hidden_sizes=(16, 16), warmup_steps=100, buffer_capacity=4000,
+                                  batch_size=32, demo_episodes=0, demo_noise=0.0, demo_tilt_gain=None,
+                                  bc_weight=0.0, hindsight_goals=2)  # fmt: skip
+        return replace(base, runs_dir=str(runs_dir), num_envs=4, nthread=0, total_episodes=8, td3=td3,
+                       validation=ValidationConfig(interval_episodes=4, episodes=4), grasp="attach")  # fmt: skip
+
+    reference = train(config(tmp_path / "whole"), show_progress=False)
+    interrupted = config(tmp_path / "cut")
+    train(interrupted, show_progress=False, stop_after=1)
+    resumed = train(interrupted, resume=True, show_progress=False)
+    reference_arrays, _ = load_checkpoint(reference / "checkpoint.npz")
+    resumed_arrays, _ = load_checkpoint(resumed / "checkpoint.npz")
+    for name, value in reference_arrays.items():
+        np.testing.assert_array_equal(value, resumed_arrays[name], err_msg=name)
+    assert int(reference_arrays["buffer.size"]) == 8 * 100 * (1 + 2)
