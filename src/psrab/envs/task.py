@@ -10,15 +10,12 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
 
 from psrab.robot.description import ObservationPart, Robot
-
-if TYPE_CHECKING:
-    from psrab.learn.hindsight import GoalRelabel
 
 DISTANCE_REWARD_SCALE = 0.1
 """lambda of r_d (PSRAB authors)."""
@@ -137,9 +134,10 @@ class Task(ABC):
     def evaluate(self, readings: StepReadings) -> TaskOutcome:
         """Observation part, reward, reward terms and success of a batch of steps."""
 
-    def goal_relabel(self, layout: dict[str, slice]) -> GoalRelabel | None:
-        """The task's hindsight relabelling of its goal (``psrab.learn.hindsight``) on observations laid out as
-        ``layout`` (``ArmSimulation.observation_layout``); None: the task has no goal to relabel."""
+    def goal_relabel(self, layout: dict[str, slice]) -> Any:
+        """The task's hindsight relabelling of its goal on observations laid out as ``layout``
+        (``ArmSimulation.observation_layout``): a ``psrab.learn.hindsight.GoalRelabel`` (envs do not import the
+        learners, so the type is not named here); None: the task has no goal to relabel."""
         return None
 
     def show(self, data: mujoco.MjData, layout: dict[str, np.ndarray]) -> None:  # noqa: B027
