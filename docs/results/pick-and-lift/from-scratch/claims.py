@@ -47,7 +47,7 @@ def main(runs_dir: str) -> None:
         conditions.setdefault(run.config.bias.objective, []).append(run)
     halves: dict[str, dict[str, np.ndarray]] = {}
     print(f"# The paper's pick-and-lift learning claims on the validation curves of `{runs_dir}`\n")
-    print(f"Written by `python claims.py {runs_dir}`. Halves: validations up to and after half the run's steps.\n")
+    print(f"Written by `python {sys.argv[0]} {runs_dir}`. Halves: validations up to and after half the run's steps.\n")
     print(
         "| bias | seed | first validation >= " + " / ".join(f"{t:g}" for t in THRESHOLDS) + " | mean validation "
         "success, first half / second half | best validation | final success |"
