@@ -73,22 +73,40 @@ def test_interrupted_and_resumed_run_ends_bit_identical(tmp_path, algorithm):
     assert without_time(rows(reference)) == without_time(rows(resumed))
 
 
-def test_an_n_step_run_resumes_bit_identical_and_stores_n_step_transitions(tmp_path):
-    def config(runs_dir):
-        base = tiny("td3", runs_dir)
-        return replace(base, td3=dataclasses.replace(base.td3, n_step=3))
-
-    reference = train(config(tmp_path / "whole"), show_progress=False)
-    interrupted = config(tmp_path / "cut")
+def resumes_bit_identical(config_of, tmp_path) -> dict[str, np.ndarray]:
+    """Train ``config_of(runs_dir)`` whole, and again killed after its first round and resumed; assert that every
+    checkpoint array (networks, optimisers, buffer, RNG keys) of the two is equal, and return the whole run's."""
+    reference = train(config_of(tmp_path / "whole"), show_progress=False)
+    interrupted = config_of(tmp_path / "cut")
     train(interrupted, show_progress=False, stop_after=1)
     resumed = train(interrupted, resume=True, show_progress=False)
     reference_arrays, _ = load_checkpoint(reference / "checkpoint.npz")
     resumed_arrays, _ = load_checkpoint(resumed / "checkpoint.npz")
     for name, value in reference_arrays.items():
         np.testing.assert_array_equal(value, resumed_arrays[name], err_msg=name)
-    horizon = reference_arrays["buffer.horizon"]
+    return reference_arrays
+
+
+def test_an_n_step_run_resumes_bit_identical_and_stores_n_step_transitions(tmp_path):
+    def config(runs_dir):
+        base = tiny("td3", runs_dir)
+        return replace(base, td3=dataclasses.replace(base.td3, n_step=3))
+
+    horizon = resumes_bit_identical(config, tmp_path)["buffer.horizon"]
     # 40-step episodes run full length: 38 transitions of 3 steps in each, then one of 2 and one of 1
     assert len(horizon) == 24 * 40 and np.mean(horizon == 3) == 38 / 40 and np.sum(horizon == 1) == 24
+
+
+def test_a_run_with_hindsight_goals_resumes_bit_identical_and_stores_the_copies(tmp_path):
+    """TD3 on pick-and-lift without demonstrations, 2 relabelled goals per transition (``td3.hindsight_goals``)."""
+
+    def config(runs_dir):
+        base = tiny_pick_and_lift(runs_dir)
+        td3 = dataclasses.replace(base.td3, demo_episodes=0, demo_noise=0.0, demo_tilt_gain=None, bc_weight=0.0,
+                                  hindsight_goals=2, buffer_capacity=4000)  # fmt: skip
+        return replace(base, td3=td3)
+
+    assert int(resumes_bit_identical(config, tmp_path)["buffer.size"]) == 8 * 100 * (1 + 2)
 
 
 def tiny_pick_and_lift(runs_dir) -> TrainConfig:

@@ -1,5 +1,6 @@
 """Hindsight relabelling: the relabelled rewards are the physics' own for that goal, every goal comes from the same
-episode at the same step or later, the draws are seeded, bad input changes nothing, and a run with it resumes."""
+episode at the same step or later, the draws are seeded, and bad input changes nothing (a run with it resumes
+bit-identical: ``tests/test_train.py``)."""
 
 from __future__ import annotations
 
@@ -17,9 +18,7 @@ from psrab.learn.hindsight import HindsightWriter
 from psrab.learn.replay import ReplayBuffer
 from psrab.learn.td3 import TD3Config
 from psrab.learn.td3_collect import TD3Collector
-from psrab.run.checkpoint import load_checkpoint
-from psrab.run.config import ValidationConfig, preset, replace
-from psrab.run.train import train
+from psrab.run.config import preset, replace
 
 
 def scripted_episodes(env: BatchedArmEnv, seed: int, actions: np.ndarray | None = None) -> dict[str, np.ndarray]:
@@ -176,25 +175,3 @@ def test_the_collector_writes_k_relabelled_copies_per_step_and_the_config_refuse
     with pytest.raises(ValueError, match="local backend only"):
         base = preset("quick", "td3", "pick-and-lift")
         replace(base, backend="ray", td3=dataclasses.replace(base.td3, hindsight_goals=4))
-
-
-def test_a_run_with_hindsight_resumes_bit_identical(tmp_path):
-    """TD3 on pick-and-lift with 2 relabelled goals per transition, killed after its first round and resumed."""
-
-    def config(runs_dir):
-        base = preset("quick", "td3", "pick-and-lift")
-        td3 = dataclasses.replace(base.td3, hidden_sizes=(16, 16), warmup_steps=100, buffer_capacity=4000,
-                                  batch_size=32, demo_episodes=0, demo_noise=0.0, demo_tilt_gain=None,
-                                  bc_weight=0.0, hindsight_goals=2)  # fmt: skip
-        return replace(base, runs_dir=str(runs_dir), num_envs=4, nthread=0, total_episodes=8, td3=td3,
-                       validation=ValidationConfig(interval_episodes=4, episodes=4), grasp="attach")  # fmt: skip
-
-    reference = train(config(tmp_path / "whole"), show_progress=False)
-    interrupted = config(tmp_path / "cut")
-    train(interrupted, show_progress=False, stop_after=1)
-    resumed = train(interrupted, resume=True, show_progress=False)
-    reference_arrays, _ = load_checkpoint(reference / "checkpoint.npz")
-    resumed_arrays, _ = load_checkpoint(resumed / "checkpoint.npz")
-    for name, value in reference_arrays.items():
-        np.testing.assert_array_equal(value, resumed_arrays[name], err_msg=name)
-    assert int(reference_arrays["buffer.size"]) == 8 * 100 * (1 + 2)

@@ -27,16 +27,13 @@ import sys
 
 import jax.numpy as jnp
 import numpy as np
-from diagnosis import network, replay  # this folder's diagnosis of the same agents
+from diagnosis import load_agent, network, replay  # this folder's diagnosis of the same agents
 
 from psrab.envs.pick_and_lift import SUCCESS_DISTANCE
 from psrab.envs.scripted import CLOSE, JacobianReacher
-from psrab.learn.networks import actor_apply, unflatten_mlp
+from psrab.learn.networks import actor_apply
 from psrab.learn.td3 import critic_apply
-from psrab.run.checkpoint import load_checkpoint
-from psrab.run.config import read_run_config
 from psrab.run.environment import make_env
-from psrab.run.policy import Policy
 from psrab.run.seeds import VALIDATION_SEED
 
 LIFT = 0.05
@@ -67,11 +64,7 @@ def cube_position(env) -> np.ndarray:
 
 
 def main(run_dir: str, episodes: int) -> None:
-    config = read_run_config(run_dir)
-    policy, _ = Policy.load(f"{run_dir}/policy.npz")
-    actor = unflatten_mlp(jnp.asarray(policy.flat), policy.layer_sizes)
-    arrays, _ = load_checkpoint(f"{run_dir}/checkpoint.npz")
-    critic = network(arrays, "td3.critics.0")
+    config, actor, arrays, critic = load_agent(run_dir)
     env = make_env(config, None, shaped=False)
     print(f"{run_dir}:")
     critic_by_distance(arrays, critic)

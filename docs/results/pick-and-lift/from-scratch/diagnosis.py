@@ -32,7 +32,7 @@ import numpy as np
 from psrab.learn.networks import actor_apply, mlp_apply, unflatten_mlp
 from psrab.learn.td3 import critic_apply
 from psrab.run.checkpoint import load_checkpoint
-from psrab.run.config import read_run_config
+from psrab.run.config import TrainConfig, read_run_config
 from psrab.run.environment import make_env
 from psrab.run.policy import Policy
 from psrab.run.seeds import VALIDATION_SEED
@@ -71,12 +71,16 @@ def critic_against_rewards(arrays: dict[str, np.ndarray], gamma: float) -> None:
     print(f"  share of the actor's action entries there with |a| > 0.95: {float(jnp.mean(jnp.abs(action) > 0.95)):.2f}")
 
 
-def main(run_dir: str, episodes: int) -> None:
-    config = read_run_config(run_dir)
+def load_agent(run_dir: str) -> tuple[TrainConfig, list[dict[str, jax.Array]], dict[str, np.ndarray], list]:
+    """A run folder's config, last actor (``policy.npz``), checkpoint arrays and first critic (``checkpoint.npz``)."""
     policy, _ = Policy.load(f"{run_dir}/policy.npz")
-    actor = unflatten_mlp(jnp.asarray(policy.flat), policy.layer_sizes)
     arrays, _ = load_checkpoint(f"{run_dir}/checkpoint.npz")
-    critic = network(arrays, "td3.critics.0")
+    actor = unflatten_mlp(jnp.asarray(policy.flat), policy.layer_sizes)
+    return read_run_config(run_dir), actor, arrays, network(arrays, "td3.critics.0")
+
+
+def main(run_dir: str, episodes: int) -> None:
+    config, actor, arrays, critic = load_agent(run_dir)
     print(f"{run_dir}:")
     critic_against_rewards(arrays, config.td3.gamma)
     q_gradient = jax.grad(lambda a, s: critic_apply(critic, s, a))
