@@ -68,7 +68,8 @@ class TD3Config:
     """Relabelled copies of each transition written at its episode's end, each with a goal the episode achieved at
     that step or later and the reward the task pays for it (hindsight experience replay, "future" strategy,
     Andrychowicz et al. 2017, who used 4; ours; 0: none, as the paper; :mod:`psrab.learn.hindsight`). Needs a task
-    with a goal (pick-and-lift: the lift target, achieved by the cube), one-step returns and the local backend."""
+    with a goal (pick-and-lift: the lift target, achieved by the cube), one-step returns and the local backend. The
+    copies take buffer capacity and count towards ``warmup_steps`` as the transitions they are."""
     tau: float = 0.001
     """Polyak factor of the target networks: target <- tau * online + (1 - tau) * target."""
     target_noise: float = 0.1
