@@ -20,6 +20,7 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
+from psrab.learn.n_step import check_worker_step
 from psrab.learn.replay import ReplayBuffer
 
 
@@ -95,11 +96,7 @@ class HindsightWriter:
             "ended": np.asarray(ended, bool),
             "episode_seeds": np.asarray(episode_seeds, np.int64),
         }
-        for name, value in arrays.items():
-            if value.ndim < 1 or value.shape[0] != self.num_envs:
-                raise ValueError(f"{name} must have leading size B = {self.num_envs}, got shape {value.shape}")
-            if not np.all(np.isfinite(value)):
-                raise ValueError(f"{name} contains non-finite values")
+        check_worker_step(self.num_envs, **arrays)
         step = [arrays[name] for name in ("obs", "action", "reward", "next_obs", "terminated")]
         for i, episode in enumerate(self._episodes):
             episode.append(tuple(part[i] for part in step))

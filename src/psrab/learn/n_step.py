@@ -25,6 +25,20 @@ import numpy.typing as npt
 from psrab.learn.replay import ReplayBuffer
 
 
+def check_worker_step(num_envs: int, **arrays: np.ndarray) -> None:
+    """Check one env step's arrays of B = ``num_envs`` lockstep workers, by name: each has leading size B and only
+    finite values.
+
+    Raises:
+        ValueError: naming the first array that has not, with its shape or its non-finite values.
+    """
+    for name, value in arrays.items():
+        if value.ndim < 1 or value.shape[0] != num_envs:
+            raise ValueError(f"{name} must have leading size B = {num_envs}, got shape {value.shape}")
+        if not np.all(np.isfinite(value)):
+            raise ValueError(f"{name} contains non-finite values")
+
+
 class NStepWriter:
     """Writes the n-step transitions of B env workers into ``buffer``.
 
@@ -77,12 +91,8 @@ class NStepWriter:
         obs, action, next_obs = (np.asarray(v, np.float32) for v in (obs, action, next_obs))
         reward = np.asarray(reward, np.float64)
         terminated, ended = np.asarray(terminated, bool), np.asarray(ended, bool)
-        for name, value in (("obs", obs), ("action", action), ("reward", reward), ("next_obs", next_obs),
-                            ("terminated", terminated), ("ended", ended)):  # fmt: skip
-            if value.ndim < 1 or value.shape[0] != self.num_envs:
-                raise ValueError(f"{name} must have leading size B = {self.num_envs}, got shape {value.shape}")
-            if not np.all(np.isfinite(value)):
-                raise ValueError(f"{name} contains non-finite values")
+        check_worker_step(self.num_envs, obs=obs, action=action, reward=reward, next_obs=next_obs,
+                          terminated=terminated, ended=ended)  # fmt: skip
         workers: list[int] = []
         written: list[tuple[np.ndarray, np.ndarray, float, int]] = []
         for i, waiting in enumerate(self._waiting):
