@@ -46,6 +46,7 @@ def main(runs_dir: str) -> None:
     for run in runs:
         conditions.setdefault(run.config.bias.objective, []).append(run)
     halves: dict[str, dict[str, np.ndarray]] = {}
+    spreads: dict[str, tuple[str, str]] = {}
     print(f"# The paper's pick-and-lift learning claims on the validation curves of `{runs_dir}`\n")
     print(f"Written by `python {sys.argv[0]} {runs_dir}`. Halves: validations up to and after half the run's steps.\n")
     print(
@@ -60,6 +61,14 @@ def main(runs_dir: str) -> None:
         first, second = curves[:, steps <= middle], curves[:, steps > middle]
         final = per_seed(members, "any_is_success")  # success at any step, as the report's "success"
         halves[objective] = {"first": first.mean(axis=1), "second": second.mean(axis=1), "final": final}
+        if len(members) > 1:  # the seeds' std at each validation, averaged over each half
+            spread = curves.std(axis=0, ddof=1)
+            spreads[objective] = (
+                f"{spread[steps <= middle].mean():.3f} / {spread[steps > middle].mean():.3f}",
+                f"{final.std(ddof=1):.3f}",
+            )
+        else:
+            spreads[objective] = ("n/a (1 seed)", "n/a (1 seed)")
         for run, curve, f, s, end in zip(members, curves, first, second, final, strict=True):
             crossings = " / ".join(first_crossing(steps, curve, level) for level in THRESHOLDS)
             best = int(np.argmax(curve))
@@ -74,18 +83,10 @@ def main(runs_dir: str) -> None:
     )
     print("|---|---:|---|---|---|---|---:|")
     for objective, members in conditions.items():
-        curves = np.array([run.curves["val_success_rate"] for run in members])
-        steps = members[0].curves["env_steps"]
-        values, middle = halves[objective], steps[-1] / 2
-        if len(members) > 1:
-            spread = curves.std(axis=0, ddof=1)
-            spreads = f"{spread[steps <= middle].mean():.3f} / {spread[steps > middle].mean():.3f}"
-            final_spread = f"{values['final'].std(ddof=1):.3f}"
-        else:
-            spreads = final_spread = "n/a (1 seed)"
+        values, (validation_spread, final_spread) = halves[objective], spreads[objective]
         print(
             f"| {objective} | {len(members)} | {seed_estimate(values['first'])} | {seed_estimate(values['second'])} | "
-            f"{seed_estimate(values['final'])} | {spreads} | {final_spread} |"
+            f"{seed_estimate(values['final'])} | {validation_spread} | {final_spread} |"
         )
     if {"none", "reference"} <= halves.keys():
         print()
