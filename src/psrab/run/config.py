@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -23,9 +24,16 @@ from psrab.integrations.gymnasium_task import gymnasium_episode_steps, gymnasium
 from psrab.learn.openai_es import ESConfig
 from psrab.learn.td3 import TD3Config
 from psrab.robot import ROBOTS, Robot, get_robot
-from psrab.run.demonstrations import check_demonstration_task
+from psrab.run.demonstrations import MAX_ATTEMPTS_PER_DEMO, check_demonstration_task
 from psrab.run.presets import ALGORITHMS, DEFAULT_PRESET, PresetName, preset_entries
-from psrab.run.seeds import check_config_seeds
+from psrab.run.seeds import (
+    RUN_SEEDS,
+    TRAINING_SEED_STRIDE,
+    VALIDATION_SEED,
+    VALIDATION_SEEDS,
+    demonstration_seeds,
+    training_seeds,
+)
 
 # The names of tasks, robots, objectives and grasps are defined once, where they live (the registered tasks, the
 # shipped robots, the bias's objectives, pick-and-lift's grasps); these Literals are built from them so that tyro
@@ -175,7 +183,49 @@ class TrainConfig:
                     f"TD3 runs its {self.num_envs} workers in whole rounds of episodes: {name} ({value}) "
                     "must be a multiple of num_envs"
                 )
-        check_config_seeds(self)
+        self._check_seeds()
+
+    def _check_seeds(self) -> None:
+        """Refuse a run whose seeds would leave their ranges (:mod:`psrab.run.seeds`).
+
+        Counts the seeds a run takes with full-length episodes: TD3 ``num_envs`` per round of episodes plus one
+        round of resets after the last (per Ray worker, its share of the envs); ES N per generation; the
+        demonstrations up to ``MAX_ATTEMPTS_PER_DEMO`` attempts per episode, in whole batches of ``num_envs``.
+
+        Raises:
+            ValueError: naming the setting, the seeds it needs and the seeds there are.
+        """
+        if not 0 <= self.seed < RUN_SEEDS:
+            raise ValueError(
+                f"seed must be in [0, {RUN_SEEDS - 1}], got {self.seed}: run seed s trains on task seeds from "
+                f"s * {TRAINING_SEED_STRIDE}, and the validation seeds start at {VALIDATION_SEED}"
+            )
+        if self.validation.episodes > VALIDATION_SEEDS:
+            raise ValueError(f"validation.episodes must be <= {VALIDATION_SEEDS}, got {self.validation.episodes}")
+        workers = self.ray_workers if self.algorithm == "td3" and self.backend == "ray" else 1
+        available = len(training_seeds(self.seed, 0, workers))
+        if self.algorithm == "td3":
+            envs, rounds = math.ceil(self.num_envs / workers), self.total_episodes // self.num_envs
+            needed, how = envs * (rounds + 1), f"{envs} envs x {rounds + 1} rounds of episodes"
+        else:
+            n = self.es.episodes_per_offspring
+            generations = math.ceil(self.total_episodes / (self.es.population_size * n))
+            needed, how = generations * n, f"{generations} generations x {n} task seeds"
+        if needed > available:
+            each = " per Ray worker" if workers > 1 else ""
+            raise ValueError(
+                f"total_episodes ({self.total_episodes}) needs {needed} training seeds{each} ({how}), more than the "
+                f"{available} there are"
+            )
+        if self.algorithm == "td3" and self.td3.demo_episodes:
+            attempts = MAX_ATTEMPTS_PER_DEMO * self.td3.demo_episodes
+            needed = math.ceil(attempts / self.num_envs) * self.num_envs
+            if needed > len(demonstration_seeds(self.seed)):
+                raise ValueError(
+                    f"td3.demo_episodes ({self.td3.demo_episodes}) may need {needed} demonstration seeds (up to "
+                    f"{MAX_ATTEMPTS_PER_DEMO} attempts each, in batches of {self.num_envs}), more than the "
+                    f"{len(demonstration_seeds(self.seed))} a run has"
+                )
 
     def _check_robot(self) -> None:
         """The robot can do the task, and the reference pose and weights fit it."""

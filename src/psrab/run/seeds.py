@@ -1,4 +1,4 @@
-"""The episode seed scheme: every range of task seeds psrab resets episodes with, and the checks that keep them apart.
+"""The episode seed scheme: every range of task seeds psrab resets episodes with, kept apart from every other.
 
 Task seeds are the reset seeds of the env's layouts (ints in [0, 2**31)). The ranges, disjoint for every allowed
 run seed s in [0, RUN_SEEDS) and any number W of Ray TD3 workers (``tests/test_seeds.py``):
@@ -10,19 +10,11 @@ run seed s in [0, RUN_SEEDS) and any number W of Ray TD3 workers (``tests/test_s
 - validation (and every evaluation, video and report measurement of a trained policy): ``VALIDATION_SEED + i``;
 - the scripted demonstrator's benchmark (:mod:`psrab.report.demonstrator`): ``DEMONSTRATOR_SEED + i``.
 
-:func:`check_config_seeds` refuses a run whose seed or length would leave its ranges.
-Below :mod:`psrab.run.train` and :mod:`psrab.scale.ray` so that neither imports the other for it.
+A :class:`psrab.run.config.TrainConfig` whose seed or length would leave its ranges is refused when it is made.
+Below :mod:`psrab.run.config`, :mod:`psrab.run.train` and :mod:`psrab.scale.ray`, and importing none of them.
 """
 
 from __future__ import annotations
-
-import math
-from typing import TYPE_CHECKING
-
-from psrab.run.demonstrations import MAX_ATTEMPTS_PER_DEMO
-
-if TYPE_CHECKING:
-    from psrab.run.config import TrainConfig
 
 TRAINING_SEED_STRIDE = 10_000_000
 """Training episode seeds of run seed s start at s * TRAINING_SEED_STRIDE."""
@@ -70,46 +62,3 @@ def validation_seeds() -> range:
 def demonstrator_seeds() -> range:
     """The task seeds of the scripted demonstrator's benchmark."""
     return range(DEMONSTRATOR_SEED, DEMONSTRATOR_SEED + DEMONSTRATOR_SEEDS)
-
-
-def check_config_seeds(config: TrainConfig) -> None:
-    """Refuse a run whose seeds would leave their ranges.
-
-    Counts the seeds a run takes with full-length episodes: TD3 ``num_envs`` per round of episodes plus one
-    round of resets after the last (per Ray worker, its share of the envs); ES N per generation; the
-    demonstrations up to ``MAX_ATTEMPTS_PER_DEMO`` attempts per episode, in whole batches of ``num_envs``.
-
-    Raises:
-        ValueError: naming the setting, the seeds it needs and the seeds there are.
-    """
-    if not 0 <= config.seed < RUN_SEEDS:
-        raise ValueError(
-            f"seed must be in [0, {RUN_SEEDS - 1}], got {config.seed}: run seed s trains on task seeds from "
-            f"s * {TRAINING_SEED_STRIDE}, and the validation seeds start at {VALIDATION_SEED}"
-        )
-    if config.validation.episodes > VALIDATION_SEEDS:
-        raise ValueError(f"validation.episodes must be <= {VALIDATION_SEEDS}, got {config.validation.episodes}")
-    workers = config.ray_workers if config.algorithm == "td3" and config.backend == "ray" else 1
-    available = len(training_seeds(config.seed, 0, workers))
-    if config.algorithm == "td3":
-        envs, rounds = math.ceil(config.num_envs / workers), config.total_episodes // config.num_envs
-        needed, how = envs * (rounds + 1), f"{envs} envs x {rounds + 1} rounds of episodes"
-    else:
-        n = config.es.episodes_per_offspring
-        generations = math.ceil(config.total_episodes / (config.es.population_size * n))
-        needed, how = generations * n, f"{generations} generations x {n} task seeds"
-    if needed > available:
-        each = " per Ray worker" if workers > 1 else ""
-        raise ValueError(
-            f"total_episodes ({config.total_episodes}) needs {needed} training seeds{each} ({how}), more than the "
-            f"{available} there are"
-        )
-    if config.algorithm == "td3" and config.td3.demo_episodes:
-        attempts = MAX_ATTEMPTS_PER_DEMO * config.td3.demo_episodes
-        needed = math.ceil(attempts / config.num_envs) * config.num_envs
-        if needed > len(demonstration_seeds(config.seed)):
-            raise ValueError(
-                f"td3.demo_episodes ({config.td3.demo_episodes}) may need {needed} demonstration seeds (up to "
-                f"{MAX_ATTEMPTS_PER_DEMO} attempts each, in batches of {config.num_envs}), more than the "
-                f"{len(demonstration_seeds(config.seed))} a run has"
-            )
