@@ -94,6 +94,14 @@ def test_validation_that_would_leave_its_range_is_refused() -> None:
         TrainConfig(validation=ValidationConfig(episodes=len(validation_seeds()) + 1))
 
 
+def test_a_validation_of_no_episodes_is_refused() -> None:
+    """validation.episodes = 0 used to be accepted; training then crashed at its first validation, leaving a run
+    folder."""
+    TrainConfig(validation=ValidationConfig(episodes=1))
+    with pytest.raises(ValueError, match=r"validation\.episodes must be >= 1, got 0"):
+        TrainConfig(validation=ValidationConfig(episodes=0))
+
+
 def test_demonstrations_that_could_leave_their_block_are_refused() -> None:
     """Up to 8 scripted attempts per demonstration (and one batch more) must fit the demonstration block."""
     TrainConfig(algorithm="td3", task="pick-and-lift", num_envs=20, td3=TD3Config(demo_episodes=625_000))

@@ -102,7 +102,7 @@ class ValidationConfig:
     interval_episodes: int = 2500
     """Training episodes between validations (paper: 2500)."""
     episodes: int = 1000
-    """Validation episodes, no exploration, bias still on for biased agents (paper: 1000)."""
+    """Validation episodes (at least 1), no exploration, bias still on for biased agents (paper: 1000)."""
 
 
 @dataclass(frozen=True)
@@ -155,14 +155,15 @@ class TrainConfig:
             self._check_robot()
         if self.bias.max_speed is not None and not self.bias.max_speed > 0:
             raise ValueError(f"bias.max_speed must be > 0 rad/s (or unset: no cap), got {self.bias.max_speed}")
-        for name in ("total_episodes", "num_envs"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if self.validation.interval_episodes < 1 or self.validation.episodes < 0:
-            raise ValueError(
-                "validation.interval_episodes must be >= 1 and validation.episodes >= 0, got "
-                f"{self.validation.interval_episodes} and {self.validation.episodes}"
-            )
+        counts = {
+            "total_episodes": self.total_episodes,
+            "num_envs": self.num_envs,
+            "validation.interval_episodes": self.validation.interval_episodes,
+            "validation.episodes": self.validation.episodes,
+        }
+        for name, count in counts.items():
+            if count < 1:
+                raise ValueError(f"{name} must be >= 1, got {count}")
         if self.algorithm == "td3" and self.td3.demo_episodes:
             check_demonstration_task(self.task)
         if self.td3.demo_tilt_gain is not None and self.task != "pick-and-lift":
