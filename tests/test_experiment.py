@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -238,6 +240,31 @@ def test_a_from_scratch_run_is_not_labelled_with_a_demonstrator():
     labels = {run.config.td3.demo_episodes: run.condition for run in label_conditions(runs)}
     assert "demos steer the tilt" in labels[1000]
     assert "demos steer the tilt" not in labels[0]
+
+
+def test_runs_on_a_namespaced_gymnasium_id_are_folders_of_the_experiment(tmp_path, monkeypatch):
+    """``module:namespace/Id`` used to keep its ':' and '/' in the run names: the runs landed in nested folders,
+    where ``psrab report`` found none."""
+    import sys
+
+    import gymnasium as gym
+
+    module = tmp_path / "psrab_test_envs.py"
+    module.write_text(
+        'import gymnasium\ngymnasium.register("psrab-test/Pusher-v0", '
+        'entry_point="gymnasium.envs.mujoco.pusher_v5:PusherEnv", max_episode_steps=100)\n'
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    spec = TINY_SPEC.replace('task = ["reach"]', 'task = ["psrab_test_envs:psrab-test/Pusher-v0"]')
+    try:
+        (run,) = load_spec(_written(tmp_path, spec.replace('"none", "reference"', '"none"'))).runs("quick", tmp_path)
+        plain = dataclasses.replace(run, run_name="")  # the name a run gets outside a spec: the same task part
+    finally:
+        gym.registry.pop("psrab-test/Pusher-v0", None)
+        sys.modules.pop("psrab_test_envs", None)
+    assert run.name == "es-psrab_test_envs-psrab-test-Pusher-v0-none-pen0-seed0"
+    assert (Path(run.runs_dir) / run.name).parent == tmp_path / "tiny"
+    assert plain.name == "es-psrab_test_envs-psrab-test-Pusher-v0-none-seed0"
 
 
 def _written(tmp_path, text: str, name: str = "spec.toml"):

@@ -295,8 +295,7 @@ class TrainConfig:
         bias = self.bias.objective
         bias += "" if self.bias.task_space == "position" else f"-{self.bias.task_space}"
         bias += "-critic" if self.bias.critic else ""
-        task = self.task.replace(":", "-").replace("/", "-")  # a Gymnasium id may hold both
-        return self.run_name or f"{self.algorithm}-{robot}{task}-{bias}-seed{self.seed}"
+        return self.run_name or f"{self.algorithm}-{robot}{task_folder_part(self.task)}-{bias}-seed{self.seed}"
 
     @property
     def gymnasium_task(self) -> bool:
@@ -321,6 +320,12 @@ class TrainConfig:
         if pose:
             return np.array(pose, dtype=float)
         return None if self.gymnasium_task else self.robot_description.upright_pose.copy()
+
+
+def task_folder_part(task: str) -> str:
+    """``task`` as part of a run's folder name: a Gymnasium id's ':' (after its module) and '/' (after its namespace)
+    as '-', so that ``mymod:myns/Env-v0`` names one folder, not a folder in a folder."""
+    return task.replace(":", "-").replace("/", "-")
 
 
 def preset(name: str, algorithm: str, task: str) -> TrainConfig:

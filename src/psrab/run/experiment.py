@@ -48,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from psrab.run.config import TrainConfig, preset, read_run_config, replace
+from psrab.run.config import TrainConfig, preset, read_run_config, replace, task_folder_part
 from psrab.run.environment import make_env
 from psrab.run.final_measures import FINAL_MEASURES_FILE, measure_final_episodes
 from psrab.run.policy import Policy
@@ -117,7 +117,7 @@ class ExperimentSpec:
                 bias = dataclasses.replace(bias, reference_pose=tuple(self.reference_pose))
             penalty = float(point.get("l1_penalty", 0.0))
             robot_part = "" if robot == NAMELESS_ROBOT else f"-{robot}"
-            name = f"{point['algorithm']}-{point['task']}{robot_part}-{bias.objective}-pen{penalty:g}"
+            name = f"{point['algorithm']}-{task_folder_part(point['task'])}{robot_part}-{bias.objective}-pen{penalty:g}"
             name += f"-seed{point.get('seed', 0)}"
             name += f"-alpha{bias.step_size:g}" if "step_size" in point else ""
             name += "-log" if point.get("log_loss") else ""
