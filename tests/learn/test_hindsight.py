@@ -138,19 +138,48 @@ def test_the_draws_follow_the_seeds_and_reach_every_future_step():
     assert np.all(last_step[:, 1] == 39.5)  # the last step can only take its own
 
 
-def test_bad_input_is_refused_and_changes_nothing():
-    buffer = ReplayBuffer(1000, 2, 1)
+BAD_STEPS = [  # (what is wrong, the step's arrays (B = 2, obs_dim 2, act_dim 1) with it, the refusal)
+    ("a NaN reward", {"reward": [0.0, np.nan]}, "reward contains non-finite values"),
+    (
+        "observations of 3 workers",
+        {"obs": np.zeros((3, 2))},
+        r"obs must have shape \(2, 2\) \(B = 2 workers\), got \(3, 2\)",
+    ),
+    ("observations too wide", {"next_obs": np.ones((2, 3))}, r"next_obs must have shape \(2, 2\) \(B = 2 workers\)"),
+    (
+        "actions too wide",
+        {"action": np.zeros((2, 2))},
+        r"action must have shape \(2, 1\) \(B = 2 workers\), got \(2, 2\)",
+    ),
+    ("a column of seeds", {"episode_seeds": [[0], [1]]}, r"episode_seeds must have shape \(2,\) \(B = 2 workers\)"),
+    (
+        "terminated without its episode ending",
+        {"terminated": [True, False]},
+        r"terminated without ended at worker\(s\) \[0\]: a terminal state ends the episode",
+    ),
+]
+
+
+@pytest.mark.parametrize(("what", "bad", "message"), BAD_STEPS, ids=[case[0] for case in BAD_STEPS])
+def test_bad_input_is_refused_and_changes_nothing(what, bad, message):
+    """A refused step, at the start of an episode or in its middle, keeps nothing: the writer then writes exactly
+    what one that never saw it writes."""
+    buffer, fresh = ReplayBuffer(1000, 2, 1), ReplayBuffer(1000, 2, 1)
+    writer, reference = (HindsightWriter(b, CountingRelabel(), 2, 2, seed=0) for b in (buffer, fresh))
+    for t in range(4):
+        good = {"obs": np.full((2, 2), t), "action": np.zeros((2, 1)), "reward": np.zeros(2),
+                "next_obs": np.full((2, 2), t + 1), "terminated": np.zeros(2, bool), "ended": np.full(2, t == 3),
+                "episode_seeds": np.arange(2)}  # fmt: skip
+        if t in (0, 2):
+            with pytest.raises(ValueError, match=message):
+                writer.add(**{**good, **bad})
+        for w in (writer, reference):
+            w.add(**good)
+    assert buffer.size == fresh.size == 4 * 2 * 2  # k = 2 copies of the 4 steps of each worker's episode
+    for name, value in fresh.state_dict().items():
+        np.testing.assert_array_equal(buffer.state_dict()[name], value)
     with pytest.raises(ValueError, match="goals_per_transition"):
         HindsightWriter(buffer, CountingRelabel(), 2, 0, seed=0)
-    writer = HindsightWriter(buffer, CountingRelabel(), 2, 2, seed=0)
-    good = (np.zeros((2, 2)), np.zeros((2, 1)), np.zeros(2), np.ones((2, 2)), np.zeros(2, bool))
-    with pytest.raises(ValueError, match="reward contains non-finite"):
-        writer.add(good[0], good[1], np.array([0.0, np.nan]), good[3], good[4], np.ones(2, bool), np.arange(2))
-    with pytest.raises(ValueError, match=r"obs must have leading size B = 2, got shape \(3, 2\)"):
-        writer.add(np.zeros((3, 2)), *good[1:], np.ones(2, bool), np.arange(2))
-    assert buffer.size == 0
-    writer.add(*good, np.ones(2, bool), np.arange(2))  # the refused steps were not kept: one step per episode
-    assert buffer.size == 2 * 2
 
 
 def test_the_collector_writes_k_relabelled_copies_per_step_and_the_config_refuses_what_cannot_relabel():

@@ -121,20 +121,65 @@ def test_one_step_writes_exactly_what_it_is_given() -> None:
         np.testing.assert_array_equal(_contents(through)[name], value)
 
 
-def test_bad_input_is_refused_and_changes_nothing() -> None:
+BAD_STEPS = [  # (what is wrong, the step's arrays (B = 2, obs_dim 2, act_dim 1) with it, the refusal)
+    (
+        "reward of 3 workers",
+        {"reward": [1.0, 2.0, 3.0]},
+        r"reward must have shape \(2,\) \(B = 2 workers\), got \(3,\)",
+    ),
+    ("a NaN reward", {"reward": [1.0, np.nan]}, "reward contains non-finite values"),
+    (
+        "observations too wide",
+        {"obs": np.zeros((2, 3))},
+        r"obs must have shape \(2, 2\) \(B = 2 workers\), got \(2, 3\)",
+    ),
+    (
+        "flat observations",
+        {"next_obs": np.zeros(2)},
+        r"next_obs must have shape \(2, 2\) \(B = 2 workers\), got \(2,\)",
+    ),
+    (
+        "actions too wide",
+        {"action": np.zeros((2, 2))},
+        r"action must have shape \(2, 1\) \(B = 2 workers\), got \(2, 2\)",
+    ),
+    (
+        "a column of rewards",
+        {"reward": [[1.0], [2.0]]},
+        r"reward must have shape \(2,\) \(B = 2 workers\), got \(2, 1\)",
+    ),
+    ("ended of 1 worker", {"ended": [True]}, r"ended must have shape \(2,\) \(B = 2 workers\), got \(1,\)"),
+    (
+        "terminated without its episode ending",
+        {"terminated": [False, True]},
+        r"terminated without ended at worker\(s\) \[1\]: a terminal state ends the episode",
+    ),
+]
+
+
+@pytest.mark.parametrize("n_step", [1, 3])
+@pytest.mark.parametrize(("what", "bad", "message"), BAD_STEPS, ids=[case[0] for case in BAD_STEPS])
+def test_bad_input_is_refused_and_changes_nothing(n_step: int, what: str, bad: dict, message: str) -> None:
+    """A refused step, at the start of an episode or in its middle, keeps nothing: the writer then writes exactly
+    what one that never saw it writes."""
     buffer, fresh = ReplayBuffer(50, 2, 1), ReplayBuffer(50, 2, 1)
-    writer, reference = NStepWriter(buffer, 2, 3, 0.9), NStepWriter(fresh, 2, 3, 0.9)
-    obs, action, next_obs = _step(0, 2)
-    with pytest.raises(ValueError, match=r"reward must have leading size B = 2, got shape \(3,\)"):
-        writer.add(obs, action, [1.0, 2.0, 3.0], next_obs, [False] * 2, [False] * 2)
-    with pytest.raises(ValueError, match="reward contains non-finite values"):
-        writer.add(obs, action, [1.0, np.nan], next_obs, [False] * 2, [False] * 2)
+    writer, reference = NStepWriter(buffer, 2, n_step, 0.9), NStepWriter(fresh, 2, n_step, 0.9)
     for t in range(4):
         obs, action, next_obs = _step(t, 2)
+        good = {"obs": obs, "action": action, "reward": [t, -t], "next_obs": next_obs,
+                "terminated": [False] * 2, "ended": [t == 3] * 2}  # fmt: skip
+        if t in (0, 2):
+            with pytest.raises(ValueError, match=message):
+                writer.add(**{**good, **bad})
         for w in (writer, reference):
-            w.add(obs, action, [t, -t], next_obs, [False] * 2, [t == 3] * 2)
+            w.add(**good)
+    assert buffer.size == fresh.size == 8
     for name, value in _contents(fresh).items():
         np.testing.assert_array_equal(_contents(buffer)[name], value)
+
+
+def test_bad_settings_are_refused() -> None:
+    buffer = ReplayBuffer(50, 2, 1)
     with pytest.raises(ValueError, match="n_step must be an integer >= 1 env step, got 0"):
         NStepWriter(buffer, 2, 0, 0.9)
     with pytest.raises(ValueError, match="gamma must be in"):

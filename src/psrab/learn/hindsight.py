@@ -84,8 +84,8 @@ class HindsightWriter:
             episode_seeds: ``(B,)`` ints: the reset seed of each worker's episode (seeds its goal draws).
 
         Raises:
-            ValueError: on arrays of another leading size than B or a non-finite value; nothing is then taken or
-                written.
+            ValueError: on arrays of other shapes (:func:`~psrab.learn.n_step.check_worker_step`), a non-finite
+                value, or a worker ``terminated`` but not ``ended``; nothing is then taken or written.
         """
         arrays = {
             "obs": np.asarray(obs, np.float32),
@@ -96,7 +96,7 @@ class HindsightWriter:
             "ended": np.asarray(ended, bool),
             "episode_seeds": np.asarray(episode_seeds, np.int64),
         }
-        check_worker_step(self.num_envs, **arrays)
+        check_worker_step(self.buffer, self.num_envs, **arrays)
         step = [arrays[name] for name in ("obs", "action", "reward", "next_obs", "terminated")]
         for i, episode in enumerate(self._episodes):
             episode.append(tuple(part[i] for part in step))

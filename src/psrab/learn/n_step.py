@@ -17,26 +17,40 @@ itself (a restored collector starts new episodes); a checkpoint taken between tw
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 import numpy.typing as npt
 
 from psrab.learn.replay import ReplayBuffer
 
 
-def check_worker_step(num_envs: int, **arrays: np.ndarray) -> None:
-    """Check one env step's arrays of B = ``num_envs`` lockstep workers, by name: each has leading size B and only
-    finite values.
+def check_worker_step(buffer: ReplayBuffer, num_envs: int, **arrays: np.ndarray) -> None:
+    """Check one env step's arrays of B = ``num_envs`` lockstep workers, by name, before a writer keeps any of it:
+    ``obs`` and ``next_obs`` must have shape (B, ``buffer.obs_dim``), ``action`` (B, ``buffer.act_dim``), every
+    other one (B,), among them the bools ``terminated`` and ``ended``; all values finite; and ``terminated`` only
+    where ``ended``: a terminal state ends its episode (a transition kept waiting past it would bootstrap across
+    it).
 
     Raises:
-        ValueError: naming the first array that has not, with its shape or its non-finite values.
+        ValueError: naming the first array that is not so, with its shape or its non-finite values, or the workers
+            that terminated without their episode ending.
     """
+    widths = {"obs": (buffer.obs_dim,), "next_obs": (buffer.obs_dim,), "action": (buffer.act_dim,)}
     for name, value in arrays.items():
-        if value.ndim < 1 or value.shape[0] != num_envs:
-            raise ValueError(f"{name} must have leading size B = {num_envs}, got shape {value.shape}")
+        shape = (num_envs, *widths.get(name, ()))
+        if value.shape != shape:
+            raise ValueError(f"{name} must have shape {shape} (B = {num_envs} workers), got {value.shape}")
         if not np.all(np.isfinite(value)):
             raise ValueError(f"{name} contains non-finite values")
+    cut = np.flatnonzero(arrays["terminated"] & ~arrays["ended"])
+    if cut.size:
+        raise ValueError(
+            f"terminated without ended at worker(s) {cut.tolist()}: a terminal state ends the episode, so ended must "
+            "be True wherever terminated is"
+        )
+
+
+_Waiting = tuple[np.ndarray, np.ndarray, float, int]
+"""A transition waiting for its horizon: (obs, action, discounted return so far, env steps so far)."""
 
 
 class NStepWriter:
@@ -58,8 +72,8 @@ class NStepWriter:
         self.num_envs = int(num_envs)
         self.n_step = int(n_step)
         self.gamma = float(gamma)
-        self._waiting: list[deque[tuple[np.ndarray, np.ndarray, float, int]]] = [deque() for _ in range(self.num_envs)]
-        """Per worker, its transitions not yet written, oldest first: (obs, action, discounted return so far, steps)."""
+        self._waiting: list[list[_Waiting]] = [[] for _ in range(self.num_envs)]
+        """Per worker, its transitions not yet written, oldest first."""
 
     def add(
         self,
@@ -82,28 +96,29 @@ class NStepWriter:
                 are written and the worker starts afresh.
 
         Raises:
-            ValueError: on arrays of another leading size than B or a non-finite value; nothing is then taken or
-                written.
+            ValueError: on arrays of other shapes (:func:`check_worker_step`), a non-finite value, or a worker
+                ``terminated`` but not ``ended``; nothing is then taken or written.
         """
-        if self.n_step == 1:  # one-step transitions as they come: the buffer checks them, unchanged if bad
-            self.buffer.add_batch(obs, action, reward, next_obs, terminated)
-            return
         obs, action, next_obs = (np.asarray(v, np.float32) for v in (obs, action, next_obs))
         reward = np.asarray(reward, np.float64)
         terminated, ended = np.asarray(terminated, bool), np.asarray(ended, bool)
-        check_worker_step(self.num_envs, obs=obs, action=action, reward=reward, next_obs=next_obs,
+        check_worker_step(self.buffer, self.num_envs, obs=obs, action=action, reward=reward, next_obs=next_obs,
                           terminated=terminated, ended=ended)  # fmt: skip
+        if self.n_step == 1:  # one-step transitions as they come
+            self.buffer.add_batch(obs, action, reward, next_obs, terminated)
+            return
         workers: list[int] = []
-        written: list[tuple[np.ndarray, np.ndarray, float, int]] = []
+        written: list[_Waiting] = []
+        waiting_after: list[list[_Waiting]] = []
         for i, waiting in enumerate(self._waiting):
-            waiting.append((obs[i], action[i], 0.0, 0))
-            for k, (first_obs, first_action, ret, steps) in enumerate(waiting):
-                waiting[k] = (first_obs, first_action, ret + self.gamma**steps * reward[i], steps + 1)
-            done = list(waiting) if ended[i] else [waiting.popleft()] if waiting[0][3] == self.n_step else []
-            if ended[i]:
-                waiting.clear()
-            workers += [i] * len(done)
-            written += done
+            entries = [
+                (first_obs, first_action, ret + self.gamma**steps * reward[i], steps + 1)
+                for first_obs, first_action, ret, steps in (*waiting, (obs[i], action[i], 0.0, 0))
+            ]
+            done = len(entries) if ended[i] else int(entries[0][3] == self.n_step)
+            workers += [i] * done
+            written += entries[:done]
+            waiting_after.append(entries[done:])
         rows = np.array(workers, np.int64)
         self.buffer.add_batch(  # also when empty: a Ray worker's scratch buffer then has this step's empty part
             np.array([entry[0] for entry in written], np.float32).reshape(-1, obs.shape[1]),
@@ -113,8 +128,8 @@ class NStepWriter:
             terminated[rows],
             np.array([entry[3] for entry in written], np.float32),
         )
+        self._waiting = waiting_after  # only once the buffer took the step's transitions
 
     def clear(self) -> None:
         """Drop every waiting transition (the workers' episodes are abandoned, e.g. by a restored collector)."""
-        for waiting in self._waiting:
-            waiting.clear()
+        self._waiting = [[] for _ in range(self.num_envs)]

@@ -338,8 +338,8 @@ class ScratchBuffer:
     warm-up rule (random actions while ``buffer.size < warmup_steps``) is the local one.
     """
 
-    def __init__(self, act_dim: int) -> None:
-        self.act_dim = int(act_dim)
+    def __init__(self, obs_dim: int, act_dim: int) -> None:
+        self.obs_dim, self.act_dim = int(obs_dim), int(act_dim)
         self.size = 0
         self.pending: list[tuple[np.ndarray, ...]] = []
 
@@ -372,7 +372,10 @@ class TD3Worker:
         self, config: TrainConfig, num_envs: int, collector_args: dict[str, Any], state: dict[str, Any] | None
     ) -> None:
         self.env = make_env(config, num_envs)
-        self.buffer = ScratchBuffer(int(self.env.single_action_space.shape[0]))
+        obs_dim, act_dim = (
+            int(space.shape[0]) for space in (self.env.single_observation_space, self.env.single_action_space)
+        )
+        self.buffer = ScratchBuffer(obs_dim, act_dim)
         self.collector = TD3Collector(self.env, self.buffer, **collector_args)  # type: ignore[arg-type]
         if state is not None:
             self.collector.load_state_dict(state)
