@@ -198,7 +198,7 @@ def measure_update(config: TD3Config, rounds: int) -> dict[str, float]:
 
 
 def td3_config() -> TD3Config:
-    """The paper's TD3 for reach (METHOD.md), with a short warm-up and a buffer this run never fills."""
+    """The paper's TD3 for reach (docs/method.md), with a short warm-up and a buffer this run never fills."""
     return TD3Config(warmup_steps=LEARNING_STARTS, buffer_capacity=100_000)
 
 

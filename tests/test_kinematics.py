@@ -28,7 +28,7 @@ def simulator_tip(q: np.ndarray) -> np.ndarray:
 
 
 def dh_flange(q: np.ndarray) -> np.ndarray:
-    """Flange position from FRANKA.md's modified-DH table, written out independently of the model."""
+    """Flange position from the modified-DH table of docs/robots/panda.md, written out independently of the model."""
     table = [(0, 0.333, 0), (0, 0, -np.pi / 2), (0, 0.316, np.pi / 2), (0.0825, 0, np.pi / 2)]
     table += [(-0.0825, 0.384, -np.pi / 2), (0, 0, np.pi / 2), (0.088, 0, np.pi / 2), (0, 0.107, 0)]
     transform = np.eye(4)

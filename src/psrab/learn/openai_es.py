@@ -41,7 +41,7 @@ from psrab.learn.vector_env import LockstepVectorEnv
 
 @dataclasses.dataclass(frozen=True)
 class ESConfig:
-    """Hyper-parameters of OpenAI-ES; defaults are the paper's / authors' (METHOD.md, OpenAI-ES)."""
+    """Hyper-parameters of OpenAI-ES; defaults are the paper's / authors' (docs/method.md, OpenAI-ES)."""
 
     population_size: int = 128
     """Offspring per generation, n; even (mirrored pairs)."""

@@ -46,7 +46,7 @@ HIDDEN_ACTIVATION: Activation = "relu"
 
 @dataclasses.dataclass(frozen=True)
 class TD3Config:
-    """Hyper-parameters of TD3; defaults are the paper's / authors' (METHOD.md, TD3)."""
+    """Hyper-parameters of TD3; defaults are the paper's / authors' (docs/method.md, TD3)."""
 
     hidden_sizes: tuple[int, ...] = (400, 300)
     """Hidden layer widths of the actor and of each critic (ReLU)."""

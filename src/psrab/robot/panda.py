@@ -1,9 +1,9 @@
 """The Franka Emika Panda: our MJCF with its names, limits and poses (Franka convention).
 
-All figures are the published ones collected in ``shared/FRANKA.md`` (Franka FCI documentation,
-RLBench, the PSRAB authors' code). Angles in rad, velocities in rad/s, torques in N m, lengths in m.
-``panda.xml`` includes the table (``table.xml``) and has the sensors, so ``PANDA.load_spec()`` adds only the stage
-(``psrab.robot.stage``).
+All figures are the published ones collected, with their sources, in ``docs/robots/panda.md`` (Franka's FCI
+documentation, franka_ros, Gaz et al. 2019, RLBench, the PSRAB authors' code). Angles in rad, velocities in rad/s,
+torques in N m, lengths in m. ``panda.xml`` includes the table (``table.xml``) and has the sensors, so
+``PANDA.load_spec()`` adds only the stage (``psrab.robot.stage``).
 """
 
 from __future__ import annotations

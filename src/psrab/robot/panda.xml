@@ -1,5 +1,5 @@
 <!--
-  psrab's Franka Emika Panda, written for this project from published figures (../shared/FRANKA.md):
+  psrab's Franka Emika Panda, written for this project from published figures (docs/robots/panda.md):
   - kinematics: the modified-DH table of the Franka FCI documentation; each link body sits at
     RotX(alpha) TransX(a) TransZ(d) of its parent and turns about its own z axis;
   - inertials: Gaz et al., RA-L 2019 (centre of mass in the link frame, inertia about it);

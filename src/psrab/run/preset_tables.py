@@ -35,7 +35,8 @@ def preset_tables() -> str:
     """The markdown tables: ``paper``'s values that depend on the run, then every change of ``quick``, each with its
     runs, reason and a link to its evidence."""
     lines = [
-        "`paper` sets, beyond the dataclasses' defaults (the paper's and the authors' values, METHOD.md):",
+        "`paper` sets, beyond the dataclasses' defaults (the paper's and the authors' values, "
+        "[docs/method.md](docs/method.md)):",
         "",
         "| field | runs | paper | why |",
         "|---|---|---|---|",

@@ -1,6 +1,6 @@
 """The presets ``paper`` and ``quick`` as data: one entry per value a preset sets, with its one-line reason.
 
-``paper`` holds every value METHOD.md gives (the authors' code where the paper is silent, *ours* where both are);
+``paper`` holds every value docs/method.md gives (the authors' code where the paper is silent, *ours* where both are);
 most of them are the dataclasses' own defaults (``TD3Config``, ``ESConfig``, ``ValidationConfig``), and
 ``PRESETS`` lists only those that depend on the algorithm or task. ``quick`` learns the reach task on 2 CPU cores in
 minutes; it is applied over ``paper`` and each field it changes is an entry. The measured evidence behind each
