@@ -342,6 +342,70 @@ def test_a_servo_outweighs_its_joints_damping_and_friction(five_link_file):
     assert delivered > 0.98
 
 
+FIVE_LINK_MOTORS = re.sub(r'<velocity joint="(\w)" kv="[\d.]+"/>', r'<motor joint="\1"/>', FIVE_LINK_ARM)
+"""The five-link arm with a torque <motor> on each joint, for ``velocity_servos``."""
+
+
+def with_default_actuator(text: str, default: str) -> str:
+    """``text`` (an MJCF) with ``default`` (an actuator element) in its top-level default class."""
+    return text.replace("<default>", f"<default>{default}", 1)
+
+
+def compiled_arrays(robot: Robot) -> dict[str, np.ndarray]:
+    """Every array of the robot's compiled model on the table, by name."""
+    model = robot.load_model()
+    arrays = {name: getattr(model, name) for name in dir(model) if not name.startswith("_")}
+    return {name: value for name, value in arrays.items() if isinstance(value, np.ndarray)}
+
+
+@pytest.mark.parametrize(
+    "default",
+    [
+        '<motor gear="50" ctrlrange="-1 1" ctrllimited="true"/>',  # a common idiom: a unit command is 50 N m
+        '<general gear="2" dyntype="filter" dynprm="0.5" forcerange="-0.01 0.01" forcelimited="true" damping="3"'
+        ' armature="0.2" nsample="3"/>',
+    ],
+)
+def test_velocity_servos_take_nothing_from_the_models_default_class(five_link_file, default):
+    """The servos of a model whose top-level default class sets actuator attributes are those of the same model
+    without them, and deliver a commanded 0.1 rad/s on every joint."""
+    joints = ["a", "b", "c", "d", "e"]
+    plain = five_link_file.with_name("plain.xml")
+    plain.write_text(FIVE_LINK_MOTORS)
+    defaulted = five_link_file.with_name("defaulted.xml")
+    defaulted.write_text(with_default_actuator(FIVE_LINK_MOTORS, default))
+    arm = Robot.from_mjcf(defaulted, joints, "tcp", velocity_servos=True, **FIVE_LINK_KWARGS)
+    ours = Robot.from_mjcf(plain, joints, "tcp", velocity_servos=True, **FIVE_LINK_KWARGS)
+    arrays, expected = compiled_arrays(arm), compiled_arrays(ours)
+    assert arrays.keys() == expected.keys()
+    for name, values in expected.items():
+        np.testing.assert_array_equal(arrays[name], values, err_msg=name)
+    env = BatchedArmEnv("reach", 1, robot=arm)
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(np.full((1, 5), 0.1))  # 0.1 rad/s on every joint
+    delivered = env.sim.qvel[0, env.sim.arm_dof_adr] / 0.1
+    env.close()
+    print(f"default {default}: the servos deliver {np.round(delivered, 4)} of a commanded 0.1 rad/s")
+    assert np.all(np.abs(delivered - 1) < 0.03)
+
+
+@pytest.mark.parametrize(
+    ("default", "message"),
+    [
+        ('<velocity gear="50"/>', r"arm joint 'a' moves at 2.0% of a commanded 0.1 rad/s"),
+        # the command clipped to half, and the servo's steady state against the damping: 0.5 kv / (kv + d) = 0.499
+        ('<velocity ctrlrange="-0.05 0.05" ctrllimited="true"/>', r"arm joint 'a' moves at 49.9% of a commanded 0.1"),
+    ],
+)
+def test_from_mjcf_refuses_actuators_that_do_not_deliver_the_commanded_speed(five_link_file, default, message):
+    """The model's own <velocity> actuators, mis-scaled by its default class: measured in the physics, refused."""
+    geared = five_link_file.with_name("geared.xml")
+    geared.write_text(with_default_actuator(FIVE_LINK_ARM, default))
+    with pytest.raises(ValueError, match=message + ".*must deliver the commanded joint velocity"):
+        Robot.from_mjcf(geared, ["a", "b", "c", "d", "e"], "tcp", **FIVE_LINK_KWARGS)
+
+
 def test_a_published_arm_is_refused_by_an_unknown_name_or_a_missing_file(tmp_path):
     with pytest.raises(ValueError, match=r"unknown published arm 'jaco'; choose one of \['kinova3', 'sawyer', 'ur5e"):
         published_arm("jaco")

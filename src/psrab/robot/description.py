@@ -35,6 +35,16 @@ from psrab.robot.stage import dress_stage
 
 MIN_ARM_JOINTS = 4
 """A 3-D tip task on fewer joints leaves no redundancy for the bias to use."""
+CHECK_SPEED = 0.1
+"""Joint speed (rad/s; m/s for a slide joint) that ``from_mjcf`` commands every arm joint at once to measure that the
+actuators deliver it (capped at the joint's ``qd_max``): a slow bias motion."""
+CHECK_TIME = 0.25
+"""How long (s) it commands that speed, from ``start_pose``, before it reads the joints' speeds: five of the envs'
+control steps, time for a servo to settle (psrab's settle with a time constant of 8 ms)."""
+DELIVERY_TOLERANCE = 0.05
+"""Largest accepted |measured / commanded speed - 1| of an arm joint. psrab's robots and robosuite's arms under
+psrab's servos deliver within 1.4%, the five-link test arm within 2%; a gear of 50 or a control range that clips the
+command is a factor off."""
 
 
 class ObservationPart(NamedTuple):
@@ -265,14 +275,17 @@ class Robot:
             velocity_servos: replace the actuators of the arm joints (torque ``<motor>``, ``<position>``, ...) by
                 velocity servos with gains kv_i = M_ii / 8 ms at ``start_pose`` (and at least 100 times the joint's
                 own damping and friction) and gravity compensation through them, as psrab's iiwa, stepped by
-                ``implicitfast`` (``psrab.robot.mjcf_edits.MjcfEdits``).
+                ``implicitfast`` (``psrab.robot.mjcf_edits.MjcfEdits``); the servos take nothing from the MJCF's
+                default classes (gear 1, no control or force limits).
             tip_body: add the site ``tip_site`` to this body, at ``tip_offset`` (m, in the body's frame), for a model
                 that names no tool centre point.
         Raises:
             FileNotFoundError: no file at ``path``.
             ValueError: naming the bad value: an unknown joint, site, body, geom or actuator (with the names the
                 model has), fewer than 4 arm joints, a joint without a velocity actuator, missing, inverted or
-                non-finite limits, or a pose outside them.
+                non-finite limits, a pose outside them, or an arm joint that, commanded a small speed from
+                ``start_pose`` in the physics, does not move at it within 5% (``DELIVERY_TOLERANCE``; e.g. a gear or
+                a control range that a default class gives the actuator), naming the joint and its measured fraction.
         """
         path = Path(path)
         if not path.is_file():
@@ -342,6 +355,7 @@ class Robot:
         )
         robot.check_joint_positions(robot.start_pose, "start_pose")
         robot.check_joint_positions(robot.upright_pose, "upright_pose")
+        _check_delivered_speed(robot)
         return robot
 
 
@@ -364,13 +378,18 @@ def _find(model: mujoco.MjModel, kind: str, name: str, count: int) -> int:
 SERVOS_HINT = " (from_mjcf(..., velocity_servos=True) puts velocity servos in place of a model's own actuators)"
 
 
-def _check_velocity_actuator(model: mujoco.MjModel, joint: str, joint_id: int) -> None:
-    """Refuse an arm joint without exactly one MuJoCo ``<velocity>`` actuator (force = kv (ctrl - qd))."""
-    drives = [
+def _joint_drives(model: mujoco.MjModel, joint_id: int) -> list[int]:
+    """The ids of the actuators that drive joint ``joint_id`` through a joint transmission."""
+    return [
         i
         for i in range(model.nu)
         if model.actuator_trntype[i] == int(mujoco.mjtTrn.mjTRN_JOINT) and model.actuator_trnid[i, 0] == joint_id
     ]
+
+
+def _check_velocity_actuator(model: mujoco.MjModel, joint: str, joint_id: int) -> None:
+    """Refuse an arm joint without exactly one MuJoCo ``<velocity>`` actuator (force = kv (ctrl - qd))."""
+    drives = _joint_drives(model, joint_id)
     if len(drives) != 1:
         raise ValueError(
             f"arm joint {joint!r} needs exactly one <velocity> actuator, the model has {len(drives)}{SERVOS_HINT}"
@@ -378,6 +397,42 @@ def _check_velocity_actuator(model: mujoco.MjModel, joint: str, joint_id: int) -
     kv, bias = model.actuator_gainprm[drives[0], 0], model.actuator_biasprm[drives[0], :3]
     if not (kv > 0 and bias[0] == 0 and bias[1] == 0 and bias[2] == -kv):
         raise ValueError(f"the actuator of arm joint {joint!r} must be a <velocity> servo with kv > 0{SERVOS_HINT}")
+
+
+def _check_delivered_speed(robot: Robot) -> None:
+    """Refuse a robot whose arm joints do not move at the joint velocity their actuators are commanded.
+
+    In the robot's model on the table (``load_model``, the physics the envs step), from ``start_pose`` (every other
+    joint at its qpos0), every arm joint is commanded ``CHECK_SPEED`` (at most its ``qd_max``) towards the middle of its
+    range for ``CHECK_TIME``; each joint's measured speed must then be within ``DELIVERY_TOLERANCE`` of it.
+
+    Raises:
+        ValueError: naming the first arm joint outside the tolerance, its measured fraction of the commanded speed,
+            and every joint's fraction.
+    """
+    model = robot.load_model()
+    data = mujoco.MjData(model)
+    joint_ids = [model.joint(joint).id for joint in robot.arm_joints]
+    data.qpos[model.jnt_qposadr[joint_ids]] = robot.start_pose
+    towards_middle = np.where(robot.start_pose <= (robot.q_min + robot.q_max) / 2, 1.0, -1.0)
+    commanded = towards_middle * np.minimum(CHECK_SPEED, robot.qd_max)
+    data.ctrl[[_joint_drives(model, joint_id)[0] for joint_id in joint_ids]] = commanded
+    for _ in range(round(CHECK_TIME / model.opt.timestep)):
+        mujoco.mj_step(model, data)
+    delivered = data.qvel[model.jnt_dofadr[joint_ids]] / commanded
+    outside = np.flatnonzero(~(np.abs(delivered - 1) <= DELIVERY_TOLERANCE))  # a diverged NaN speed is outside too
+    if outside.size:
+        index = int(outside[0])
+        unit = "m/s" if model.jnt_type[joint_ids[index]] == int(mujoco.mjtJoint.mjJNT_SLIDE) else "rad/s"
+        every = zip(robot.arm_joints, delivered, strict=True)
+        fractions = ", ".join(f"{joint} {fraction:.1%}" for joint, fraction in every)
+        raise ValueError(
+            f"arm joint {robot.arm_joints[index]!r} moves at {delivered[index]:.1%} of a commanded "
+            f"{abs(commanded[index]):g} {unit}, measured {CHECK_TIME:g} s after starting from start_pose (every arm "
+            f"joint: {fractions}): its actuator must deliver the commanded joint velocity within "
+            f"{DELIVERY_TOLERANCE:.0%} (gear 1, a control and force range that do not clip it, a gain well above the "
+            f"joint's damping: look for a default class that sets them){SERVOS_HINT}"
+        )
 
 
 def _joint_limits(

@@ -31,6 +31,38 @@ FRICTION_SPEED = 0.1
 of 1% of 0.1 rad/s (a slow bias motion) then overcomes the dry friction."""
 
 
+SERVO_BUILTIN_ATTRIBUTES = (
+    "gear",
+    "ctrllimited",
+    "ctrlrange",
+    "forcelimited",
+    "forcerange",
+    "actlimited",
+    "actrange",
+    "actdim",
+    "actearly",
+    "dyntype",
+    "dynprm",
+    "ctrlspec",
+    "velrange",
+    "ffrange",
+    "cranklength",
+    "lengthrange",
+    "inheritrange",
+    "damping",
+    "armature",
+    "nsample",
+    "interp",
+    "delay",
+    "group",
+)
+"""The attributes of an installed servo that are set to MuJoCo's built-in values (those of an actuator in a model
+without default classes: gear 1, no control, force or activation limits, no activation dynamics, no actuator damping,
+armature or delay) before ``set_to_velocity`` sets its type, gain and bias (force = kv (ctrl - qd)). A new actuator
+takes the values of the MJCF's top-level default class, and a common idiom, ``<default><motor gear="50"
+ctrlrange="-1 1"/>``, would otherwise make a servo deliver 2% of a commanded speed."""
+
+
 @dataclass(frozen=True)
 class MjcfEdits:
     """What psrab changes in a robot's MJCF when it loads it (nothing, by default).
@@ -114,5 +146,10 @@ def _install_velocity_servos(
         spec.joint(joint).actgravcomp = True
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     gains = servo_gains(spec.copy().compile(), arm_joints, pose)  # a copy: a compiled spec's name lookups go stale
+    bare = mujoco.MjSpec()  # no default classes: its actuator holds MuJoCo's own value of every attribute
+    builtin = bare.add_actuator()
     for joint, kv in zip(arm_joints, gains, strict=True):
-        spec.add_actuator(name=joint, target=joint, trntype=joint_transmission).set_to_velocity(kv=float(kv))
+        servo = spec.add_actuator(name=joint, target=joint, trntype=joint_transmission)
+        for attribute in SERVO_BUILTIN_ATTRIBUTES:
+            setattr(servo, attribute, getattr(builtin, attribute))
+        servo.set_to_velocity(kv=float(kv))
