@@ -4,7 +4,7 @@ baseline when asked for.
 Training, validation, evaluation, videos, Ray workers (through ``psrab.run.environment.make_env``, which reads a
 run's config) and ``gymnasium.make_vec`` (the vector entry points) all build their envs here, so an env of a run is
 the same wherever it is made. This module imports only the envs, the bias and the robots: nothing of ``run`` or
-``scale`` (the leaf env factory of DESIGN.md).
+``scale`` (the leaf env factory of the layout in docs/guide.md).
 """
 
 from __future__ import annotations
