@@ -267,6 +267,59 @@ def test_runs_on_a_namespaced_gymnasium_id_are_folders_of_the_experiment(tmp_pat
     assert plain.name == "es-psrab_test_envs-psrab-test-Pusher-v0-none-seed0"
 
 
+def test_a_budget_sets_the_bias_penalty_and_seed_where_the_grid_does_not(tmp_path):
+    """A budget's l1_penalty, bias.objective and seed used to be overwritten by the grid point's defaults (no
+    penalty, no bias, seed 0) without a word."""
+    head, _, _ = TINY_SPEC.partition("bias = ")
+    spec = f'{head}[budgets.quick]\nl1_penalty = 0.5\nseed = 3\nbias = {{ objective = "reference", step_size = 0.5 }}\n'
+    (run,) = load_spec(_written(tmp_path, spec)).runs("quick", tmp_path)
+    assert (run.l1_penalty, run.seed, run.bias.objective, run.bias.step_size) == (0.5, 3, "reference", 0.5)
+    assert run.name == "es-reach-reference-pen0.5-seed3"
+
+
+@pytest.mark.parametrize(
+    ("budget", "where"),
+    [
+        ('bias = { objective = "reference" }', "'budgets.quick.bias.objective' = 'reference' and 'grid.bias' = 'none'"),
+        ("seed = 1", "'budgets.quick.seed' = 1 and 'grid.seed' = 0"),
+        ("l1_penalty = 0.5", r"'budgets.quick.l1_penalty' = 0.5 and 'conditions\[1\].l1_penalty' = 0.1"),
+        (
+            "bias = { max_speed = 0.5 }",
+            r"'budgets.quick.bias.max_speed' = 0.5 and 'conditions\[1\].max_speed' = 'none'",
+        ),
+    ],
+)
+def test_a_field_that_a_budget_and_the_grid_set_differently_is_refused_naming_both(tmp_path, budget, where):
+    head, _, _ = TINY_SPEC.partition("seed = ")
+    conditions = '[[conditions]]\n\n[[conditions]]\nl1_penalty = 0.1\nmax_speed = "none"\n'
+    spec = f"{head}seed = [0]\n{conditions}[budgets.quick]\n{budget}\n"
+    with pytest.raises(ValueError, match=where):
+        load_spec(_written(tmp_path, spec))
+
+
+@pytest.mark.parametrize("key", ["algorithm", "task", "preset", "run_name", "runs_dir"])
+def test_a_budget_that_sets_what_the_experiment_sets_is_refused_naming_the_key(tmp_path, key):
+    path = _written(tmp_path, TINY_SPEC + f'{key} = "es"\n')
+    with pytest.raises(ValueError, match=rf"'budgets\.quick\.{key}' is set by the experiment"):
+        load_spec(path)
+
+
+def test_a_condition_unsets_the_cap_with_the_string_none(tmp_path):
+    """max_speed = "none" used to fail with "could not convert string to float"."""
+    obstacle = 'bias = "obstacle"'
+    runs = runs_of_conditions(
+        tmp_path, [f"{obstacle}\nmax_speed = 0.5", f'{obstacle}\nmax_speed = "none"'], task="reach-obstacle"
+    )
+    assert [(c.name, c.bias.max_speed) for c in runs] == [
+        ("es-reach-obstacle-obstacle-pen0-seed0-cap0.5", 0.5),
+        ("es-reach-obstacle-obstacle-pen0-seed0-nocap", None),
+    ]
+    with pytest.raises(ValueError, match=r"'conditions\[0\]\.step_size' = 'none': 'none' unsets only a field"):
+        runs_of_conditions(tmp_path, [f'{obstacle}\nstep_size = "none"'], task="reach-obstacle")
+    with pytest.raises(ValueError, match=r"'conditions\[0\]\.max_speed' must be a number, got 'fast'"):
+        runs_of_conditions(tmp_path, [f'{obstacle}\nmax_speed = "fast"'], task="reach-obstacle")
+
+
 def _written(tmp_path, text: str, name: str = "spec.toml"):
     path = tmp_path / name
     path.write_text(text)

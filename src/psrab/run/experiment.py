@@ -16,15 +16,22 @@ A spec names the runs of one paper figure (or of our reward-shaping baseline)::
     [budgets.paper]                     # ... over the `paper` preset
 
 TOML has no null: a field that may be None (``td3.demo_tilt_gain``, ``bias.max_speed``) is unset with the string
-``"none"`` (``demo_tilt_gain = "none"``), so that a spec can take back a preset's value. A field that takes the
-string itself keeps it (``bias.objective``: the plain agent); for any other field ``"none"`` is refused.
+``"none"`` (``demo_tilt_gain = "none"``, ``max_speed = "none"`` in the grid or a condition), so that a spec can take
+back a preset's value. A field that takes the string itself keeps it (``bias.objective``: the plain agent); for any
+other field ``"none"`` is refused.
+
+A budget sets any TrainConfig field but those the experiment sets (:data:`SET_BY_THE_EXPERIMENT`: the algorithm,
+task, preset, run name and folder). The fields of the grid's and the conditions' keys (:data:`POINT_FIELDS`: the
+bias's objective, ``l1_penalty``, ``seed``, ...) and the spec's ``reference_pose`` a budget may set too: then they
+hold for every run, and a grid point or condition that sets one of them to another value is refused, naming both.
 
 Instead of spanning ``bias`` and ``l1_penalty`` in the grid, a spec may list ``[[conditions]]`` (tables
 of ``bias``, ``l1_penalty``, ``step_size``, ``log_loss``, ``max_speed``, ``task_space`` and ``critic``), each combined
 with every grid point: the reward-shaping baseline's "no bias, penalty w" conditions beside "bias, no penalty", an
 alpha sweep, or the task spaces. A run's name is ``<algorithm>-<task>-<bias>-pen<penalty>-seed<seed>``, with
-``-alpha<step size>``, ``-log``, ``-cap<max speed>``, ``-<task space>`` and ``-critic`` added where the point sets
-them, and the robot after the task when it is not the Panda (``td3-reach-iiwa14-reference-pen0-seed0``): the Panda's
+``-alpha<step size>``, ``-log``, ``-cap<max speed>`` (``-nocap`` for ``"none"``), ``-<task space>`` and ``-critic``
+added where the point sets them, and the robot after the task when it is not the Panda
+(``td3-reach-iiwa14-reference-pen0-seed0``); a Gymnasium id's ``:`` and ``/`` are written ``-``. The Panda's
 runs keep the names they had before robots were part of the grid, so finished and interrupted experiments are still
 found and resumed.
 
@@ -69,6 +76,22 @@ SPEC_KEYS = {
 }
 CONDITION_KEYS = {"bias", "l1_penalty", "step_size", "log_loss", "max_speed", "task_space", "critic"}
 GRID_KEYS = {"algorithm", "task", "robot", "bias", "seed", "l1_penalty", "step_size", "max_speed"}
+POINT_FIELDS = {
+    "robot": ("robot", str),
+    "seed": ("seed", int),
+    "l1_penalty": ("l1_penalty", float),
+    "bias": ("bias.objective", str),
+    "step_size": ("bias.step_size", float),
+    "log_loss": ("bias.log_loss", bool),
+    "max_speed": ("bias.max_speed", float),
+    "task_space": ("bias.task_space", str),
+    "critic": ("bias.critic", bool),
+}
+"""What a grid point's (or a condition's) key sets: the TrainConfig field (a dotted path) and the kind of its value.
+A budget may set these fields too where the grid and the conditions do not, or to the same value."""
+SET_BY_THE_EXPERIMENT = ("algorithm", "task", "preset", "run_name", "runs_dir")
+"""TrainConfig fields that no budget sets: the grid's algorithm and task, the budget's preset, the run's name and
+folder."""
 NAMELESS_ROBOT = "panda"
 """The robot whose run names leave the robot out (every run was the Panda's before robots joined the grid)."""
 FIGURES = {"learning-curves", "behaviour", "shaping"}
@@ -94,46 +117,52 @@ class ExperimentSpec:
     filmstrip: bool = False
 
     def runs(self, budget: str, out_dir: str | Path) -> list[TrainConfig]:
-        """One configuration per grid point, written under ``out_dir/<spec name>/``."""
+        """One configuration per grid point, written under ``out_dir/<spec name>/``.
+
+        Raises:
+            ValueError: naming the key, for an unknown budget, a budget that sets what the experiment sets
+                (:data:`SET_BY_THE_EXPERIMENT`), a field that the budget and the grid point set to different values,
+                or a value of the wrong kind.
+        """
         if budget not in self.budgets:
             raise ValueError(f"spec {self.name!r} has no budget {budget!r}; it has {sorted(self.budgets)}")
+        overrides, where = self.budgets[budget], f"budgets.{budget}"
+        for key in SET_BY_THE_EXPERIMENT:
+            if key in overrides:
+                raise ValueError(
+                    f"'{where}.{key}' is set by the experiment (the grid's algorithm and task, the budget's preset, "
+                    "the run's name and folder), not by a budget"
+                )
         keys = sorted(self.grid, key=lambda key: (key != "seed", key))  # seed by seed: all conditions of seed 0 first
         configs = []
-        for values, condition in itertools.product(itertools.product(*(self.grid[k] for k in keys)), self.conditions):
+        for values, (index, condition) in itertools.product(
+            itertools.product(*(self.grid[k] for k in keys)), enumerate(self.conditions)
+        ):
             point = {**dict(zip(keys, values, strict=True)), **condition}
-            robot = point.get("robot", NAMELESS_ROBOT)
-            config = replace(preset(budget, point["algorithm"], point["task"]), robot=robot)
-            config = _apply(config, self.budgets[budget], f"budgets.{budget}")
-            bias = dataclasses.replace(
-                config.bias,
-                objective=point.get("bias", "none"),
-                step_size=float(point.get("step_size", config.bias.step_size)),
-                log_loss=bool(point.get("log_loss", config.bias.log_loss)),
-                max_speed=float(point["max_speed"]) if "max_speed" in point else config.bias.max_speed,
-                task_space=point.get("task_space", config.bias.task_space),
-                critic=bool(point.get("critic", config.bias.critic)),
-            )
+            sources = {
+                **{key: f"grid.{key}" for key in keys},
+                **{key: f"conditions[{index}].{key}" for key in condition},
+            }
+            changes = {
+                POINT_FIELDS[key][0]: (point[key], sources[key], POINT_FIELDS[key][1])
+                for key in point
+                if key in POINT_FIELDS
+            }
             if self.reference_pose is not None:
-                bias = dataclasses.replace(bias, reference_pose=tuple(self.reference_pose))
-            penalty = float(point.get("l1_penalty", 0.0))
-            robot_part = "" if robot == NAMELESS_ROBOT else f"-{robot}"
-            name = f"{point['algorithm']}-{task_folder_part(point['task'])}{robot_part}-{bias.objective}-pen{penalty:g}"
-            name += f"-seed{point.get('seed', 0)}"
+                changes["bias.reference_pose"] = (self.reference_pose, "reference_pose", tuple)
+            config = _apply(
+                preset(budget, point["algorithm"], point["task"]), _merged(overrides, changes, where), where
+            )
+            bias = config.bias
+            robot_part = "" if config.robot == NAMELESS_ROBOT else f"-{config.robot}"
+            name = f"{config.algorithm}-{task_folder_part(config.task)}{robot_part}-{bias.objective}"
+            name += f"-pen{config.l1_penalty:g}-seed{config.seed}"
             name += f"-alpha{bias.step_size:g}" if "step_size" in point else ""
             name += "-log" if point.get("log_loss") else ""
-            name += f"-cap{bias.max_speed:g}" if "max_speed" in point else ""
+            name += ("-nocap" if bias.max_speed is None else f"-cap{bias.max_speed:g}") if "max_speed" in point else ""
             name += f"-{bias.task_space}" if "task_space" in point else ""
             name += "-critic" if point.get("critic") else ""
-            configs.append(
-                replace(
-                    config,
-                    seed=int(point.get("seed", 0)),
-                    bias=bias,
-                    l1_penalty=penalty,
-                    run_name=name,
-                    runs_dir=str(Path(out_dir) / self.name),
-                )
-            )
+            configs.append(replace(config, run_name=name, runs_dir=str(Path(out_dir) / self.name)))
         return configs
 
 
@@ -190,6 +219,51 @@ def load_spec(path: str | Path) -> ExperimentSpec:
     return spec
 
 
+def _merged(overrides: dict[str, Any], changes: dict[str, tuple[Any, str, type]], where: str) -> dict[str, Any]:
+    """A budget's ``overrides`` (nested tables) with the grid point's ``changes`` (field path -> value, where it is
+    set, its kind) over them: a field that both set must be equal in both.
+
+    Raises:
+        ValueError: naming both keys where the budget and the point set one field to different values, or the key
+            of a value of the wrong kind.
+    """
+    merged = dict(overrides)
+    for path, (raw, source, kind) in changes.items():
+        *tables, key = path.split(".")
+        owner: type = TrainConfig
+        table = merged
+        for name in tables:
+            owner = typing.get_type_hints(owner)[name]
+            inner = table.get(name, {})
+            if not isinstance(inner, dict):
+                break  # not a table: _apply names it
+            table[name] = dict(inner)
+            table = table[name]
+        else:
+            value = _typed(_field_value(owner, key, raw, source), kind, source)
+            if key in table:
+                given = _typed(_field_value(owner, key, table[key], f"{where}.{path}"), kind, f"{where}.{path}")
+                if given != value:
+                    raise ValueError(
+                        f"'{where}.{path}' = {table[key]!r} and '{source}' = {raw!r} both set {path}: set it in one "
+                        "place"
+                    )
+            table[key] = value
+    return merged
+
+
+def _typed(value: Any, kind: type, where: str) -> Any:
+    """``value`` (None: unset) as a ``kind`` (an int for a float too, as a float); a ``ValueError`` naming ``where``
+    for a value of another kind."""
+    counted_truth = isinstance(value, bool) and kind is not bool  # true is an int to Python, not to a spec
+    if value is None or (isinstance(value, kind) and not counted_truth):
+        return value
+    if kind is float and isinstance(value, int) and not counted_truth:
+        return float(value)
+    expected = {float: "a number", int: "an integer", bool: "true or false", str: "a string", tuple: "a list"}[kind]
+    raise ValueError(f"'{where}' must be {expected}, got {value!r}")
+
+
 def _apply(config: Any, overrides: dict[str, Any], where: str) -> Any:
     """``config`` with ``overrides`` (nested dicts for nested dataclasses); unknown fields are named."""
     fields = {f.name: f for f in dataclasses.fields(config)}
@@ -202,24 +276,28 @@ def _apply(config: Any, overrides: dict[str, Any], where: str) -> Any:
             if not isinstance(value, dict):
                 raise ValueError(f"'{where}.{key}' must be a table of {type(current).__name__} fields")
             changes[key] = _apply(current, value, f"{where}.{key}")
-        elif value == UNSET and not _takes_the_string(config, key, UNSET):
-            hint = typing.get_type_hints(type(config))[key]
-            if type(None) not in typing.get_args(hint):
-                raise ValueError(
-                    f"'{where}.{key}' = {UNSET!r}: {UNSET!r} unsets only a field that may be None, and "
-                    f"{type(config).__name__}.{key} is {getattr(hint, '__name__', hint)}"
-                )
-            changes[key] = None
         else:
-            changes[key] = tuple(value) if isinstance(value, list) else value
+            changes[key] = _field_value(type(config), key, value, f"{where}.{key}")
     return dataclasses.replace(config, **changes)
 
 
-def _takes_the_string(config: Any, key: str, text: str) -> bool:
-    """Whether field ``key`` of dataclass ``config`` takes ``text`` as a value (a ``str``, or a ``Literal`` of it:
-    ``bias.objective = "none"`` is the plain agent, not None)."""
-    hint = typing.get_type_hints(type(config))[key]
-    return hint is str or (typing.get_origin(hint) is typing.Literal and text in typing.get_args(hint))
+def _field_value(owner: type, key: str, value: Any, where: str) -> Any:
+    """``value`` of a spec as field ``key`` of dataclass ``owner`` takes it: None for ``"none"`` where the field may
+    be None and takes no string (``bias.objective = "none"`` is the plain agent, not None), a list as a tuple.
+
+    Raises:
+        ValueError: naming ``where`` for ``"none"`` where the field cannot be None.
+    """
+    hint = typing.get_type_hints(owner)[key]
+    takes_the_string = hint is str or (typing.get_origin(hint) is typing.Literal and UNSET in typing.get_args(hint))
+    if value == UNSET and not takes_the_string:
+        if type(None) not in typing.get_args(hint):
+            raise ValueError(
+                f"'{where}' = {UNSET!r}: {UNSET!r} unsets only a field that may be None, and "
+                f"{owner.__name__}.{key} is {getattr(hint, '__name__', hint)}"
+            )
+        return None
+    return tuple(value) if isinstance(value, list) else value
 
 
 def run_status(config: TrainConfig) -> str:
