@@ -16,8 +16,9 @@ from tests.integrations.zero_action_check import zero_action_check
 Q_REF = np.array([0.3, 0.3, 0.3, -0.5, 0.3, -0.5, 0.3])
 """A reference a few tenths of a rad from Pusher's reset pose (all zeros)."""
 TORQUE_TIP_OFFSET = 0.01
-"""Bound (m) on the tip offset after 40 steps of the torque bias (measured 0.75 cm at alpha 1, velocity_gain 5:
-first order only, the joints' passive damping of the nullspace motion is not compensated)."""
+"""Bound (m) on the tip offset after 40 steps of the torque bias (measured 0.75 cm at alpha 1, velocity_gain 5: a
+third of it the projector's damping at the stretched reset pose, the rest the projection's first order; see
+test_pusher_drift.py)."""
 
 
 def _pusher() -> gym.Env:
