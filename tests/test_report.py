@@ -283,3 +283,36 @@ def test_weights_given_as_ones_and_left_to_the_default_are_one_condition(tmp_pat
         finished_run(tmp_path, config, success=0.5)
     labels = conditions([tmp_path], "td3/reach")
     assert [len(row["seeds"]) for row in labels.values()] == [2, 1], labels.keys()
+
+
+def test_labels_read_the_critics_row_and_the_task_space_in_words_and_rows_sort_by_number(tmp_path):
+    """Labels used to read "bias.critic False/True" and "bias.task_space pose", and rows sorted as text (alpha 10
+    before alpha 2)."""
+    base = preset("quick", "td3", "reach")
+    biases = [
+        BiasConfig("reference", step_size=10.0),
+        BiasConfig("reference", step_size=2.0),
+        BiasConfig("reference", step_size=0.5),
+        BiasConfig("reference"),
+        BiasConfig("reference", critic=True),
+        BiasConfig("reference", task_space="position-yaw"),
+        BiasConfig("none"),
+    ]
+    for index, bias in enumerate(biases):
+        finished_run(tmp_path / "runs", replace(base, bias=bias, run_name=f"run{index}"), success=0.5)
+    summary = summarise(load_runs([tmp_path / "runs"]), [tmp_path / "runs"])
+    entry = summary["sections"]["td3/reach"]["conditions"]
+    position = "task space position"
+    assert list(entry) == [
+        "bias=none",
+        f"bias=reference, alpha 0.5, {position}",
+        f"bias=reference, alpha 1, {position}",
+        f"bias=reference, alpha 1, {position}, critic row",
+        "bias=reference, alpha 1, task space position-yaw",
+        f"bias=reference, alpha 2, {position}",
+        f"bias=reference, alpha 10, {position}",
+    ]
+    (tmp_path / "report.json").write_text(json.dumps(summary))
+    text = render_report(tmp_path / "report.json", tmp_path / "report", filmstrip_episodes=False).read_text()
+    rows = [line.split(" | ")[0] for line in text.splitlines() if line.startswith("| bias=reference, alpha")]
+    assert rows[: len(entry) - 1] == [f"| {label}" for label in list(entry)[1:]]

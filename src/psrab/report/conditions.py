@@ -8,6 +8,7 @@ never pooled; each condition's label names the fields in which the conditions of
 from __future__ import annotations
 
 import csv
+import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -78,6 +79,10 @@ def _describe(name: str, value: Any) -> str:
         return "log L" if value else ""
     if name == "bias.max_speed":
         return "" if value is None else f"cap {value:g} rad/s"
+    if name == "bias.task_space":
+        return f"task space {value}"
+    if name == "bias.critic":
+        return "critic row" if value else ""
     if name == "bias.reference_pose":
         return "q_ref (" + ", ".join(f"{q:g}" for q in value) + ")" if value else ""
     if name == "l1_penalty":
@@ -85,6 +90,20 @@ def _describe(name: str, value: Any) -> str:
     if name == "td3.demo_tilt_gain":
         return "" if value is None else f"demos steer the tilt at {value:g}/s"
     return f"{name} {value}"
+
+
+def label_order(label: str) -> tuple[tuple[str, float], ...]:
+    """The key that sorts condition labels as text but for their numbers, which sort as numbers ("alpha 2" before
+    "alpha 10", "alpha 0.25" before "alpha 0.5"): one item per character, (character, 0), and one per number,
+    ("0", value), so that a number sorts among the other characters where a digit would."""
+    key: list[tuple[str, float]] = []
+    for index, part in enumerate(_NUMBER.split(label)):
+        key.extend([("0", float(part))] if index % 2 else [(character, 0.0) for character in part])
+    return tuple(key)
+
+
+_NUMBER = re.compile(r"(-?\d+(?:\.\d+)?(?:e[-+]?\d+)?)")
+"""A number of a label as :func:`_describe` writes it (``:g`` or a field's repr): 10, 0.25, -0.3, 1e-05."""
 
 
 def label_conditions(runs: list[Run]) -> list[Run]:

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from psrab.integrations.gymnasium_task import is_gymnasium_task
-from psrab.report.conditions import COMPARED, FINAL_COLUMNS, Run, per_seed, plain_condition
+from psrab.report.conditions import COMPARED, FINAL_COLUMNS, Run, label_order, per_seed, plain_condition
 from psrab.report.cube_distance import DISTANCE_EDGES, means_by_distance
 from psrab.report.grasp import tilt_numbers
 from psrab.report.hand_flip import flip_numbers
@@ -51,7 +51,9 @@ def summarise(runs: list[Run], experiment_dirs: list[Path]) -> dict[str, Any]:
     for run in sorted(runs, key=lambda r: (r.condition, r.config.seed)):
         groups[run.config.algorithm, run.config.task][run.condition].append(run)
     sections = {
-        f"{algorithm}/{task}": _section(algorithm, task, dict(sorted(conditions.items())))
+        f"{algorithm}/{task}": _section(
+            algorithm, task, dict(sorted(conditions.items(), key=lambda item: label_order(item[0])))
+        )
         for (algorithm, task), conditions in sorted(groups.items())
     }
     return {"raw_folders": [str(Path(d)) for d in experiment_dirs], "machine": machine(), "sections": sections}
@@ -208,7 +210,12 @@ def compared_runs(conditions: dict[str, list[Run]]) -> dict[str, Any] | None:
     first: dict[str, Run] = {}
     for run in sorted(
         (run for runs in conditions.values() for run in runs if (run.path / "policy.npz").is_file()),
-        key=lambda r: (r.config.l1_penalty > 0, r.config.bias.objective != "none", r.condition, r.config.seed),
+        key=lambda r: (
+            r.config.l1_penalty > 0,
+            r.config.bias.objective != "none",
+            label_order(r.condition),
+            r.config.seed,
+        ),
     ):
         first.setdefault(run.condition, run)
     if len(first) < 2:
