@@ -7,6 +7,10 @@ the step, L1 (to the reference pose, rad^2) and success at the bottom; episodes 
 
 from __future__ import annotations
 
+import itertools
+import subprocess
+import tempfile
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +26,61 @@ PANEL_GAP = 8
 """Width (px) of the dark strip between two panels."""
 FPS = 20
 """Video frame rate: one frame per control step, so episodes play in real time (20 Hz)."""
+
+
+def write_mp4(frames: Iterable[np.ndarray], path: str | Path) -> Path:
+    """Encode ``frames`` (each (height, width, 3) uint8, px, all of one size with even sides) as an H.264 mp4 (yuv420p,
+    ``FPS`` frames/s) at ``path``, by an ffmpeg process (imageio-ffmpeg's binary) reading the raw frames on its stdin.
+
+    ffmpeg is started by ``posix_spawn`` (``close_fds=False``, no ``preexec_fn``, no new session or process group;
+    this process's descriptors are not inheritable, PEP 446, so none leaks into it), never by a ``fork`` of this
+    process: a fork after JAX has started its threads may deadlock the child, and JAX warns of it ("os.fork() was
+    called"), as imageio's writer makes it do (it forks to put ffmpeg in a process group of its own). ffmpeg shares
+    the terminal's process group, so Ctrl-C stops both. If ``frames`` or ffmpeg fails, no file is left at ``path``.
+
+    Raises:
+        ValueError: no frames, or a frame that is not (height, width, 3) uint8 with even sides of the first's size.
+        RuntimeError: ffmpeg failed (with its error output).
+    """
+    from imageio_ffmpeg import get_ffmpeg_exe
+
+    path, frames = Path(path), iter(frames)
+    first = next(frames, None)
+    if first is None:
+        raise ValueError(f"no frames to write to {path}")
+    shape = first.shape
+    if len(shape) != 3 or shape[2] != 3 or shape[0] % 2 or shape[1] % 2 or first.dtype != np.uint8:
+        raise ValueError(f"frames must be (height, width, 3) uint8 with even sides, got {shape} {first.dtype}")
+    raw = ["-f", "rawvideo", "-vcodec", "rawvideo", "-s", f"{shape[1]}x{shape[0]}", "-pix_fmt", "rgb24", "-r", str(FPS)]
+    h264 = ["-an", "-vcodec", "libx264", "-pix_fmt", "yuv420p"]  # x264's default quality, as imageio's writer
+    with tempfile.TemporaryFile() as errors:  # a file, not a pipe: ffmpeg never blocks on a full one
+        ffmpeg = subprocess.Popen(
+            [get_ffmpeg_exe(), "-y", *raw, "-i", "-", *h264, "-v", "error", str(path)],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.DEVNULL,
+            stderr=errors,
+            close_fds=False,
+        )
+        assert ffmpeg.stdin is not None
+        try:
+            for frame in itertools.chain([first], frames):
+                if frame.shape != shape or frame.dtype != np.uint8:
+                    raise ValueError(f"every frame must be {shape} uint8 as the first, got {frame.shape} {frame.dtype}")
+                ffmpeg.stdin.write(np.ascontiguousarray(frame).tobytes())
+        except BrokenPipeError:  # ffmpeg has exited: its error output says why
+            pass
+        except BaseException:
+            ffmpeg.kill()
+            ffmpeg.communicate()
+            path.unlink(missing_ok=True)
+            raise
+        ffmpeg.communicate()
+        if ffmpeg.returncode != 0:
+            path.unlink(missing_ok=True)
+            errors.seek(0)
+            message = errors.read().decode(errors="replace").strip()
+            raise RuntimeError(f"ffmpeg failed writing {path} (exit {ffmpeg.returncode}): {message}")
+    return path
 
 
 def rendering_error() -> str | None:
@@ -111,20 +170,19 @@ def render_runs(
     tasks = {config.task for _, config, _ in runs}
     if len(tasks) != 1:
         raise ValueError(f"runs to compare must be of the same task, got {sorted(tasks)}")
-    import imageio.v2 as imageio
-
     tags = [""] if len(runs) == 1 else ["A: ", "B: "]
     labels = [
         f"{tag}{path.name} ({config.algorithm} {config.task}, bias={config.bias.objective}"
         f"{', best policy' if policy == 'best' else ''})"
         for tag, (path, config, _) in zip(tags, runs, strict=True)
     ]
-    with imageio.get_writer(str(out), fps=FPS, macro_block_size=2) as writer:
+
+    def frames() -> Iterator[np.ndarray]:
         for episode in range(episodes):
             panels = [
                 episode_frames(config, policy, seed + episode, width, height, label)
                 for (_, config, policy), label in zip(runs, labels, strict=True)
             ]
-            for frame in side_by_side(panels):
-                writer.append_data(frame)
-    return Path(out)
+            yield from side_by_side(panels)
+
+    return write_mp4(frames(), out)
