@@ -5,10 +5,14 @@ from __future__ import annotations
 import json
 import shutil
 
+import numpy as np
 import pytest
 from test_train import tiny
 
 from psrab.cli import main
+from psrab.run.config import read_run_config, replace
+from psrab.run.experiment import FINAL_EPISODES_FILE, finish_run, run_status
+from psrab.run.final_measures import FINAL_MEASURES_FILE
 from psrab.run.policy import Policy
 from psrab.run.train import train
 
@@ -157,3 +161,58 @@ def test_evaluate_render_and_view_take_the_last_or_the_best_policy(capsys, tmp_p
             "it was trained before psrab kept the best validated policy; use its last policy (--policy last)"
         )
     assert "argument --policy: invalid choice: 'worst'" in fails(capsys, ["evaluate", str(run), "--policy", "worst"])
+
+
+TINY_OPTIONS = [  # the command line of test_train.tiny("td3", ...) but its bias
+    *("--num-envs", "4", "--nthread", "0", "--total-episodes", "24"),
+    *("--validation.interval-episodes", "8", "--validation.episodes", "4", "--td3.hidden-sizes", "16", "16"),
+    *("--td3.warmup-steps", "200", "--td3.buffer-capacity", "2000", "--no-progress"),
+]
+
+
+def arrays(path) -> dict[str, np.ndarray]:
+    with np.load(path) as archive:
+        return dict(archive)
+
+
+def test_a_run_of_psrab_train_is_finished_for_every_command_and_trained_as_by_train(capsys, tmp_path):
+    """psrab train ends with the run's final episodes, as psrab experiment's finish_run writes them (as many as a
+    validation has); its training is train()'s, bit for bit. A resume leaves them; an extension measures anew."""
+    main(["train", "td3", "reach", "--bias", "reference", "--runs-dir", str(tmp_path / "cli"), *TINY_OPTIONS])
+    out = capsys.readouterr().out
+    run = tmp_path / "cli" / "td3-reach-reference-seed0"
+    assert f"final episodes: 4 greedy episodes of the last policy written to {run / FINAL_EPISODES_FILE}" in out
+    assert out.splitlines()[-1].startswith("last validation after 24 episodes")
+    config = read_run_config(run)
+    assert config == replace(tiny("td3", tmp_path / "cli"), es=config.es)  # a TD3 run: its ES settings are unused
+    assert run_status(config) == "finished"
+    reference = train(tiny("td3", tmp_path / "api"), show_progress=False)
+    for name in ("checkpoint.npz", "policy.npz", "policy_best.npz"):
+        assert arrays(run / name).keys() == arrays(reference / name).keys()
+        for key, value in arrays(reference / name).items():
+            if key != "__header__":  # the header holds wall times
+                np.testing.assert_array_equal(arrays(run / name)[key], value, err_msg=f"{name}: {key}")
+    finish_run(tiny("td3", tmp_path / "api"), 4)
+    for name in (FINAL_EPISODES_FILE, FINAL_MEASURES_FILE):
+        got, expected = arrays(run / name), arrays(reference / name)
+        assert got.keys() == expected.keys() and len(expected["seeds" if "seeds" in expected else "returns"]) == 4
+        assert all(np.array_equal(got[key], expected[key], equal_nan=True) for key in expected), name
+    main(["evaluate", str(run), "--final"])
+    assert f"wrote {run / FINAL_MEASURES_FILE}" in capsys.readouterr().out
+
+    finished = {name: (run / name).stat().st_mtime_ns for name in (FINAL_EPISODES_FILE, FINAL_MEASURES_FILE)}
+    main(["train", "--resume", str(run), "--no-progress"])  # nothing left to train: the final episodes stay
+    assert "final episodes" not in capsys.readouterr().out
+    assert {name: (run / name).stat().st_mtime_ns for name in finished} == finished
+    main(["train", "--resume", str(run), "--total-episodes", "32", "--no-progress"])
+    assert "final episodes: 4 greedy episodes" in capsys.readouterr().out
+    extended = tmp_path / "extended"
+    shutil.copytree(run, extended)
+    for name in (FINAL_EPISODES_FILE, FINAL_MEASURES_FILE):
+        (extended / name).unlink()
+    finish_run(replace(read_run_config(extended), runs_dir=str(tmp_path), run_name="extended"), 4)
+    for name in (FINAL_EPISODES_FILE, FINAL_MEASURES_FILE):  # the extended policy's episodes
+        got, expected = arrays(run / name), arrays(extended / name)
+        assert all(np.array_equal(got[key], expected[key], equal_nan=True) for key in expected), name
+    before_extension = arrays(reference / FINAL_MEASURES_FILE)["final_qpos"]
+    assert not np.array_equal(arrays(run / FINAL_MEASURES_FILE)["final_qpos"], before_extension)

@@ -1,9 +1,11 @@
-"""The README: its two newcomer commands first, short, its library example runs, its commands exist, and its preset
-tables are the ones rendered from the presets' data."""
+"""The README: its two newcomer commands first, short, its quick path runs to its report, its library example runs,
+its commands exist, and its preset tables are the ones rendered from the presets' data."""
 
 from __future__ import annotations
 
 import contextlib
+import json
+import shlex
 from pathlib import Path
 
 from psrab.run.config import preset
@@ -95,3 +97,28 @@ def test_every_command_the_readme_uses_is_listed_by_psrab_help(capsys) -> None:
     assert used <= set(COMMANDS), f"the README uses commands psrab does not have: {used - set(COMMANDS)}"
     for command in COMMANDS:
         assert f"psrab {command} " in listed, f"psrab --help does not list {command!r}"
+
+
+def test_the_quick_path_trains_two_runs_and_ends_with_their_report(tmp_path, monkeypatch) -> None:
+    """The quick path's two train commands (with tiny overrides: seconds, not minutes) write the runs its other
+    commands name, and its last command reports them: both conditions, each with its L1 gap. The report is run as
+    written but for its filmstrips and video (15 s more; test_video renders episodes)."""
+    from test_cli import TINY_OPTIONS
+
+    from psrab.cli import main
+
+    commands = [line.split("  #")[0].strip() for line in _code_blocks("bash")[1].splitlines()]
+    assert commands[-1] == "psrab report runs --out report"
+    monkeypatch.chdir(tmp_path)
+    trains = [command for command in commands if command.startswith("psrab train ")]
+    assert len(trains) == 2
+    for command in trains:
+        main([*shlex.split(command)[1:], *TINY_OPTIONS, "--total-episodes", "8"])
+    named = {word for command in commands for word in command.split() if word.startswith("runs/")}
+    assert len(named) == 2 and all(Path(run, "final_episodes.npz").is_file() for run in named)
+    main([*shlex.split(commands[-1])[1:], "--no-filmstrips"])
+    section = json.loads(Path("report", "report.json").read_text())["sections"]["td3/reach"]
+    gaps = {label: condition["l1_gap"]["per_seed"][0]["ratio"] for label, condition in section["conditions"].items()}
+    assert sorted(gaps) == ["bias=none", "bias=reference"]
+    assert all(ratio >= 1.0 for ratio in gaps.values()), gaps  # final L1 over the least its final tip allows
+    assert "L1 optimality gap" in Path("report", "report.md").read_text()

@@ -291,6 +291,25 @@ def test_a_finished_run_extended_matches_a_longer_run_until_the_first_cut(tmp_pa
         train(tiny("es", tmp_path / "a"), resume=True, show_progress=False, extend_to=16)
 
 
+def test_an_extended_run_is_not_finished_until_its_new_final_episodes_are_written(tmp_path):
+    """A finished run's final episodes are its last policy's: extending it drops them when it starts training
+    again, so a run killed while extending is interrupted (psrab experiment resumes it and measures them anew),
+    never finished with the shorter run's episodes. A refused extension keeps them."""
+    from psrab.run.experiment import FINAL_EPISODES_FILE, finish_run, run_status
+    from psrab.run.final_measures import FINAL_MEASURES_FILE
+
+    config = tiny("es", tmp_path, total_episodes=32)
+    run = train(config, show_progress=False)
+    finish_run(config, 2)
+    assert run_status(config) == "finished"
+    with pytest.raises(ValueError, match="a run can be extended, not shortened"):
+        train(config, resume=True, show_progress=False, extend_to=16)
+    assert run_status(config) == "finished"
+    train(config, resume=True, show_progress=False, extend_to=64, stop_after=1)
+    assert run_status(config) == "interrupted"
+    assert not (run / FINAL_EPISODES_FILE).exists() and not (run / FINAL_MEASURES_FILE).exists()
+
+
 def test_acting_while_updating_uses_the_actor_of_one_update_earlier_and_resumes_bit_identical(tmp_path):
     from psrab.learn.networks import flatten_mlp
     from psrab.run.agents.td3 import TD3Learner

@@ -23,6 +23,7 @@ import io
 import json
 import math
 import sys
+import time
 from pathlib import Path
 from typing import NoReturn, get_args
 
@@ -53,8 +54,8 @@ class CommandParser(argparse.ArgumentParser):
 def _train(argv: list[str]) -> None:
     parser = CommandParser(
         prog="psrab train",
-        description="Train TD3 or OpenAI-ES on a psrab task; every other TrainConfig field is an option "
-        "(see `psrab train td3 reach --help`).",
+        description="Train TD3 or OpenAI-ES on a psrab task, then run its final greedy episodes (for psrab evaluate "
+        "--final and psrab report); every other TrainConfig field is an option (see `psrab train td3 reach --help`).",
         add_help=False,
     )
     _add_run_arguments(parser)
@@ -80,8 +81,31 @@ def _train(argv: list[str]) -> None:
             rest = [*rest, "--total-episodes", str(known.total_episodes)]
         config, _ = _run_config(parser, known, rest)
         run_dir = train(config, show_progress=not known.no_progress)
+    finish_trained_run(run_dir, show_progress=not known.no_progress)
     print(f"run written to {run_dir}")
     print(run_summary(run_dir))
+
+
+def finish_trained_run(run_dir: Path, show_progress: bool) -> None:
+    """Write the final episodes of the run trained in ``run_dir`` (as psrab experiment does, ``finish_run``: as many
+    greedy episodes of its last policy as a validation has, on the validation seeds), unless it has them: the run is
+    then finished for ``psrab evaluate --final`` and ``psrab report`` too. ``show_progress``: say so on stderr
+    first."""
+    from psrab.run.experiment import finish_run
+    from psrab.run.final_measures import FINAL_EPISODES_FILE, is_finished
+
+    if is_finished(run_dir):
+        return
+    config = replace(read_run_config(run_dir), runs_dir=str(run_dir.parent), run_name=run_dir.name)
+    episodes = config.validation.episodes
+    if show_progress:
+        print(f"final episodes: running {episodes} greedy episodes of the last policy ...", file=sys.stderr, flush=True)
+    started = time.perf_counter()
+    finish_run(config, episodes)
+    print(
+        f"final episodes: {episodes} greedy episodes of the last policy written to {run_dir / FINAL_EPISODES_FILE} "
+        f"and final_measures.npz ({time.perf_counter() - started:.0f} s)"
+    )
 
 
 def _add_run_arguments(parser: argparse.ArgumentParser) -> None:

@@ -431,7 +431,8 @@ def _check_delivered_speed(robot: Robot) -> None:
             f"{abs(commanded[index]):g} {unit}, measured {CHECK_TIME:g} s after starting from start_pose (every arm "
             f"joint: {fractions}): its actuator must deliver the commanded joint velocity within "
             f"{DELIVERY_TOLERANCE:.0%} (gear 1, a control and force range that do not clip it, a gain well above the "
-            f"joint's damping: look for a default class that sets them){SERVOS_HINT}"
+            f"joint's damping: look for a default class that sets them)"
+            f"{'' if robot.mjcf_edits.velocity_servos else SERVOS_HINT}"
         )
 
 

@@ -57,7 +57,7 @@ import numpy as np
 
 from psrab.run.config import TrainConfig, preset, read_run_config, replace, task_folder_part
 from psrab.run.environment import make_env
-from psrab.run.final_measures import FINAL_MEASURES_FILE, measure_final_episodes
+from psrab.run.final_measures import FINAL_EPISODES_FILE, FINAL_MEASURES_FILE, is_finished, measure_final_episodes
 from psrab.run.policy import Policy
 from psrab.run.presets import PRESET_NAMES
 from psrab.run.train import train
@@ -97,7 +97,6 @@ NAMELESS_ROBOT = "panda"
 FIGURES = {"learning-curves", "behaviour", "shaping"}
 BUDGETS = set(PRESET_NAMES)
 """A spec's budgets: one per preset, each a set of TrainConfig fields over that preset (which holds the rest)."""
-FINAL_EPISODES_FILE = "final_episodes.npz"
 UNSET = "none"
 """A spec's value for None (TOML has none): it unsets a field that may be None, e.g. ``td3.demo_tilt_gain``."""
 
@@ -303,7 +302,7 @@ def _field_value(owner: type, key: str, value: Any, where: str) -> Any:
 def run_status(config: TrainConfig) -> str:
     """``finished``, ``interrupted`` (has a checkpoint) or ``new``."""
     run_dir = Path(config.runs_dir) / config.name
-    if (run_dir / FINAL_EPISODES_FILE).exists():
+    if is_finished(run_dir):
         return "finished"
     if (run_dir / "checkpoint.npz").exists():
         return "interrupted"

@@ -14,10 +14,16 @@ The episodes are the final episodes' own: greedy, on the validation task seeds `
 
 ``seeds`` (E,) names the task seeds. A run without its policy gets the layout's ``cube_distance`` only; a run on a
 Gymnasium task (someone else's env, no psrab simulation to read) gets the seeds only.
+
+A run is *finished* once it has ``final_episodes.npz`` (:func:`is_finished`), for every command: ``psrab experiment``
+skips it, ``psrab report`` and ``psrab evaluate --final`` take it. Both ``psrab train`` and ``psrab experiment`` write
+the final episodes when the training ends (``psrab.run.experiment.finish_run``); a run extended by a resume drops
+them as it trains on (:func:`drop_final_episodes`).
 """
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -28,9 +34,22 @@ from psrab.run.evaluate import greedy_episodes
 from psrab.run.policy import Policy
 from psrab.run.seeds import VALIDATION_SEED
 
+FINAL_EPISODES_FILE = "final_episodes.npz"
 FINAL_MEASURES_FILE = "final_measures.npz"
 POLICY_MEASURES = ("final_qpos", "final_down_angle", "grasp_tilt")
 """The measures that need the policy (the others need the task layout only)."""
+
+
+def is_finished(run_dir: str | Path) -> bool:
+    """Whether the run in ``run_dir`` is finished: trained to its total, its final episodes written."""
+    return (Path(run_dir) / FINAL_EPISODES_FILE).is_file()
+
+
+def drop_final_episodes(run_dir: str | Path) -> None:
+    """Delete the run's final episodes (``final_episodes.npz`` first: the run is then no longer finished) and their
+    measures, if it has them: they belong to a policy that further training replaces."""
+    for name in (FINAL_EPISODES_FILE, FINAL_MEASURES_FILE):
+        (Path(run_dir) / name).unlink(missing_ok=True)
 
 
 def down_angle(rotation: np.ndarray) -> np.ndarray:

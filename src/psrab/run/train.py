@@ -4,9 +4,11 @@ A run writes ``<runs_dir>/<name>/``: ``config.json`` (the resolved configuration
 package versions and CPU of every call that trained it, :mod:`psrab.run.environment_record`), ``metrics.csv`` and
 ``tensorboard/`` (one row per validation, paper Fig. 2), ``checkpoint.npz`` (everything needed to continue:
 parameters, optimiser states, replay buffer, RNG states, counters), ``policy.npz`` (the final greedy policy) and
-``policy_best.npz`` (the best validated one, :mod:`psrab.run.best_policy`). A validation (and a checkpoint) falls
-every ``validation.interval_episodes`` training episodes, always between whole rounds of episodes, so a run resumed
-from its last checkpoint repeats exactly what the interrupted run did and ends with bit-identical parameters.
+``policy_best.npz`` (the best validated one, :mod:`psrab.run.best_policy`); ``psrab train`` and ``psrab experiment``
+then write its final episodes, which make it finished (:mod:`psrab.run.final_measures`). A validation (and a
+checkpoint) falls every ``validation.interval_episodes`` training episodes, always between whole rounds of episodes,
+so a run resumed from its last checkpoint repeats exactly what the interrupted run did and ends with bit-identical
+parameters.
 
 :func:`train` reads top to bottom in its phases: resolve the run folder, build the learner (restored from
 the checkpoint when resuming), then collect and update until a validation is due, validate, checkpoint,
@@ -39,6 +41,7 @@ from psrab.run.checkpoint import join_parts, load_checkpoint, save_checkpoint, s
 from psrab.run.config import TrainConfig, read_run_config, replace, to_dict
 from psrab.run.environment import make_env
 from psrab.run.environment_record import record_environment
+from psrab.run.final_measures import drop_final_episodes
 from psrab.run.log import MetricsLog, progress_bar
 from psrab.run.policy import POLICY_FILES
 from psrab.run.validation import validate
@@ -84,7 +87,8 @@ def train(
         show_progress: draw a progress bar on stderr.
         stop_after: stop (as if killed) after this many validations of this call; for tests.
         extend_to: with ``resume``, train on to this many episodes in all (at least the run's ``total_episodes``);
-            ``config.json`` records the new total. TD3's epsilon schedule stretches over the new total.
+            ``config.json`` records the new total. TD3's epsilon schedule stretches over the new total. The run's
+            final episodes, if it has them, are dropped (the run is no longer finished).
     Raises:
         FileExistsError: a new run would overwrite an existing one.
         CheckpointError: the checkpoint is corrupt or belongs to another kind of run.
@@ -97,6 +101,8 @@ def train(
     learner = _build_learner(config, env)
     _write_run_folder(config, run_dir, resume, extend_to)
     header = _restore_checkpoint(config, run_dir, learner) if resume else None
+    if extend_to is not None:
+        drop_final_episodes(run_dir)  # the shorter run's: until they are written anew the run is not finished
     # Without a checkpoint (a fresh run, or one killed before its first) nothing is kept: the run starts over,
     # its demonstrations included, and its metrics rows are rewritten.
     log = MetricsLog(run_dir, "episodes", keep_until=None if header is None else learner.episodes)
