@@ -121,7 +121,7 @@ def test_a_bias_to_the_envs_reference_pose_reuses_the_envs_l1():
     _, _, _, _, info = same.step(np.full(8, 0.3, np.float32))
     loss, gradient = ReferencePose(robot=PANDA)(sim.arm_q[0])
     assert info["secondary_loss"] == info["l1"] == loss
-    np.testing.assert_array_equal(same.bias.gradient[0], gradient)
+    np.testing.assert_array_equal(same.bias.gradient, gradient)
 
 
 def test_an_objective_without_a_robot_is_bound_to_the_envs_robot():

@@ -10,7 +10,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from psrab.bias.arm_wrapper import ArmActionBias, ArmLosses
+from psrab.bias.arm_wrapper import ArmLosses
+from psrab.bias.wrapper import bias_wrapper_of
 from psrab.integrations.gymnasium_task import make_gymnasium_env
 from psrab.run.checkpoint import load_checkpoint
 from psrab.run.config import TrainConfig, ValidationConfig, preset, replace
@@ -38,7 +39,7 @@ def test_the_learner_acts_in_the_unit_box_and_the_env_executes_its_torques_plus_
     for env, info in ((plain, plain_info), (biased, biased_info)):  # L1 = 1/2 |q - q_ref|^2, reported by both
         q = env.unwrapped.data.qpos[:7]
         assert info["l1"] == pytest.approx(0.5 * np.sum((q - np.array(Q_REF)) ** 2), rel=1e-12)
-    assert isinstance(plain.env, ArmLosses) and not isinstance(plain.env, ArmActionBias)
+    assert isinstance(plain.env, ArmLosses) and bias_wrapper_of(plain) is None
 
 
 def tiny_pusher(runs_dir, **changes) -> TrainConfig:

@@ -12,6 +12,7 @@ gym_robotics = pytest.importorskip(
 
 import gymnasium as gym  # noqa: E402
 
+from psrab.bias.arm import MjDataReadout  # noqa: E402
 from psrab.integrations import describe  # noqa: E402
 from psrab.integrations.kitchen import CONTROL_PERIOD, DELIVERED_FRACTION, KITCHEN_PANDA  # noqa: E402
 from psrab.integrations.measure import delivered_fraction  # noqa: E402
@@ -42,7 +43,7 @@ def test_the_delivered_fractions_are_those_measured_on_the_env():
 def test_zero_action_with_the_bias_against_the_servos_bound():
     env = _kitchen()
     env.reset(seed=0)
-    q_ref = KITCHEN_PANDA.state(env.unwrapped).q() + np.array([0.3, 0.3, -0.3, 0.3, -0.3, 0.3, -0.3])
+    q_ref = MjDataReadout(KITCHEN_PANDA, env.unwrapped).q() + np.array([0.3, 0.3, -0.3, 0.3, -0.3, 0.3, -0.3])
     check = zero_action_check(_kitchen, KITCHEN_PANDA, q_ref)
     assert check.tip_offset < KITCHEN_TIP_OFFSET
     assert check.l1_drop >= 0.2

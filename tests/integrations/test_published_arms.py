@@ -4,6 +4,8 @@ with robosuite installed (.ci/run)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import gymnasium as gym
 import mujoco
 import numpy as np
@@ -11,12 +13,11 @@ import pytest
 
 pytest.importorskip("robosuite", reason="robosuite is tested in its own venv: pip install -e '.[robosuite]'")
 
-from psrab.bias.arm import ArmDescription
-from psrab.bias.control import JointVelocity
 from psrab.envs import BatchedArmEnv
 from psrab.envs.scripted import JacobianReacher
 from psrab.integrations.published_arms import PUBLISHED_ARMS, TIP_BODY, TIP_OFFSET, published_arm
 from psrab.robot import Robot
+from psrab.robot.arm import ArmDescription
 from tests.integrations.zero_action_check import zero_action_check
 
 ARMS = sorted(PUBLISHED_ARMS)
@@ -24,19 +25,9 @@ EPISODES = 100
 
 
 def described(robot: Robot) -> ArmDescription:
-    """psrab's reach env on ``robot``, described as a third-party arm (for the zero-action check's rollouts)."""
-    return ArmDescription(
-        name=robot.name,
-        model_data=lambda env: (env.model, env.data),
-        arm_joints=robot.arm_joints,
-        tip=robot.tip_site,
-        control=JointVelocity(),
-        action_scale=robot.action_scale,
-        action_slice=slice(0, robot.dof),
-        q_min=robot.q_min,
-        q_max=robot.q_max,
-        upright_pose=robot.upright_pose,
-    )
+    """psrab's reach env on ``robot``, described as a third-party arm (for the zero-action check's rollouts): its own
+    description, read from the env's MjData, with the action box binding instead of qd_max."""
+    return dataclasses.replace(ArmDescription.of_robot(robot), qd_max=None)
 
 
 @pytest.mark.parametrize("name", ARMS)

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import psrab
+from psrab.bias.arm import MjDataReadout
 from psrab.bias.control import dynamically_consistent_projection
 from psrab.integrations import describe
 from psrab.integrations.gymnasium_mujoco import PUSHER
@@ -38,8 +39,8 @@ def test_the_nullspace_torque_changes_no_tip_acceleration():
         qpos = pusher.data.qpos.copy()
         qpos[:7] = Q_REF + rng.uniform(-0.2, 0.2, 7)
         pusher.set_state(qpos, rng.normal(size=pusher.model.nv))
-        state = PUSHER.state(pusher)
-        _, jacobian = state.tip_jacobian()
+        state = MjDataReadout(PUSHER, pusher)
+        _, jacobian, _ = state.tip_jacobians()
         mass = state.mass_matrix()
         torque = rng.normal(size=7)
         projected = dynamically_consistent_projection(jacobian, mass, torque)
@@ -55,8 +56,7 @@ def test_the_mass_matrix_gives_mujocos_joint_accelerations():
     qpos = data.qpos.copy()
     qpos[:7] = Q_REF
     pusher.set_state(qpos, np.zeros(model.nv))  # at rest: no damping or Coriolis force; Pusher has no gravity
-    state = PUSHER.state(pusher)
-    state.tip_jacobian()
+    state = MjDataReadout(PUSHER, pusher)
     mass = state.mass_matrix()
     torque = np.array([1.0, -0.5, 0.2, 0.3, -0.1, 0.05, 0.02])
     data.qfrc_applied[:7] = torque

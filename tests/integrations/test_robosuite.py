@@ -8,7 +8,8 @@ import pytest
 suite = pytest.importorskip("robosuite", reason="robosuite is tested in its own venv: pip install -e '.[robosuite]'")
 
 import psrab  # noqa: E402
-from psrab.bias.arm_wrapper import ArmActionBias  # noqa: E402
+from psrab.bias.arm import MjDataReadout  # noqa: E402
+from psrab.bias.wrapper import RedundantActionBias  # noqa: E402
 from psrab.integrations import describe  # noqa: E402
 from psrab.integrations.robosuite import joint_velocity_config  # noqa: E402
 from psrab.robot import PANDA  # noqa: E402
@@ -49,14 +50,18 @@ def test_robosuites_panda_shares_the_frankas_joint_conventions():  # so its defa
     for q in [PANDA.upright_pose, *rng.uniform(PANDA.q_min, PANDA.q_max, (5, 7))]:
         ours = link_positions(PANDA.load_model(), PANDA.arm_joints, q, "link0", links)
         theirs = link_positions(
-            arm.state(env.unwrapped).model, arm.arm_joints, q, "robot0_link0", [f"robot0_{link}" for link in links]
+            MjDataReadout(arm, env.unwrapped).model,
+            arm.arm_joints,
+            q,
+            "robot0_link0",
+            [f"robot0_{link}" for link in links],
         )
         np.testing.assert_allclose(theirs, ours, atol=1e-9)
 
 
 def test_a_raw_robosuite_env_is_wrapped_as_a_gymnasium_env():
     env = psrab.wrap(_lift().env)
-    assert isinstance(env, ArmActionBias)
+    assert isinstance(env, RedundantActionBias)
     env.reset(seed=0)
     _, _, _, _, info = env.step(np.zeros(8))
     assert set(info) >= {"bias", "bias_scale", "secondary_loss", "l1"} and info["bias"][7] == 0
@@ -74,6 +79,9 @@ def test_the_bias_follows_the_new_model_after_a_reset():
     env = psrab.wrap(_lift())
     for seed in (0, 1):  # a hard reset builds a new MjModel and MjData
         env.reset(seed=seed)
-        assert env.state.model is env.unwrapped.sim.model._model and env.state.data is env.unwrapped.sim.data._data
+        assert (
+            env.bias.readout.model is env.unwrapped.sim.model._model
+            and env.bias.readout.data is env.unwrapped.sim.data._data
+        )
     _, _, _, _, info = env.step(np.zeros(8))
     assert np.isfinite(info["secondary_loss"])

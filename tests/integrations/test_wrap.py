@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 import gymnasium as gym
 import numpy as np
@@ -11,10 +12,9 @@ import pytest
 import psrab
 from psrab.bias import RedundantActionBias, ReferencePose
 from psrab.bias.arm import ArmDescription
-from psrab.bias.arm_wrapper import ArmActionBias
-from psrab.bias.control import JointVelocity
 from psrab.integrations.gymnasium_mujoco import PUSHER
 from psrab.robot import PANDA
+from psrab.robot.arm import JointVelocity
 from tests.integrations.zero_action_check import zero_action_check
 
 PANDA_ARM = ArmDescription(
@@ -58,13 +58,13 @@ def test_psrabs_own_env_goes_through_redundant_action_bias_bit_for_bit(objective
 def test_a_reference_pose_on_psrabs_env_is_the_objectives_q_ref():
     q_ref = PANDA.upright_pose + 0.1
     wrapped = psrab.wrap(gym.make("psrab/PandaReach-v0"), reference_pose=q_ref)
-    plain = RedundantActionBias(gym.make("psrab/PandaReach-v0"), ReferencePose(q_ref=q_ref))
+    plain = RedundantActionBias(gym.make("psrab/PandaReach-v0"), ReferencePose(q_ref=q_ref), reference_pose=q_ref)
     assert _same(_rollout(wrapped), _rollout(plain))
 
 
 def test_psrabs_env_described_as_a_third_party_arm_gets_the_same_bias():
     described = psrab.wrap(gym.make("psrab/PandaReach-v0"), arm=PANDA_ARM, step_size=0.5)
-    assert isinstance(described, ArmActionBias)
+    assert isinstance(described, RedundantActionBias)
     plain = RedundantActionBias(gym.make("psrab/PandaReach-v0"), step_size=0.5)
     described.reset(seed=2)
     plain.reset(seed=2)
@@ -121,3 +121,90 @@ def test_an_unknown_joint_is_refused_with_the_models_names():
     arm = dataclasses.replace(PUSHER, arm_joints=("j1", *PUSHER.arm_joints[1:]))
     with pytest.raises(ValueError, match=r"no joint 'j1'; its joints are \['r_shoulder_pan_joint'"):
         psrab.wrap(gym.make("Pusher-v5"), arm=arm, reference_pose=np.zeros(7) - 0.1)
+
+
+def _l1_after_steps(env: gym.Env, q_of: Callable[[gym.Env], np.ndarray], steps: int = 3) -> tuple[list, list]:
+    """``info["l1"]`` after a reset and ``steps`` zero-action steps, and the arm's q after each."""
+    _, info = env.reset(seed=4)
+    reported, q = [info.get("l1")], [q_of(env)]
+    for _ in range(steps):
+        _, _, _, _, info = env.step(np.zeros(env.action_space.shape))
+        reported.append(info["l1"])
+        q.append(q_of(env))
+    return reported, q
+
+
+@pytest.mark.parametrize("objective", ["reference", "joint-limits"])
+def test_l1_is_to_the_reference_pose_given_on_psrabs_envs_as_on_others(objective):
+    q_ref = PANDA.upright_pose + 0.1
+    env = psrab.wrap(gym.make("psrab/PandaReach-v0"), objective, reference_pose=q_ref)
+    reported, q = _l1_after_steps(env, lambda e: e.unwrapped.sim.arm_q[0])
+    for l1, qi in zip(reported[1:], q[1:], strict=True):
+        assert float(l1) == pytest.approx(0.5 * np.sum((qi - q_ref) ** 2), rel=1e-12)
+    pusher_ref = np.array([0.3, 0.3, 0.3, -0.5, 0.3, -0.5, 0.3])
+    pusher = psrab.wrap(gym.make("Pusher-v5"), objective, reference_pose=pusher_ref)
+    reported, q = _l1_after_steps(pusher, lambda e: e.unwrapped.data.qpos[:7].copy())
+    for l1, qi in zip(reported, q, strict=True):
+        assert float(l1) == pytest.approx(0.5 * np.sum((qi - pusher_ref) ** 2), rel=1e-12)
+
+
+def test_without_a_reference_pose_l1_stays_the_envs_own():
+    q_env = PANDA.upright_pose - 0.1  # the env's own reference pose (make_arm_env's reference_pose)
+    wrapped = psrab.wrap(gym.make("psrab/PandaReach-v0", reference_pose=q_env), "joint-limits", step_size=0.0)
+    plain = gym.make("psrab/PandaReach-v0", reference_pose=q_env)
+    ours, _ = _l1_after_steps(wrapped, lambda e: None)
+    theirs, _ = _l1_after_steps(plain, lambda e: None)
+    assert _same(ours[1:], theirs[1:])
+
+
+@pytest.mark.parametrize(
+    ("options", "critic"),
+    [
+        ({"task_space": "pose"}, False),
+        ({"task_space": "position-yaw", "max_speed": 0.05}, True),
+        ({"max_speed": 0.02}, True),
+    ],
+)
+def test_every_option_on_a_described_arm_gives_psrabs_own_bias(options, critic):
+    described = psrab.wrap(gym.make("psrab/PandaReach-v0"), arm=PANDA_ARM, step_size=0.5, **options)
+    plain = RedundantActionBias(gym.make("psrab/PandaReach-v0"), step_size=0.5, **options)
+    described.reset(seed=2)
+    plain.reset(seed=2)
+    row = np.array([[0.3, -0.2, 0.5, 0.1, -0.4, 0.2, 0.6, 0.9]])  # a critic's gradient, say
+    for t in range(10):
+        if critic and t % 2:
+            described.constrain_next_step(row)
+            plain.constrain_next_step(row)
+        _, _, _, _, ours = described.step(np.zeros(8))
+        _, _, _, _, theirs = plain.step(np.zeros(8))
+        assert np.allclose(ours["bias"], theirs["bias"], rtol=0, atol=1e-12)
+        assert ours["bias_scale"] == pytest.approx(theirs["bias_scale"], abs=1e-12)
+        if critic and t % 2:
+            assert abs(row[0] @ ours["bias"]) < 1e-12
+    assert np.max(np.abs(ours["bias"])) > 1e-4  # the bias acted
+
+
+def test_a_critic_row_and_a_task_space_on_a_torque_arm():
+    q_ref = np.array([0.3, 0.3, 0.3, -0.5, 0.3, -0.5, 0.3])
+    env = psrab.wrap(gym.make("Pusher-v5"), reference_pose=q_ref + 0.2, task_space="position-yaw")
+    env.reset(seed=1)
+    pusher = env.unwrapped  # away from the stretched (singular) reset pose, where the projector is damped
+    qpos = pusher.data.qpos.copy()
+    qpos[:7] = q_ref
+    pusher.set_state(qpos, np.zeros(pusher.model.nv))
+    env.step(np.zeros(7))
+    row = np.array([[0.5, -0.1, 0.3, 0.2, -0.6, 0.1, 0.4]])
+    env.constrain_next_step(row)
+    readout = env.bias.readout
+    jacobian, mass = readout.task_rows("position-yaw"), readout.mass_matrix()
+    _, _, _, _, info = env.step(np.zeros(7))
+    assert abs(row[0] @ info["bias"]) < 1e-9 * np.linalg.norm(info["bias"])
+    assert np.max(np.abs(jacobian @ np.linalg.solve(mass, info["bias"]))) < 1e-9  # gear 1: b is the torque
+    assert np.max(np.abs(info["bias"])) > 1e-3
+
+
+def test_max_speed_on_a_torque_arm_is_refused_by_name():
+    with pytest.raises(
+        ValueError, match=r"max_speed caps the bias's joint speed, but arm 'pusher' is under JointTorque"
+    ):
+        psrab.wrap(gym.make("Pusher-v5"), reference_pose=np.zeros(7), max_speed=0.1)

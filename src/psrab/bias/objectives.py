@@ -245,6 +245,11 @@ class ObstacleClearance(RobotObjective):
                 raise ValueError(f"unknown geom {name!r}; the model has {sorted(n for n in names if n)}")
         if not obstacle_geoms:
             raise ValueError("ObstacleClearance needs a model with at least one obstacle geom ('obstacle*')")
+        if not link_geoms:
+            raise ValueError(
+                f"ObstacleClearance needs the link geoms of arm {robot.name!r} to keep clear: give link_geoms "
+                "(or the arm description's link_geoms)"
+            )
         if not (distance_floor > 0 and max_distance > distance_floor):
             raise ValueError(f"need 0 < distance_floor < max_distance, got {distance_floor} and {max_distance}")
         self.model = model

@@ -38,7 +38,6 @@ it is slow, it is the paper's bias unchanged.
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Callable
 from typing import Any
 
@@ -46,19 +45,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import VectorWrapper
 
-from psrab.bias.nullspace import (
-    MAX_DAMPING,
-    SINGULAR_THRESHOLD,
-    checked_entries,
-    entries_to_array,
-    entry_ops,
-    matrix_entries,
-    projection_entries,
-    unit_rows,
-    vector_entries,
-)
+from psrab.bias.arm import MjDataReadout
+from psrab.bias.control import bias_entries, velocity_bias_entries
+from psrab.bias.nullspace import MAX_DAMPING, SINGULAR_THRESHOLD, entries_to_array, entry_ops, vector_entries
 from psrab.bias.objectives import ReferencePose, SecondaryObjective, make_objective
-from psrab.bias.task_space import TASK_ROWS, check_task_space, task_jacobian
+from psrab.bias.readout import ArmReadout, SimulationReadout, is_psrab_env
+from psrab.bias.task_space import TASK_ROWS, check_task_space
+from psrab.robot.arm import ArmDescription
 from psrab.robot.description import Robot
 
 
@@ -79,9 +72,11 @@ def bias_action(
         shape (..., action_size): n joint-velocity entries in action units, then a zero gripper entry if
         ``robot`` has a gripper.
     """
-    rows, gradient_entries = checked_entries(jacobian, gradient)
-    rows = _with_constraints(rows, constraint_rows, robot)
-    return _as_action(1.0, _bias_entries(rows, gradient_entries, step_size, threshold, max_damping, robot), robot)
+    arm = ArmDescription.of_robot(robot)
+    rows = None if constraint_rows is None else np.asarray(constraint_rows, dtype=float)[..., arm.action_slice]
+    speed = arm.control.joint_speed(arm.action_scale)
+    push = velocity_bias_entries(jacobian, gradient, rows, speed, step_size, threshold, max_damping)
+    return _as_action(1.0, push, robot.action_size, arm.action_slice)
 
 
 def bias_scale(actions: np.ndarray, bias: np.ndarray, robot: Robot, max_speed: float = np.inf) -> np.ndarray:
@@ -98,8 +93,42 @@ def bias_scale(actions: np.ndarray, bias: np.ndarray, robot: Robot, max_speed: f
         exactly in the nullspace of J_v; a policy action beyond a limit is clipped as without the bias.
     """
     actions, bias = np.broadcast_arrays(np.asarray(actions, dtype=float), np.asarray(bias, dtype=float))
-    limits, cap = _action_limits(robot, max_speed)
-    return np.asarray(_scale_entries(vector_entries(actions), vector_entries(bias), limits, cap)[0], dtype=float)
+    arm = ArmDescription.of_robot(robot)
+    limits, caps = _speed_limits(arm), _speed_caps(arm, max_speed)
+    joints = arm.action_slice
+    scale, _ = _scale_entries(vector_entries(actions[..., joints]), vector_entries(bias[..., joints]), limits, caps)
+    return np.asarray(scale, dtype=float)
+
+
+def _speed_limits(arm: ArmDescription) -> list[float]:
+    """The bounds (n floats, action units) to which the env clips the arm's entries when it clips a commanded joint
+    velocity to ``arm.qd_max``: ``qd_max / action_scale``."""
+    assert arm.qd_max is not None
+    return (arm.qd_max / arm.action_scale).tolist()
+
+
+def _speed_caps(arm: ArmDescription, max_speed: float) -> list[float]:
+    """The bias's cap per joint in action units, ``max_speed / u_i`` (u: the joint speed of one action unit);
+    refused for a torque-controlled arm unless ``max_speed`` is inf."""
+    speed = arm.control.joint_speed(arm.action_scale)
+    if speed is None:
+        if np.isfinite(max_speed):
+            raise ValueError(
+                f"max_speed caps the bias's joint speed, but arm {arm.name!r} is under {type(arm.control).__name__}, "
+                "which commands torques, not speeds: leave max_speed at inf"
+            )
+        return [np.inf] * arm.dof
+    return [max_speed / u for u in speed.tolist()]
+
+
+def _arm_box(space: gym.Space, arm: ArmDescription, entries: slice) -> list[float]:
+    """The action box's bound (n floats) on the arm's entries; refused unless a Box, symmetric and finite there."""
+    if not isinstance(space, gym.spaces.Box) or len(space.shape) != 1:
+        raise TypeError(f"arm {arm.name!r}: the env's action space must be a 1-D Box, got {space}")
+    low, high = space.low[entries].astype(float), space.high[entries].astype(float)
+    if not (np.array_equal(low, -high) and np.all(np.isfinite(high)) and np.all(high > 0)):
+        raise ValueError(f"arm {arm.name!r}: the action box must be finite and symmetric on the arm, got {low}, {high}")
+    return high.tolist()
 
 
 # One env's bias is computed on Python floats, a batch's on arrays over the batch, entry by entry with the same
@@ -107,36 +136,15 @@ def bias_scale(actions: np.ndarray, bias: np.ndarray, robot: Robot, max_speed: f
 # pays for no numpy call per entry.
 
 
-def _bias_entries(
-    rows: list[list[Any]], gradient: list[Any], step_size: float, threshold: float, max_damping: float, robot: Robot
-) -> list[Any]:
-    """The n joint entries of b = -alpha N grad L / action_scale, from J_v's rows and grad L's entries."""
-    projected = projection_entries(rows, gradient, threshold, max_damping)
-    return [-step_size * p / robot.action_scale for p in projected]
-
-
-def _with_constraints(rows: list[list[Any]], constraint_rows: np.ndarray | None, robot: Robot) -> list[list[Any]]:
-    """The task rows' entries, then those of the constraint rows (..., c, action_size) at unit length over the joints
-    (the gripper's entries are not read)."""
-    if constraint_rows is None:
-        return rows
-    return rows + unit_rows(matrix_entries(np.asarray(constraint_rows, dtype=float)[..., : robot.dof]))
-
-
-def _action_limits(robot: Robot, max_speed: float) -> tuple[list[float], float]:
-    """The joint speed limits qd_max (n floats) and the bias's cap ``max_speed``, in action units."""
-    return (robot.qd_max / robot.action_scale).tolist(), max_speed / robot.action_scale
-
-
-def _scale_entries(actions: list[Any], bias: list[Any], limits: list[float], cap: float) -> tuple[Any, list[Any]]:
-    """:func:`bias_scale` on entries: the policy's ``actions`` and the bias's (n or more each; a gripper's is not
-    read), and the n limits and the cap of :func:`_action_limits`. Returns s and the n policy entries clipped to
-    the limits, ``clip(a)``."""
+def _scale_entries(
+    actions: list[Any], bias: list[Any], limits: list[float], caps: list[float]
+) -> tuple[Any, list[Any]]:
+    """:func:`bias_scale` on entries: the policy's n arm ``actions`` and the bias's n, the n limits and caps (action
+    units). Returns s and the n policy entries clipped to the limits, ``clip(a)``."""
     ops = entry_ops(bias[0])
-    n = len(limits)
     scale: Any = 1.0
     clipped = []
-    for action, push, limit in zip(actions[:n], bias[:n], limits, strict=True):
+    for action, push, limit, cap in zip(actions, bias, limits, caps, strict=True):
         policy = ops.minimum(ops.maximum(action, -limit), limit)
         room = ops.minimum(ops.select(push > 0, limit - policy, limit + policy), cap)  # to the limit the bias heads for
         scale = ops.minimum(scale, ops.fraction(room, abs(push)))  # the share of the push that fits
@@ -144,11 +152,12 @@ def _scale_entries(actions: list[Any], bias: list[Any], limits: list[float], cap
     return scale, clipped
 
 
-def _as_action(scale: Any, bias: list[Any], robot: Robot) -> np.ndarray:
-    """The action (..., action_size) ``scale * b``: the n joint entries of ``bias``, then zeros (the gripper)."""
+def _as_action(scale: Any, bias: list[Any], action_size: int, entries: slice) -> np.ndarray:
+    """The action (..., action_size) ``scale * b``: the n entries of ``bias`` at ``entries``, zeros elsewhere (the
+    gripper's and any others)."""
     joints = entries_to_array([scale * push for push in bias])
-    action = np.zeros((*joints.shape[:-1], robot.action_size))
-    action[..., : robot.dof] = joints
+    action = np.zeros((*joints.shape[:-1], action_size))
+    action[..., entries] = joints
     return action
 
 
@@ -161,12 +170,6 @@ def is_same_l1(objective: SecondaryObjective, l1: ReferencePose) -> bool:
     )
 
 
-def _same_as_env_l1(objective: SecondaryObjective, sim: Any) -> SecondaryObjective:
-    """The env's own L1 (``sim.l1``, evaluated at every state) when ``objective`` is the same reference pose and
-    weights, so that it is computed once per step, not twice; otherwise ``objective``."""
-    return sim.l1 if is_same_l1(objective, sim.l1) else objective
-
-
 def check_step_size(step_size: float) -> float:
     """alpha as a float; refused unless finite and >= 0."""
     if not (np.isfinite(step_size) and step_size >= 0):
@@ -177,8 +180,8 @@ def check_step_size(step_size: float) -> float:
 def bound_objective(
     objective: str | SecondaryObjective, named: Callable[[str], SecondaryObjective], robot: Any
 ) -> SecondaryObjective:
-    """``objective`` bound to ``robot`` (a ``Robot`` or ``ArmLimits``): a name is built by ``named`` first; anything
-    without ``bind`` is refused."""
+    """``objective`` bound to ``robot`` (a ``Robot`` or an ``ArmDescription`` with limits): a name is built by
+    ``named`` first; anything without ``bind`` is refused."""
     if isinstance(objective, str):
         objective = named(objective)
     elif not callable(getattr(objective, "bind", None)):
@@ -204,118 +207,184 @@ def _check_nullspace_left(task_space: str, constraint_rows: int, dof: int) -> No
     raise ValueError(f"task space {task_space!r} ({task_rows} rows) {rows} no nullspace to a {dof}-joint arm")
 
 
+def arm_readout(env: Any, arm: ArmDescription | None, batched: bool) -> ArmReadout:
+    """The readout of ``env``'s arm: ``MjDataReadout`` of ``arm`` when given, else the simulator's of a psrab env.
+
+    Raises:
+        TypeError: neither a psrab env nor an ``arm``.
+    """
+    if arm is not None:
+        if batched:
+            raise TypeError(f"arm {arm.name!r}: a described arm is read from one env's MjData, not from a batch")
+        return MjDataReadout(arm, env.unwrapped)
+    if not is_psrab_env(env):
+        raise TypeError(
+            "the redundant action bias needs a psrab env (ArmEnv or BatchedArmEnv) or the arm's description "
+            f"(arm=psrab.bias.arm.ArmDescription(...); psrab.wrap finds it for the envs it knows), got {env!r}"
+        )
+    return SimulationReadout(env.unwrapped.sim, batched)
+
+
 class _Bias:
-    """What both wrappers do: the objective, its step size, the loss and gradient at the current q, and
-    the biased step. ``index`` picks env 0 of a single env's batch of one, or the whole batch."""
+    """What both wrappers do over an arm's readout (``psrab.bias.readout``): the objective, its step size, the loss
+    and gradient at the current q, the reported L1, and the biased step."""
 
     def __init__(
         self,
-        env: Any,
+        readout: ArmReadout,
+        action_space: gym.Space,
         objective: str | SecondaryObjective,
         step_size: float,
         log_loss: bool,
         max_speed: float,
-        batched: bool,
-        task_space: str = "position",
-        **projector,
+        task_space: str,
+        reference_pose: np.ndarray | None,
+        **projector: float,
     ):
-        sim = getattr(env.unwrapped, "sim", None)
-        if not all(hasattr(sim, name) for name in ("arm_q", "jacobian", "l1", "model", "num_envs", "robot")):
-            raise TypeError(f"the redundant action bias needs a psrab env (ArmEnv or BatchedArmEnv), got {sim!r}")
+        arm = readout.arm
         self.step_size = check_step_size(step_size)
         if not max_speed > 0:
             raise ValueError(f"max_speed must be > 0 rad/s (inf: no cap), got {max_speed}")
         self.task_space = check_task_space(task_space)
-        if self.task_space != "position" and not hasattr(sim, "angular_jacobian"):
-            raise TypeError(f"task space {task_space!r} needs the env's angular-velocity Jacobian, {sim!r} has none")
-        _check_nullspace_left(self.task_space, 0, sim.robot.dof)
-        self.sim = sim
-        named = functools.partial(make_objective, model=sim.model, robot=sim.robot)
-        self.objective = _same_as_env_l1(bound_objective(objective, named, sim.robot), sim)
+        _check_nullspace_left(self.task_space, 0, arm.dof)
+        self.readout = readout
+        self.action_size = int(action_space.shape[-1])
+        self.entries = arm.action_indices(self.action_size)
+        self.limits = _speed_limits(arm) if arm.qd_max is not None else _arm_box(action_space, arm, self.entries)
+        self.caps = _speed_caps(arm, float(max_speed))
+        self.l1, self.reports_l1 = _reported_l1(readout, reference_pose)
+        robot = readout.robot
+        q_ref = {} if reference_pose is None else {"q_ref": reference_pose}
+
+        def named(name: str) -> SecondaryObjective:
+            return make_objective(name, readout.model, robot, **(q_ref if name == "reference" else {}))
+
+        bound = bound_objective(objective, named, robot)
+        self.objective = self.l1 if self.l1 is not None and is_same_l1(bound, self.l1) else bound
+        """The objective; the reported L1 itself when the same (evaluated once per step, by the env on psrab's)."""
         self.log_loss = bool(log_loss)
         self.projector = projector
-        self.limits, self.cap = _action_limits(sim.robot, float(max_speed))
-        self.batch_shape = (sim.num_envs,) if batched else ()
-        self.index: int | slice = slice(None) if batched else 0
+        self.batch_shape = readout.batch_shape
         self.gradient = np.zeros(0)
         self.constraint_rows: np.ndarray | None = None
         """The rows (*batch, c, action_size) the next step's bias must also be orthogonal to (then dropped)."""
 
     def constrain_next_step(self, rows: np.ndarray) -> None:
         """Check and keep ``rows`` (*batch, c, action_size) for the next step; see ``RedundantActionBias``."""
-        robot = self.sim.robot
         rows = np.asarray(rows, dtype=float)
         if (
             rows.ndim != len(self.batch_shape) + 2
             or rows.shape[:-2] != self.batch_shape
-            or rows.shape[-1] != (robot.action_size)
+            or rows.shape[-1] != (self.action_size)
         ):
             raise ValueError(
-                f"constraint rows must have shape {(*self.batch_shape, 'c', robot.action_size)}, got shape {rows.shape}"
+                f"constraint rows must have shape {(*self.batch_shape, 'c', self.action_size)}, got shape {rows.shape}"
             )
         if not np.isfinite(rows).all():
             raise ValueError("the constraint rows hold NaN or inf entries")
-        _check_nullspace_left(self.task_space, rows.shape[-2], robot.dof)
+        _check_nullspace_left(self.task_space, rows.shape[-2], self.readout.arm.dof)
         self.constraint_rows = rows
 
-    def _entries(self) -> tuple[list[list[Any]], list[Any]]:
-        """The entries of the rows the bias is projected off (the task Jacobian's, then the constraint rows handed in
-        for this step, at unit length, their joint entries; they are dropped) and of the loss's gradient."""
-        sim = self.sim
-        angular = None if self.task_space == "position" else sim.angular_jacobian
-        jacobian = task_jacobian(sim.jacobian, angular, self.task_space)
-        rows, gradient = checked_entries(jacobian[self.index], self.gradient[self.index])
-        extra, self.constraint_rows = self.constraint_rows, None
-        return _with_constraints(rows, extra, sim.robot), gradient
+    def _check_actions(self, actions: np.ndarray) -> np.ndarray:
+        """``actions`` as a float array (*batch, action_size), checked finite."""
+        actions = np.asarray(actions, dtype=float)
+        expected = (*self.batch_shape, self.action_size)
+        if actions.shape != expected:
+            raise ValueError(f"action must have shape {expected}, got shape {actions.shape}")
+        bad = ~np.isfinite(actions)
+        if np.any(bad):
+            index = tuple(int(i) for i in np.argwhere(bad)[0])
+            raise ValueError(f"action holds {actions[index]} at index {index}: every entry must be finite")
+        return actions
 
-    def _update(self) -> np.ndarray:
-        """Evaluate the objective at the current q; return its loss for ``info``."""
-        loss, gradient = self.sim.l1_value if self.objective is self.sim.l1 else self.objective(self.sim.arm_q)
+    def report(self, info: dict[str, Any]) -> dict[str, Any]:
+        """Evaluate the objective at the current q (its gradient kept for the next step); its loss, and the L1 where
+        the env does not report it, into ``info``."""
+        loss, gradient = self.readout.loss(self.objective)
         self.gradient = descent_gradient(loss, gradient, self.log_loss)
-        return loss[self.index]
+        info["secondary_loss"] = loss
+        if self.reports_l1:
+            assert self.l1 is not None
+            info["l1"] = loss if self.l1 is self.objective else self.readout.loss(self.l1)[0]
+        return info
 
-    def reset(self, result: tuple[Any, dict[str, Any]]) -> tuple[Any, dict[str, Any]]:
+    def reset(self, env: Any, result: tuple[Any, dict[str, Any]]) -> tuple[Any, dict[str, Any]]:
         obs, info = result
-        info["secondary_loss"] = self._update()
-        return obs, info
+        self.readout.refresh(env.unwrapped)  # robosuite builds a new model and data on reset
+        return obs, self.report(info)
 
     def step(self, env_step: Callable[[np.ndarray], tuple], actions: np.ndarray) -> tuple:
-        robot = self.sim.robot
-        actions = robot.check_actions(actions, self.batch_shape)
-        rows, gradient = self._entries()
-        push = _bias_entries(rows, gradient, self.step_size, **self.projector, robot=robot)
-        scale, clipped = _scale_entries(vector_entries(actions), push, self.limits, self.cap)
-        bias = _as_action(scale, push, robot)
+        actions = self._check_actions(actions)
+        readout, arm, entries = self.readout, self.readout.arm, self.entries
+        extra, self.constraint_rows = self.constraint_rows, None
+        push = bias_entries(
+            arm.control,
+            readout,
+            readout.task_rows(self.task_space),
+            self.gradient,
+            None if extra is None else extra[..., entries],
+            self.step_size,
+            arm.action_scale,
+            **self.projector,
+        )
+        scale, clipped = _scale_entries(vector_entries(actions[..., entries]), push, self.limits, self.caps)
+        bias = _as_action(scale, push, self.action_size, entries)
         # clip(a) + s b, not a + s b: where a is beyond a limit, the env's own clip would cut into s b. Within the
         # limits clip(a) is a, bit for bit (the Panda and the iiwa for every action in the box).
         executed = actions + bias
-        executed[..., : robot.dof] = entries_to_array(clipped) + bias[..., : robot.dof]
+        executed[..., entries] = entries_to_array(clipped) + bias[..., entries]
         obs, reward, terminated, truncated, info = env_step(executed)
         info["bias"] = bias
         info["bias_scale"] = scale
-        info["secondary_loss"] = self._update()
-        return obs, reward, terminated, truncated, info
+        return obs, reward, terminated, truncated, self.report(info)
+
+
+def _reported_l1(readout: ArmReadout, reference_pose: np.ndarray | None) -> tuple[ReferencePose | None, bool]:
+    """The L1 that ``info["l1"]`` holds (W = I): to ``reference_pose`` when given, else the env's own (psrab's envs:
+    to the env's reference pose) or, for an env that reports none, to the arm's upright pose (None where psrab knows
+    none); and whether the wrapper reports it (the env does not)."""
+    env_l1 = readout.env_l1
+    if reference_pose is None:
+        if env_l1 is not None:
+            return env_l1, False  # type: ignore[return-value]
+        robot = readout.robot
+        return (None, False) if robot.upright_pose is None else (ReferencePose(robot=robot), True)
+    l1 = ReferencePose(reference_pose, robot=readout.robot)
+    if env_l1 is not None and is_same_l1(l1, env_l1):  # type: ignore[arg-type]
+        return env_l1, False  # type: ignore[return-value]
+    return l1, True
 
 
 class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
-    """Executes ``clip(a) + s b`` in a psrab env; ``info`` adds ``bias`` (action_size, the executed s b), ``bias_scale``
-    (s) and ``secondary_loss``.
+    """Executes ``clip(a) + s b`` in an env holding a redundant arm; ``info`` adds ``bias`` (the action's shape, the
+    executed s b), ``bias_scale`` (s), ``secondary_loss`` (this objective's loss after the step or reset) and ``l1``.
 
-    ``info["secondary_loss"]`` becomes this objective's loss after the step; the env's L1 to its
-    reference pose stays in ``info["l1"]``.
+    ``info["l1"]`` is the L1 (W = I) to ``reference_pose`` when given, else to the env's own reference pose on
+    psrab's envs (which report it themselves: their ``reference_pose``, default the robot's upright pose), else to
+    the arm's upright pose; absent where psrab knows none.
 
     Args:
-        env: a psrab environment (``gymnasium.make("psrab/PandaReach-v0")``, ``"psrab/IiwaReach-v0"``, ...).
-        objective: a name in ``OBJECTIVES`` (``"reference"``: L1 to the robot's upright pose, ``"obstacle"``: L2,
-            ``"joint-limits"``), or an objective; one built without a robot is bound to the env's robot, one built
-            for another robot is refused (ValueError).
+        env: a psrab environment (``gymnasium.make("psrab/PandaReach-v0")``, ``"psrab/IiwaReach-v0"``, ...), read
+            from its simulator; or any MuJoCo env with ``arm``.
+        objective: a name in ``OBJECTIVES`` (``"reference"``: L1 to ``reference_pose``, default the arm's upright
+            pose; ``"obstacle"``: L2, needs obstacles in the scene and the arm's link geoms; ``"joint-limits"``), or
+            an objective; one built without a robot is bound to the env's arm, one built for another robot is
+            refused (ValueError).
         step_size: alpha, the gradient step (rad/s per unit gradient).
         log_loss: descend log L (gradient grad L / L, the same for L scaled by any constant) instead of L.
-        max_speed: the largest joint speed (rad/s) of the executed bias (ours; inf: no cap, the paper).
+        max_speed: the largest joint speed (rad/s) of the executed bias (ours; inf: no cap, the paper); refused for
+            a torque-controlled arm.
         task_space: the hand's velocities the bias leaves unchanged: ``position`` (the paper's), ``position-yaw``
             or ``pose`` (see ``psrab.bias.task_space``).
         threshold, max_damping: of the damped pseudo-inverse (see ``psrab.bias.nullspace``).
+        arm: the arm's description (``psrab.robot.arm.ArmDescription``), read from the env's MjData
+            (``psrab.bias.arm.MjDataReadout``); None: the env must be psrab's.
+        reference_pose: q_ref (rad, (n,)) of the ``"reference"`` objective and of ``info["l1"]``.
     """
+
+    executes_bias = True
+    """Whether the env is handed ``clip(a) + s b`` (``psrab.bias.arm_wrapper.ArmLosses``, the unbiased twin, only
+    reports)."""
 
     def __init__(
         self,
@@ -327,6 +396,9 @@ class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
         task_space: str = "position",
         threshold: float = SINGULAR_THRESHOLD,
         max_damping: float = MAX_DAMPING,
+        *,
+        arm: ArmDescription | None = None,
+        reference_pose: np.ndarray | None = None,
     ):
         gym.utils.RecordConstructorArgs.__init__(
             self,
@@ -337,16 +409,19 @@ class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
             task_space=task_space,
             threshold=threshold,
             max_damping=max_damping,
+            arm=arm,
+            reference_pose=reference_pose,
         )
         gym.Wrapper.__init__(self, env)
         self.bias = _Bias(
-            env,
+            arm_readout(env, arm, batched=False),
+            env.action_space,
             objective,
             step_size,
             log_loss,
             max_speed,
-            False,
             task_space,
+            reference_pose,
             threshold=threshold,
             max_damping=max_damping,
         )
@@ -356,7 +431,7 @@ class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return self.bias.objective
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        return self.bias.reset(self.env.reset(**kwargs))
+        return self.bias.reset(self.env, self.env.reset(**kwargs))
 
     def step(self, action: np.ndarray) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         return self.bias.step(self.env.step, action)
@@ -364,19 +439,20 @@ class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def constrain_next_step(self, rows: np.ndarray) -> None:
         """Make the next step's bias orthogonal to ``rows`` (c, action_size) as well, below the task rows.
 
-        Only the rows' directions over the joints count (they are used at unit length; the gripper's entries are not
-        read). After that one step the rows are dropped. E.g. a critic's grad_a Q(s, a) at the action a about to be
-        stepped: Q(s, a + s b) = Q(s, a) to first order. Raises ValueError for a wrong shape, NaN, or rows that with
-        the task's leave the arm no nullspace.
+        Only the rows' directions over the arm's entries count (they are used at unit length; the gripper's entries
+        are not read), and they hold in action units: ``rows . b = 0``. After that one step the rows are dropped.
+        E.g. a critic's grad_a Q(s, a) at the action a about to be stepped: Q(s, a + s b) = Q(s, a) to first order.
+        Raises ValueError for a wrong shape, NaN, or rows that with the task's leave the arm no nullspace.
         """
         self.bias.constrain_next_step(rows)
 
 
 class BatchedRedundantActionBias(VectorWrapper):
-    """The batched form: executes ``clip(a) + s b`` for every env of a ``BatchedArmEnv`` at once.
+    """The batched form: executes ``clip(a) + s b`` for every env of a ``BatchedArmEnv`` at once, read from its
+    simulator (env i bit for bit as a single env).
 
     ``infos["bias"]`` is (B, action_size), ``infos["bias_scale"]`` and ``infos["secondary_loss"]`` (B,).
-    Arguments as ``RedundantActionBias``.
+    Arguments as ``RedundantActionBias`` (no ``arm``: a batch is psrab's).
     """
 
     def __init__(
@@ -389,16 +465,19 @@ class BatchedRedundantActionBias(VectorWrapper):
         task_space: str = "position",
         threshold: float = SINGULAR_THRESHOLD,
         max_damping: float = MAX_DAMPING,
+        *,
+        reference_pose: np.ndarray | None = None,
     ):
         super().__init__(env)
         self.bias = _Bias(
-            env,
+            arm_readout(env, None, batched=True),
+            env.single_action_space,
             objective,
             step_size,
             log_loss,
             max_speed,
-            True,
             task_space,
+            reference_pose,
             threshold=threshold,
             max_damping=max_damping,
         )
@@ -408,7 +487,7 @@ class BatchedRedundantActionBias(VectorWrapper):
         return self.bias.objective
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        return self.bias.reset(self.env.reset(**kwargs))
+        return self.bias.reset(self.env, self.env.reset(**kwargs))
 
     def step(self, actions: np.ndarray) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
         return self.bias.step(self.env.step, actions)
@@ -419,9 +498,10 @@ class BatchedRedundantActionBias(VectorWrapper):
 
 
 def bias_wrapper_of(env: Any) -> RedundantActionBias | BatchedRedundantActionBias | None:
-    """The bias wrapper in ``env``'s chain of wrappers (``env`` itself, or one it wraps); None when unbiased."""
+    """The bias wrapper in ``env``'s chain of wrappers (``env`` itself, or one it wraps); None when unbiased (an
+    ``ArmLosses`` only reports)."""
     while env is not None:
-        if isinstance(env, RedundantActionBias | BatchedRedundantActionBias):
+        if isinstance(env, BatchedRedundantActionBias) or (isinstance(env, RedundantActionBias) and env.executes_bias):
             return env
         env = getattr(env, "env", None)
     return None

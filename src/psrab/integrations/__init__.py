@@ -1,9 +1,10 @@
 """``psrab.wrap``: the redundant action bias on psrab's own envs and on other people's MuJoCo arm envs.
 
-psrab's envs go through ``RedundantActionBias`` unchanged. Any other env goes through ``ArmActionBias`` with an
-arm description (``psrab.bias.arm.ArmDescription``): given as ``arm=``, or found by one of the thin adapters
-below for the envs psrab knows (Gymnasium's Pusher-v5, robosuite, Gymnasium-Robotics' Franka Kitchen). An adapter's
-package is imported only when an env of that package is wrapped, so none of them is a dependency of psrab.
+Every env goes through the one wrapper, ``RedundantActionBias``: psrab's envs read from their simulator (bit for bit
+as before), any other env with an arm description (``psrab.bias.arm.ArmDescription``) read from its MjData: given
+as ``arm=``, or found by one of the thin adapters below for the envs psrab knows (Gymnasium's Pusher-v5, robosuite,
+Gymnasium-Robotics' Franka Kitchen). An adapter's package is imported only when an env of that package is wrapped,
+so none of them is a dependency of psrab.
 """
 
 from __future__ import annotations
@@ -15,10 +16,9 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from psrab.bias.arm import ArmDescription
-from psrab.bias.arm_wrapper import ArmActionBias
-from psrab.bias.objectives import ReferencePose, SecondaryObjective
+from psrab.bias.objectives import SecondaryObjective
 from psrab.bias.wrapper import RedundantActionBias
+from psrab.robot.arm import ArmDescription
 
 ADAPTERS = {
     "gymnasium.envs.mujoco": "psrab.integrations.gymnasium_mujoco",
@@ -74,36 +74,34 @@ def wrap(
     reference_pose: np.ndarray | None = None,
     arm: ArmDescription | None = None,
     **options: Any,
-) -> gym.Env:
-    """``env`` with the redundant action bias: a Gymnasium env with the same spaces that executes the biased action
+) -> RedundantActionBias:
+    """``env`` in ``RedundantActionBias``: a Gymnasium env with the same spaces that executes the biased action
     ``clip(a) + s b`` while the learner keeps its own ``a``; ``info`` adds ``bias``, ``bias_scale``,
     ``secondary_loss`` and ``l1``.
 
     Args:
         env: a psrab env, an env psrab knows (Gymnasium's Pusher-v5, robosuite's ``GymWrapper`` or a robosuite env,
             Franka Kitchen), or any MuJoCo env with ``arm=``.
-        objective: ``"reference"`` (L1 to ``reference_pose``), ``"joint-limits"``, psrab's ``"obstacle"`` on its
-            own envs, or an objective (one built without a robot is bound to the env's arm).
+        objective: ``"reference"`` (L1 to ``reference_pose``), ``"joint-limits"``, ``"obstacle"`` (obstacles in the
+            scene, the arm's ``link_geoms``), or an objective (one built without a robot is bound to the env's arm).
         step_size: alpha (rad/s per unit gradient).
-        reference_pose: q_ref of L1 (rad, one per arm joint); default the arm's upright pose where psrab knows it
-            (psrab's robots, the robosuite and Kitchen Pandas), required for any other arm.
+        reference_pose: q_ref (rad, one per arm joint) of ``"reference"`` and of ``info["l1"]``, on every env;
+            default the env's own reference pose on psrab's envs (its ``reference_pose``, default the robot's
+            upright pose), else the arm's upright pose where psrab knows it (the robosuite and Kitchen Pandas),
+            required for ``"reference"`` on any other arm.
         arm: the arm's description, for an env psrab does not know (or to override what it knows).
-        options: passed on: ``log_loss``, ``threshold``, ``max_damping``; ``max_speed`` on psrab's envs.
+        options: passed on to ``RedundantActionBias``: ``log_loss``, ``max_speed``, ``task_space``, ``threshold``,
+            ``max_damping``.
     Raises:
         TypeError: a non-MuJoCo env; ValueError: an unknown env without ``arm``, an arm of fewer than 4 joints, an
-            unknown tip or joint name, or a missing reference pose (each naming what to give).
+            unknown tip or joint name, a missing reference pose, or an option the arm cannot take (``max_speed`` on
+            a torque-controlled arm), each naming what to give.
     """
     if not isinstance(env, gym.Env) and type(env).__module__.startswith("robosuite"):
         env = importlib.import_module("psrab.integrations.robosuite").gym_env(env)
-    if arm is None and _is_psrab_env(env):
-        if reference_pose is not None:
-            if objective != "reference":
-                raise ValueError(
-                    f"reference_pose is the q_ref of the 'reference' objective, got objective {objective!r}"
-                )
-            objective = ReferencePose(q_ref=reference_pose)
-        return RedundantActionBias(env, objective, step_size, **options)
-    return ArmActionBias(env, arm or describe(env), objective, step_size, reference_pose, **options)
+    if arm is None and not _is_psrab_env(env):
+        arm = describe(env)
+    return RedundantActionBias(env, objective, step_size, arm=arm, reference_pose=reference_pose, **options)
 
 
 __all__ = ["describe", "wrap"]

@@ -6,8 +6,7 @@ from typing import Any
 
 import mujoco
 
-from psrab.bias.arm import ArmDescription
-from psrab.bias.control import JointTorque
+from psrab.robot.arm import ArmDescription, JointTorque
 
 PUSHER_JOINTS = (
     "r_shoulder_pan_joint",

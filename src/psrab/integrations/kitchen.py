@@ -20,8 +20,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from psrab.bias.arm import ArmDescription
-from psrab.bias.control import VelocityServo
+from psrab.robot.arm import ArmDescription, VelocityServo
 from psrab.robot.panda import PANDA
 
 CONTROL_PERIOD = 0.08

@@ -22,8 +22,7 @@ from robosuite.controllers import load_composite_controller_config
 from robosuite.controllers.parts import generic
 from robosuite.wrappers import GymWrapper
 
-from psrab.bias.arm import ArmDescription
-from psrab.bias.control import JointVelocity
+from psrab.robot.arm import ArmDescription, JointVelocity
 from psrab.robot.panda import PANDA
 
 UPRIGHT_POSES = {"Panda": PANDA.upright_pose}
