@@ -151,5 +151,6 @@ def _install_velocity_servos(
     for joint, kv in zip(arm_joints, gains, strict=True):
         servo = spec.add_actuator(name=joint, target=joint, trntype=joint_transmission)
         for attribute in SERVO_BUILTIN_ATTRIBUTES:
-            setattr(servo, attribute, getattr(builtin, attribute))
+            if hasattr(builtin, attribute):  # older MuJoCo releases lack some (ctrlspec, velrange, ffrange)
+                setattr(servo, attribute, getattr(builtin, attribute))
         servo.set_to_velocity(kv=float(kv))
