@@ -184,17 +184,22 @@ def test_bias_weights_follow_the_robot_and_published_configs_read_back_the_same(
     from pathlib import Path
 
     from psrab.run.config import TrainConfig, preset, read_run_config, replace
-    from psrab.run.environment import run_objective
+    from psrab.run.environment import make_env
+
+    def run_objective(config: TrainConfig) -> ReferencePose:
+        env = make_env(config, None)
+        env.close()
+        return env.objective
 
     # a run of Fig. 2 as published (runs trained since write the empty default)
     config = read_run_config(Path(__file__).parents[1] / "docs/results/raw/fig2-reach/td3-reach-reference-pen0-seed0")
     assert config.bias.weights == (1.0,) * 7
     default = replace(config, bias=dataclasses.replace(config.bias, weights=()))
-    for objective in (run_objective(config, None), run_objective(default, None)):
+    for objective in (run_objective(config), run_objective(default)):
         np.testing.assert_array_equal(objective.weights, np.ones(7))
         np.testing.assert_array_equal(objective.q_ref, config.reference_pose)
     assert TrainConfig().bias.weights == ()
     iiwa = replace(preset("quick", "td3", "reach"), robot="iiwa14", bias=dataclasses.replace(config.bias))
-    assert run_objective(iiwa, None).robot.name == "iiwa14"
+    assert run_objective(iiwa).robot.name == "iiwa14"
     with pytest.raises(ValueError, match=r"bias.weights must be 7 values >= 0 \(or empty: all 1\), got \(1.0, 1.0\)"):
         replace(config, bias=dataclasses.replace(config.bias, weights=(1.0, 1.0)))

@@ -103,3 +103,19 @@ def test_one_builder_gives_a_runs_single_and_batched_envs_step_for_step(robot):
     assert np.abs(info["bias"]).max() > 0
     for env in (batched, single, made):
         env.close()
+
+
+def test_a_bias_switch_needs_a_bias_and_switches_one_env():
+    from psrab.envs.factory import BiasSwitch, make_arm_env
+
+    with pytest.raises(ValueError, match="a bias switch needs a bias to switch; got bias='none'"):
+        make_arm_env("reach", 2, bias="none", bias_switch=BiasSwitch())
+    switch = BiasSwitch(on=False)
+    envs = make_arm_env("reach", 2, bias="reference", bias_switch=switch)
+    envs.reset(seed=0)
+    assert not np.any(envs.step(np.full((2, 8), 0.3))[4]["bias"])
+    switch.on = True
+    assert np.all(np.any(envs.step(np.full((2, 8), 0.3))[4]["bias"], axis=1))
+    with pytest.raises(ValueError, match="switches the bias of one env; it already switches another's"):
+        make_arm_env("reach", 2, bias="reference", bias_switch=switch)
+    envs.close()

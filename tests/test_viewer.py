@@ -7,6 +7,7 @@ so they show what a person would see on the screen, not what MuJoCo rendered off
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import shutil
 import subprocess
@@ -18,7 +19,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from psrab.run.view import KEY_B, KEY_RIGHT, KEY_SPACE, ViewerControls, view_run
+from psrab.run.config import TrainConfig, preset, replace
+from psrab.run.environment import make_env
+from psrab.run.view import KEY_B, KEY_RIGHT, KEY_SPACE, ViewerControls, switchable_bias_env, view_run
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 BLANK_STD = 5.0
@@ -149,3 +152,57 @@ def test_viewer_keys_pause_step_and_switch_the_bias():
     assert not controls.bias_on
     controls.on_key(KEY_SPACE)
     assert controls.may_step()
+
+
+def _reach(objective: str) -> TrainConfig:
+    config = preset("quick", "td3", "reach")
+    return replace(config, bias=dataclasses.replace(config.bias, objective=objective, step_size=0.5))
+
+
+def _steps(env, actions: np.ndarray) -> list[tuple]:
+    """``env`` reset with seed 11, then stepped with ``actions`` (steps, action_size): every step's result."""
+    env.reset(seed=11)
+    return [env.step(action) for action in actions]
+
+
+@pytest.mark.parametrize("objective", ["none", "reference"])
+def test_views_env_switched_on_or_off_all_along_is_the_biased_or_the_unbiased_runs_env(objective):
+    """``psrab view``'s env (the one builder's): a run trained without a bias gets the reference-pose bias with the
+    run's alpha, switched off at first; switched on all along it steps as the biased run's env, off as the unbiased
+    run's (bit for bit), still reporting the objective's loss."""
+    actions = np.random.default_rng(3).uniform(-1, 1, (12, 8))
+    twins = {on: make_env(_reach("reference" if on else "none"), None, shaped=False) for on in (True, False)}
+    expected = {on: _steps(env, actions) for on, env in twins.items()}
+    for on in (True, False):
+        env, switch = switchable_bias_env(_reach(objective))
+        assert switch.on is (objective != "none") and env.objective.name == "reference"
+        switch.on = on
+        for step, twin_step in zip(_steps(env, actions), expected[on], strict=True):
+            for value, twin_value in zip(step[:4], twin_step[:4], strict=True):
+                np.testing.assert_array_equal(value, twin_value)
+            np.testing.assert_array_equal(step[4]["l1"], twin_step[4]["l1"])
+            assert step[4]["secondary_loss"] == step[4]["l1"]  # the objective's loss: L1 to the upright pose
+            assert bool(np.any(step[4]["bias"])) is on
+        env.close()
+    for env in twins.values():
+        env.close()
+
+
+def test_the_bias_switch_acts_from_the_step_after_it_is_flipped():
+    """Flipped between steps, the switch holds for the next step already: off, that step is the unbiased env's from
+    the same state; on, the bias acts at once."""
+    env, switch = switchable_bias_env(_reach("reference"))
+    unbiased = make_env(_reach("none"), None, shaped=False)
+    env.reset(seed=11)
+    unbiased.reset(seed=11)
+    rng = np.random.default_rng(4)
+    for step in range(12):
+        switch.on = step % 4 < 2  # on for 2 steps, off for 2
+        unbiased.unwrapped.sim.restore(env.unwrapped.sim.state.copy())
+        action = rng.uniform(-1, 1, 8)
+        obs, _, _, _, info = env.step(action)
+        unbiased_obs = unbiased.step(action)[0]
+        assert bool(np.array_equal(obs, unbiased_obs)) is not switch.on
+        assert bool(np.any(info["bias"])) is switch.on
+    env.close()
+    unbiased.close()

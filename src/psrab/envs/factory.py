@@ -1,10 +1,11 @@
-"""The one env builder: a task on a robot, single or batched, with the redundant action bias and the reward-shaping
-baseline when asked for.
+"""The one env builder: a psrab task on a robot or a Gymnasium id (someone else's MuJoCo arm env), single or
+batched, with the redundant action bias and the reward-shaping baseline when asked for.
 
-Training, validation, evaluation, videos, Ray workers (through ``psrab.run.environment.make_env``, which reads a
-run's config) and ``gymnasium.make_vec`` (the vector entry points) all build their envs here, so an env of a run is
-the same wherever it is made. This module imports only the envs, the bias and the robots: nothing of ``run`` or
-``scale`` (the leaf env factory of the layout in docs/guide.md).
+Training, validation, evaluation, videos, Ray workers and ``psrab view`` (through ``psrab.run.environment.make_env``,
+which reads a run's config) and ``gymnasium.make_vec`` of psrab's ids (the vector entry points of
+``psrab.envs.vector``) all build their envs here, so an env of a run is the same wherever it is made. This module
+imports only the envs, the integrations, the bias and the robots: nothing of ``run`` or ``scale`` (the leaf env
+factory of the layout in docs/guide.md).
 """
 
 from __future__ import annotations
@@ -14,38 +15,82 @@ from typing import Any
 import gymnasium as gym
 import mujoco
 import numpy as np
-from gymnasium.vector import VectorEnv
+from gymnasium.vector import AutoresetMode, SyncVectorEnv, VectorEnv
 
-from psrab.bias.objectives import ReferencePose, SecondaryObjective, make_objective
-from psrab.bias.wrapper import BatchedRedundantActionBias, RedundantActionBias
+from psrab.bias import (
+    BatchedRedundantActionBias,
+    RedundantActionBias,
+    ReferencePose,
+    SecondaryObjective,
+    make_objective,
+)
 from psrab.envs.batched import BatchedArmEnv
 from psrab.envs.registration import ENV_IDS, make_task
 from psrab.envs.reward_shaping import L1RewardPenalty
+from psrab.integrations.gymnasium_task import gymnasium_env, gymnasium_spec, is_gymnasium_task
 from psrab.robot import Robot, get_robot
 
 
-def bias_objective(
+class BiasSwitch:
+    """Turns the bias of one env built with ``make_arm_env(..., bias_switch=switch)`` on and off between steps
+    (``psrab view``'s key B): off, the bias's alpha is 0, so its bias is exactly zero and the env executes the
+    policy's action as an unbiased env does (``info["secondary_loss"]`` still the objective's loss); on, alpha is the
+    ``bias_step_size`` the env was built with. Each step reads the switch as it is when the step starts.
+
+    Args:
+        on: whether the bias starts on.
+    """
+
+    def __init__(self, on: bool = True):
+        self._on = bool(on)
+        self._wrapper: RedundantActionBias | BatchedRedundantActionBias | None = None
+        self._step_size = 0.0
+
+    @property
+    def on(self) -> bool:
+        return self._on
+
+    @on.setter
+    def on(self, on: bool) -> None:
+        self._on = bool(on)
+        self._apply()
+
+    def _attach(self, wrapper: RedundantActionBias | BatchedRedundantActionBias, step_size: float) -> None:
+        """Switch ``wrapper``'s bias, of alpha ``step_size`` when on."""
+        if self._wrapper is not None:
+            raise ValueError("a BiasSwitch switches the bias of one env; it already switches another's")
+        self._wrapper, self._step_size = wrapper, step_size
+        self._apply()
+
+    def _apply(self) -> None:
+        if self._wrapper is not None:
+            self._wrapper.bias.step_size = float(self._step_size) if self._on else 0.0
+
+
+def _bias_objective(
     bias: str | SecondaryObjective,
-    model: mujoco.MjModel,
-    robot: Robot,
-    reference_pose: np.ndarray | None = None,
-    weights: float | np.ndarray = 1.0,
-) -> SecondaryObjective:
-    """The objective ``bias`` names (``reference``, ``obstacle``, ``joint-limits``) for the scene ``model`` holding
-    ``robot``, or ``bias`` itself when it is an objective. ``reference`` is L1 to ``reference_pose`` (rad, (n,);
-    None: the robot's upright pose) with the diagonal ``weights`` of W (a scalar or (n,))."""
+    reference_pose: np.ndarray | None,
+    weights: float | np.ndarray,
+    model: mujoco.MjModel | None = None,
+    robot: Robot | None = None,
+) -> str | SecondaryObjective:
+    """What the bias wrapper gets for ``bias``: ``reference`` is L1 to ``reference_pose`` (rad, (n,); None: the arm's
+    upright pose) with the diagonal ``weights`` of W (a scalar or (n,)), built for ``robot`` (None: unbound, bound by
+    the wrapper to its env's arm); another name (``obstacle``, ``joint-limits``) is built for the scene ``model``
+    holding ``robot``, or left a name for ``psrab.wrap`` to build for its arm when ``model`` is None; an objective is
+    itself."""
     if not isinstance(bias, str):
         return bias
     if bias == "reference":
         return ReferencePose(reference_pose, weights, robot=robot)
-    return make_objective(bias, model, robot)
+    return bias if model is None else make_objective(bias, model, robot)
 
 
 def make_arm_env(
     task: str,
     num_envs: int | None = None,
     *,
-    robot: str | Robot = "panda",
+    robot: str | Robot | None = None,
     nthread: int = 0,
     reference_pose: np.ndarray | None = None,
     bias: str | SecondaryObjective | None = None,
@@ -55,34 +100,73 @@ def make_arm_env(
     bias_max_speed: float = np.inf,
     bias_task_space: str = "position",
     l1_penalty: float = 0.0,
+    bias_switch: BiasSwitch | None = None,
     **options: Any,
 ) -> gym.Env | VectorEnv:
-    """``task`` on ``robot``: one env (``num_envs`` None) or B = ``num_envs`` episodes stepped together.
+    """``task``'s env: one (``num_envs`` None) or B = ``num_envs`` episodes stepped together.
 
     Args:
-        task: ``reach``, ``pick-and-lift`` or ``reach-obstacle``.
-        num_envs: None for a single ``gymnasium.make`` env (``ArmEnv`` inside Gymnasium's wrappers), else the batch
-            size B of a ``BatchedArmEnv``.
-        robot: the arm, a name in ``psrab.robot.ROBOTS`` or a ``Robot``.
-        nthread: physics threads of a batched env (0: the calling thread).
+        task: a psrab task (``reach``, ``pick-and-lift``, ``reach-obstacle``), or a registered Gymnasium id of a MuJoCo
+            arm env (``Pusher-v5``; ``module:Id`` imports ``module`` first), built as
+            ``psrab.integrations.gymnasium_task`` describes (its observation flattened when a Dict, its actions
+            rescaled to [-1, 1], biased by ``psrab.wrap``).
+        num_envs: None for a single env (a psrab task: ``ArmEnv`` inside Gymnasium's wrappers), else the batch size
+            B (a psrab task: a ``BatchedArmEnv``; a Gymnasium id: B envs in a ``SyncVectorEnv``, autoreset
+            disabled).
+        robot: the arm of a psrab task, a name in ``psrab.robot.ROBOTS`` or a ``Robot`` (None: the Panda).
+        nthread: physics threads of a psrab task's batch (0: the calling thread).
         reference_pose: q_ref (n,) in rad of the L1 every step reports, and of the bias ``"reference"`` (None: the
-            robot's upright pose).
-        bias: None or ``"none"`` (no bias), an objective's name (see :func:`bias_objective`) or an objective.
+            arm's upright pose; a Gymnasium id's arm needs one where psrab knows none).
+        bias: None or ``"none"`` (no bias; a Gymnasium id's env still reports L1), an objective's name
+            (``reference``, ``obstacle``, ``joint-limits``) or an objective.
         bias_weights: diagonal of W of the bias ``"reference"`` (a scalar or (n,)).
         bias_step_size: alpha of the bias (rad/s per unit gradient).
         bias_log_loss: the bias descends log L instead of L (see ``psrab.bias.wrapper``).
         bias_max_speed: the largest joint speed (rad/s) of the executed bias (inf: no cap).
         bias_task_space: the hand's velocities the bias leaves unchanged: ``position`` (the paper's), ``position-yaw``
             or ``pose`` (see ``psrab.bias.task_space``).
-        l1_penalty: the reward-shaping baseline's weight of L1 in the reward (batched envs only; 0: none).
-        options: the task's own options (pick-and-lift's ``grasp``) and, for a single env, ``ArmEnv``'s
-            (``render_mode``, ``width``, ``height``, ``camera``).
+        l1_penalty: the reward-shaping baseline's weight of L1 in the reward (a psrab task's batch only; 0: none).
+        bias_switch: turns the bias on and off between steps (a psrab task's; None: always on).
+        options: a psrab task's own options (pick-and-lift's ``grasp``) and, for a single env, ``ArmEnv``'s
+            (``render_mode``, ``width``, ``height``, ``camera``); a Gymnasium id's: ``gym.make``'s.
 
     Returns:
-        the env, inside the bias wrapper when biased (``RedundantActionBias`` or ``BatchedRedundantActionBias``)
-        and, batched, inside ``L1RewardPenalty`` when ``l1_penalty`` > 0.
+        the env, inside the bias wrapper when biased (``RedundantActionBias`` or ``BatchedRedundantActionBias``; a
+        Gymnasium id's: ``psrab.wrap``'s) and, batched, inside ``L1RewardPenalty`` when ``l1_penalty`` > 0.
+
+    Raises:
+        ValueError: an unknown task or id, a Gymnasium id given options of psrab's own tasks (naming them), the L1
+            penalty on a single env, and every refusal of the env and the bias (each naming the value).
     """
-    robot = get_robot(robot)
+    unbiased = bias is None or bias == "none"
+    if bias_switch is not None and unbiased:
+        raise ValueError(f"a bias switch needs a bias to switch; got bias={bias!r}")
+    if is_gymnasium_task(task):
+        gymnasium_spec(task)
+        psrab_only = {
+            "robot": robot is not None,
+            "nthread": nthread != 0,
+            "bias_max_speed": bias_max_speed != np.inf,
+            "bias_task_space": bias_task_space != "position",
+            "l1_penalty": l1_penalty != 0.0,
+            "bias_switch": bias_switch is not None,
+        }
+        if given := [name for name, set_ in psrab_only.items() if set_]:
+            raise ValueError(
+                f"{', '.join(given)}: psrab's own tasks only; the Gymnasium env {task!r} brings its own arm and "
+                "takes the bias of psrab.wrap (objective, step size, log loss, reference pose, weights)"
+            )
+        objective = None if unbiased else _bias_objective(bias, reference_pose, bias_weights)
+        bias_options = {"step_size": bias_step_size, "log_loss": bias_log_loss}
+
+        def make() -> gym.Env:
+            return gymnasium_env(task, objective, reference_pose, bias_options, options)
+
+        if num_envs is None:
+            return make()
+        return SyncVectorEnv([make] * num_envs, autoreset_mode=AutoresetMode.DISABLED)
+
+    robot = get_robot("panda" if robot is None else robot)
     if num_envs is None:
         if l1_penalty:
             raise ValueError(f"the L1 reward penalty wraps batched envs only; got l1_penalty={l1_penalty} for one env")
@@ -90,8 +174,8 @@ def make_arm_env(
     else:
         env = BatchedArmEnv(make_task(task, robot, **options), num_envs, nthread=nthread, reference_pose=reference_pose)
     try:
-        if bias is not None and bias != "none":
-            objective = bias_objective(bias, env.unwrapped.sim.model, robot, reference_pose, bias_weights)
+        if not unbiased:
+            objective = _bias_objective(bias, reference_pose, bias_weights, env.unwrapped.sim.model, robot)
             wrapper = RedundantActionBias if num_envs is None else BatchedRedundantActionBias
             env = wrapper(
                 env,
@@ -101,6 +185,8 @@ def make_arm_env(
                 max_speed=bias_max_speed,
                 task_space=bias_task_space,
             )
+            if bias_switch is not None:
+                bias_switch._attach(env, bias_step_size)
         if l1_penalty > 0:
             env = L1RewardPenalty(env, l1_penalty)
     except (TypeError, ValueError):

@@ -7,7 +7,8 @@ redundant action bias::
 
     envs = gymnasium.make_vec("psrab/PandaReach-v0", num_envs=64, nthread=4, bias="reference")
 
-The env is built by :func:`psrab.envs.factory.make_arm_env`, the one env builder, with the same keyword arguments.
+The env is built by :func:`psrab.envs.factory.make_arm_env`, the one env builder (that of ``psrab train``'s runs
+too), with the same keyword arguments.
 Autoreset is disabled (``envs.metadata["autoreset_mode"]``): every episode of a task has the same
 length, so the batch ends together and is reset by the caller.
 """

@@ -6,12 +6,15 @@
 
 - the env as ``gym.make`` builds it (its time limit included: the episode length is the spec's
   ``max_episode_steps``);
+- a Dict observation (Franka Kitchen's ``observation``, ``achieved_goal`` and ``desired_goal``) flattened into one
+  vector, its keys sorted, the goals included (:func:`flat_observations`);
 - ``psrab.wrap`` with the run's bias, or, for the unbiased agent, ``ArmLosses``, which reports the same L1 and
   secondary loss and changes nothing, so both conditions of a comparison are measured alike;
 - ``RescaleAction`` to the box [-1, 1] of psrab's learners (where the env's box is another), so the bias acts in
   the env's own units (Pusher: N m) and the learner stores its own unbiased action in [-1, 1].
 
-Batched, B such envs step in a ``SyncVectorEnv`` with autoreset disabled (``psrab.learn.vector_env``).
+Batched, B such envs step in a ``SyncVectorEnv`` with autoreset disabled (``psrab.learn.vector_env``). The env is
+built by ``psrab.envs.factory.make_arm_env``, the one env builder, as psrab's own tasks are.
 """
 
 from __future__ import annotations
@@ -22,10 +25,9 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium.vector import AutoresetMode, SyncVectorEnv, VectorEnv
 
 from psrab.bias.arm_wrapper import ArmLosses
-from psrab.bias.objectives import ReferencePose, SecondaryObjective
+from psrab.bias.objectives import SecondaryObjective
 from psrab.envs.registration import TASKS
 from psrab.integrations import describe, wrap
 
@@ -64,27 +66,45 @@ def gymnasium_spec(env_id: str) -> gym.envs.registration.EnvSpec:
     return spec
 
 
-def _one_env(
+def flat_observations(env: gym.Env, env_id: str) -> gym.Env:
+    """``env`` with the flat Box observation psrab's learners take: a Dict observation (goal-conditioned envs' own
+    ``observation``, ``achieved_goal`` and ``desired_goal``, nested Dicts as Franka Kitchen's) flattened into one
+    vector by Gymnasium's ``FlattenObservation``, its keys in sorted order at every level (the order of Gymnasium's
+    ``Dict`` space), the goals included; a 1-D Box as it is.
+
+    Raises:
+        ValueError: any other observation space (e.g. an image), naming ``env_id`` and the space.
+    """
+    if isinstance(env.observation_space, gym.spaces.Dict):
+        env = gym.wrappers.FlattenObservation(env)
+    observations = env.observation_space
+    if not (isinstance(observations, gym.spaces.Box) and len(observations.shape) == 1):
+        raise ValueError(
+            f"Gymnasium env {env_id!r}: psrab's learners take a flat Box observation (or a Dict of them), got "
+            f"{observations}; register an id whose env flattens it (gymnasium.wrappers.FlattenObservation)"
+        )
+    return env
+
+
+def gymnasium_env(
     env_id: str,
-    bias: str | SecondaryObjective | None,
+    objective: str | SecondaryObjective | None,
     reference_pose: np.ndarray | None,
     bias_options: dict[str, Any],
     make_options: dict[str, Any],
 ) -> gym.Env:
-    """One env of ``env_id``: biased (``bias`` an objective or its name) or measured (``bias`` None or "none"), its
-    actions rescaled to [-1, 1]."""
+    """One env of ``env_id`` as a psrab task (see the module docstring): ``gym.make(env_id, **make_options)``, its
+    observations flat (:func:`flat_observations`), biased by ``psrab.wrap`` towards ``objective`` (a name or an
+    objective, with ``bias_options``: ``step_size``, ``log_loss``) or, ``objective`` None, measured by ``ArmLosses``
+    (L1 to ``reference_pose``, rad (n,)), its actions rescaled to [-1, 1]. Built by
+    ``psrab.envs.factory.make_arm_env``, which checks the id first (:func:`gymnasium_spec`)."""
     env = gym.make(env_id, **make_options)
     try:
-        observations = env.observation_space
-        if not (isinstance(observations, gym.spaces.Box) and len(observations.shape) == 1):
-            raise ValueError(
-                f"Gymnasium env {env_id!r}: psrab's learners take a flat Box observation, got {observations}; "
-                "register an id whose env flattens it (gymnasium.wrappers.FlattenObservation)"
-            )
-        if bias is None or bias == "none":
+        env = flat_observations(env, env_id)
+        if objective is None:
             env = ArmLosses(env, describe(env), "reference", reference_pose)
         else:
-            env = wrap(env, bias, reference_pose=reference_pose, **bias_options)
+            env = wrap(env, objective, reference_pose=reference_pose, **bias_options)
     except (TypeError, ValueError):
         env.close()
         raise
@@ -93,46 +113,6 @@ def _one_env(
         unit = np.ones(space.shape, dtype=space.dtype)
         env = gym.wrappers.RescaleAction(env, -unit, unit)
     return env
-
-
-def make_gymnasium_env(
-    env_id: str,
-    num_envs: int | None = None,
-    *,
-    bias: str | SecondaryObjective | None = None,
-    reference_pose: np.ndarray | None = None,
-    bias_weights: float | np.ndarray = 1.0,
-    bias_step_size: float = 1.0,
-    bias_log_loss: bool = False,
-    **make_options: Any,
-) -> gym.Env | VectorEnv:
-    """The Gymnasium env ``env_id`` as a psrab task (see the module docstring): one env (``num_envs`` None) or B =
-    ``num_envs`` of them in a ``SyncVectorEnv`` with autoreset disabled.
-
-    Args:
-        env_id: a registered Gymnasium id (``module:Id`` imports ``module`` first).
-        num_envs: None for one env, else B.
-        bias: None or ``"none"`` (no bias; L1 still reported), ``"reference"``, ``"joint-limits"`` or an objective.
-        reference_pose: q_ref (n,) in rad of L1 (None: the arm's upright pose where psrab knows it).
-        bias_weights: diagonal of W of the bias ``"reference"`` (a scalar or (n,)).
-        bias_step_size: alpha (rad/s per unit gradient).
-        bias_log_loss: the bias descends log L instead of L.
-        make_options: ``gym.make``'s keyword arguments (``render_mode``, ``width``, ``height``).
-    Raises:
-        ValueError: an unknown id or one without a fixed episode length, an arm psrab cannot describe, a reference
-            pose it needs and lacks or one outside the arm's limits.
-    """
-    gymnasium_spec(env_id)
-    if bias == "reference":
-        bias = ReferencePose(q_ref=reference_pose, weights=bias_weights)
-    options = {"step_size": bias_step_size, "log_loss": bias_log_loss}
-
-    def make() -> gym.Env:
-        return _one_env(env_id, bias, reference_pose, options, make_options)
-
-    if num_envs is None:
-        return make()
-    return SyncVectorEnv([make] * num_envs, autoreset_mode=AutoresetMode.DISABLED)
 
 
 def gymnasium_episode_steps(env_id: str) -> int:

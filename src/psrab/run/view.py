@@ -16,11 +16,10 @@ from typing import Any
 
 import gymnasium as gym
 
-from psrab.bias import RedundantActionBias
+from psrab.envs.factory import BiasSwitch
 from psrab.envs.live_viewer import LiveViewer
-from psrab.envs.registration import env_id
 from psrab.run.config import TrainConfig, replace
-from psrab.run.environment import bias_options, run_objective, task_options
+from psrab.run.environment import make_env
 from psrab.run.evaluate import load_run
 from psrab.run.policy import PolicyChoice
 from psrab.run.seeds import VALIDATION_SEED
@@ -55,16 +54,15 @@ class ViewerControls:
         return False
 
 
-def switchable_bias_env(config: TrainConfig) -> tuple[RedundantActionBias, float]:
-    """The run's single env inside a bias wrapper that can be switched, and the bias's alpha when on.
+def switchable_bias_env(config: TrainConfig) -> tuple[gym.Env, BiasSwitch]:
+    """The run's single env (``make_env``'s, unshaped) with its bias behind a switch, and the switch.
 
-    A run trained without a bias gets the L1 reference-pose objective; it starts switched off.
+    A run trained without a bias gets the L1 reference-pose objective with the run's alpha; its switch starts off.
     """
-    env = gym.make(env_id(config.task, config.robot), reference_pose=config.reference_pose, **task_options(config))
-    if config.bias.objective == "none":
+    switch = BiasSwitch(on=config.bias.objective != "none")
+    if not switch.on:
         config = replace(config, bias=dataclasses.replace(config.bias, objective="reference"))
-    objective = run_objective(config, env.unwrapped.model)
-    return RedundantActionBias(env, objective, **bias_options(config)), config.bias.step_size
+    return make_env(config, None, shaped=False, bias_switch=switch), switch
 
 
 def overlay(
@@ -108,9 +106,9 @@ def view_run(
     if episodes < 0 or steps < 0:
         raise ValueError(f"episodes and steps must be >= 0 (0: no limit), got {episodes} and {steps}")
     config, greedy = load_run(run_dir, policy)
-    env, alpha = switchable_bias_env(config)
-    controls = ViewerControls(bias_on=config.bias.objective != "none")
-    objective, played, viewer = env.objective.name, 0, None
+    env, switch = switchable_bias_env(config)
+    controls = ViewerControls(bias_on=switch.on)
+    objective, alpha, played, viewer = env.objective.name, config.bias.step_size, 0, None
     try:
         viewer = LiveViewer(env.unwrapped.model, fps=env.metadata["render_fps"], key_callback=controls.on_key)
         for episode in range(episodes) if episodes else itertools.count():
@@ -125,7 +123,7 @@ def view_run(
                 if done or not viewer.is_running or played == steps:
                     break
                 if controls.may_step():
-                    env.bias.step_size = alpha if controls.bias_on else 0.0
+                    switch.on = controls.bias_on
                     obs, _, terminated, truncated, info = env.step(greedy(obs))
                     reached |= bool(info["is_success"])
                     step, played, done = step + 1, played + 1, terminated or truncated
