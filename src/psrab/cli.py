@@ -312,8 +312,15 @@ def _experiment(argv: list[str]) -> None:
 
 
 def _report(argv: list[str]) -> None:
-    parser = CommandParser(prog="psrab report", description="report.md with figures from experiments.")
-    parser.add_argument("experiments", type=Path, nargs="+", help="experiment folders (written by psrab experiment)")
+    parser = CommandParser(
+        prog="psrab report", description="report.md with figures from experiments or from runs of psrab train."
+    )
+    parser.add_argument(
+        "experiments",
+        type=Path,
+        nargs="+",
+        help="folders of finished runs: an experiment's (psrab experiment) or psrab train's (runs)",
+    )
     parser.add_argument("--out", type=Path, default=Path("report"))
     parser.add_argument("--no-filmstrips", action="store_true", help="skip rendering final episodes")
     args = parser.parse_args(argv)
