@@ -324,3 +324,11 @@ def _written(tmp_path, text: str, name: str = "spec.toml"):
     path = tmp_path / name
     path.write_text(text)
     return path
+
+
+@pytest.mark.parametrize("count", ["0", "-3"])
+def test_a_spec_without_final_episodes_is_refused_naming_the_key(tmp_path, count):
+    path = tmp_path / "no-final.toml"
+    path.write_text(TINY_SPEC.replace("final_episodes = 6", f"final_episodes = {count}"))
+    with pytest.raises(ValueError, match=f"'final_episodes' must be >= 1, got {count}"):
+        load_spec(path)

@@ -115,6 +115,10 @@ class ExperimentSpec:
     reference_pose: tuple[float, ...] | None = None
     filmstrip: bool = False
 
+    def __post_init__(self) -> None:
+        if self.final_episodes < 1:  # a run would train, then fail to measure its final episodes
+            raise ValueError(f"spec {self.name!r}: 'final_episodes' must be >= 1, got {self.final_episodes}")
+
     def runs(self, budget: str, out_dir: str | Path) -> list[TrainConfig]:
         """One configuration per grid point, written under ``out_dir/<spec name>/``.
 
