@@ -14,8 +14,7 @@ from hypothesis import strategies as st
 from psrab.envs import BatchedArmEnv, make_task
 from psrab.envs.pick_and_lift import LiftTargetRelabel
 from psrab.envs.scripted import ScriptedPickAndLift
-from psrab.learn.hindsight import HindsightWriter
-from psrab.learn.replay import ReplayBuffer
+from psrab.learn.replay import HindsightWriter, ReplayBuffer
 from psrab.learn.td3 import TD3Config
 from psrab.learn.td3_collect import TD3Collector
 from psrab.run.config import preset, replace

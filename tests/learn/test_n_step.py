@@ -7,8 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from psrab.learn.n_step import NStepWriter
-from psrab.learn.replay import ReplayBuffer
+from psrab.learn.replay import NStepWriter, ReplayBuffer
 from psrab.learn.td3 import TD3Config
 
 

@@ -136,7 +136,7 @@ class Task(ABC):
 
     def goal_relabel(self, layout: dict[str, slice]) -> Any:
         """The task's hindsight relabelling of its goal on observations laid out as ``layout``
-        (``ArmSimulation.observation_layout``): a ``psrab.learn.hindsight.GoalRelabel`` (envs do not import the
+        (``ArmSimulation.observation_layout``): a ``psrab.learn.replay.GoalRelabel`` (envs do not import the
         learners, so the type is not named here); None: the task has no goal to relabel."""
         return None
 

@@ -63,13 +63,14 @@ class TD3Config:
     """Discount factor."""
     n_step: int = 1
     """Env steps each stored transition spans: its reward is the discounted sum of n rewards and it bootstraps with
-    gamma^n (n-step returns, ours; 1: one-step, as the paper). Fewer at an episode's end (:mod:`psrab.learn.n_step`)."""
+    gamma^n (n-step returns, ours; 1: one-step, as the paper). Fewer at an episode's end
+    (:class:`~psrab.learn.replay.NStepWriter`)."""
     hindsight_goals: int = 0
     """Relabelled copies of each transition written at its episode's end, each with a goal the episode achieved at
     that step or later and the reward the task pays for it (hindsight experience replay, "future" strategy,
-    Andrychowicz et al. 2017, who used 4; ours; 0: none, as the paper; :mod:`psrab.learn.hindsight`). Needs a task
-    with a goal (pick-and-lift: the lift target, achieved by the cube), one-step returns and the local backend. The
-    copies take buffer capacity and count towards ``warmup_steps`` as the transitions they are."""
+    Andrychowicz et al. 2017, who used 4; ours; 0: none, as the paper; :class:`~psrab.learn.replay.HindsightWriter`).
+    Needs a task with a goal (pick-and-lift: the lift target, achieved by the cube), one-step returns and the local
+    backend. The copies take buffer capacity and count towards ``warmup_steps`` as the transitions they are."""
     tau: float = 0.001
     """Polyak factor of the target networks: target <- tau * online + (1 - tau) * target."""
     target_noise: float = 0.1

@@ -4,10 +4,10 @@ As in "Policy search with redundant action bias" (CoRL 2021, sec. 3 / 5.1): unti
 ``warmup_steps`` transitions the policy is purely random; afterwards a share epsilon of uniform
 random actions, otherwise the greedy action plus N(0, 0.4) noise (:func:`psrab.learn.td3.exploration_action`);
 with ``random_action_hold`` k > 1 a worker keeps each random action for k steps (``TD3Config.random_action_hold``).
-Every env step hands B transitions to one replay buffer (through :class:`~psrab.learn.n_step.NStepWriter`, which
+Every env step hands B transitions to one replay buffer (through :class:`~psrab.learn.replay.NStepWriter`, which
 with ``n_step`` n > 1 writes them as n-step transitions) with the UNBIASED action the learner chose and ``terminated``
 only (truncation is not terminal); with ``hindsight_goals`` k > 0 each ended episode adds k copies of each of its
-transitions with relabelled goals (:class:`~psrab.learn.hindsight.HindsightWriter`). Ended
+transitions with relabelled goals (:class:`~psrab.learn.replay.HindsightWriter`). Ended
 episodes are reset with the next task seeds, so a run is reproducible from its seeds. An ``action_hook`` sees each
 observation and action the actor's policy is about to step (after the warm-up), e.g. to hand the env's bias the
 critic's gradient at that action (``psrab.run.agents.td3``).
@@ -25,11 +25,9 @@ import jax
 import numpy as np
 import numpy.typing as npt
 
-from psrab.learn.hindsight import GoalRelabel, HindsightWriter
 from psrab.learn.metrics import ANY_INFO_KEYS, FINAL_INFO_KEYS
-from psrab.learn.n_step import NStepWriter
 from psrab.learn.networks import MLPParams
-from psrab.learn.replay import ReplayBuffer
+from psrab.learn.replay import GoalRelabel, HindsightWriter, NStepWriter, ReplayBuffer
 from psrab.learn.td3 import exploration_action, hold_start_probability, random_action
 from psrab.learn.vector_env import EpisodeInfoTracker, LockstepVectorEnv, reset_ended
 
@@ -100,7 +98,7 @@ class TD3Collector:
         action_hook: called with the observations (B, obs_dim) and the actions (B, act_dim) of each step after the
             warm-up, just before the env steps them; None: nothing.
         hindsight_goals: relabelled copies of each transition written at its episode's end (TD3Config.hindsight_goals;
-            :class:`~psrab.learn.hindsight.HindsightWriter`, seeded by ``seed``); 0: none.
+            :class:`~psrab.learn.replay.HindsightWriter`, seeded by ``seed``); 0: none.
         goal_relabel: the task's goal relabelling (``Task.goal_relabel``); needed when ``hindsight_goals`` > 0.
     """
 

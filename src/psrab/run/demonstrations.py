@@ -18,8 +18,7 @@ import numpy as np
 from gymnasium.vector import VectorEnv
 
 from psrab.envs.scripted import JacobianReacher, ScriptedPickAndLift
-from psrab.learn.n_step import NStepWriter
-from psrab.learn.replay import ReplayBuffer
+from psrab.learn.replay import NStepWriter, ReplayBuffer
 from psrab.learn.vector_env import reset_ended
 
 CONTROLLERS = {
@@ -85,7 +84,7 @@ def add_demonstrations(
         tilt_gain: pick-and-lift only: steer the hand's tilt at this gain (1/s) in the nullspace of position and
             yaw (``ScriptedPickAndLift``'s ``tilt_gain``); None: the whole orientation is steered.
         n_step, gamma: written as n-step transitions of this discount, as the agent's own (``td3.n_step``,
-            :class:`~psrab.learn.n_step.NStepWriter`); 1: one-step.
+            :class:`~psrab.learn.replay.NStepWriter`); 1: one-step.
     Returns:
         the number of scripted episodes run (successful or not).
     Raises:
