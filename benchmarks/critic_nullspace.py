@@ -26,7 +26,7 @@ from psrab.learn.td3 import act, critic_action_gradient, td3_state_from_arrays
 from psrab.learn.vector_env import reset_ended
 from psrab.run.checkpoint import load_checkpoint, split_parts
 from psrab.run.config import read_run_config
-from psrab.run.environment import make_env
+from psrab.run.env_from_config import make_env
 from psrab.run.seeds import VALIDATION_SEED
 
 SCALES = np.logspace(-3, -0.5, 6)

@@ -38,7 +38,7 @@ from psrab.learn.replay import Batch
 from psrab.learn.td3 import TD3Config, td3_init, td3_update, td3_update_steps
 from psrab.run.agents.td3 import TD3Learner
 from psrab.run.config import TrainConfig, preset
-from psrab.run.environment import make_env
+from psrab.run.env_from_config import make_env
 
 TASK, OBS_DIM, ACT_DIM = "reach", 27, 8
 """psrab/PandaReach-v0: 27 observations, 8 actions (7 joint velocities and the gripper)."""

@@ -8,7 +8,7 @@ import pytest
 
 from psrab.bias.wrapper import bias_wrapper_of
 from psrab.run.config import BiasConfig, TrainConfig, from_dict, to_dict
-from psrab.run.environment import make_env
+from psrab.run.env_from_config import make_env
 
 
 def biased(**changes) -> TrainConfig:

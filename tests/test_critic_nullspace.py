@@ -16,7 +16,7 @@ from psrab.learn.td3 import TD3Config, critic_action_gradient, td3_init
 from psrab.robot import PANDA
 from psrab.run.agents.td3 import TD3Learner
 from psrab.run.config import TrainConfig
-from psrab.run.environment import make_env
+from psrab.run.env_from_config import make_env
 
 SCALES = np.logspace(-3, -0.5, 8)
 """eps, the bias's length in action units."""

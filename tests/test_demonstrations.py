@@ -12,7 +12,7 @@ from psrab.report.demonstrator import demonstrator_outcomes
 from psrab.run.agents.td3 import TD3Learner
 from psrab.run.config import preset, replace
 from psrab.run.demonstrations import CONTROLLERS, add_demonstrations
-from psrab.run.environment import make_env
+from psrab.run.env_from_config import make_env
 
 
 def test_the_buffer_gets_the_unbiased_actions_of_successful_scripted_episodes():

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from psrab.learn.metrics import ANY_INFO_KEYS, FINAL_INFO_KEYS, METRICS
-from psrab.run.environment import make_env
+from psrab.run.env_from_config import make_env
 from psrab.run.evaluate import load_run
 from psrab.run.validation import validate
 

@@ -184,7 +184,7 @@ def test_bias_weights_follow_the_robot_and_published_configs_read_back_the_same(
     from pathlib import Path
 
     from psrab.run.config import TrainConfig, preset, read_run_config, replace
-    from psrab.run.environment import make_env
+    from psrab.run.env_from_config import make_env
 
     def run_objective(config: TrainConfig) -> ReferencePose:
         env = make_env(config, None)

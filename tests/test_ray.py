@@ -23,7 +23,7 @@ from psrab.learn.td3 import TD3Config, td3_init  # noqa: E402
 from psrab.learn.td3_collect import TD3Collector  # noqa: E402
 from psrab.run.agents.es import ESLearner  # noqa: E402
 from psrab.run.config import TrainConfig, ValidationConfig  # noqa: E402
-from psrab.run.environment import make_env  # noqa: E402
+from psrab.run.env_from_config import make_env  # noqa: E402
 from psrab.run.train import train  # noqa: E402
 from psrab.scale.ray import make_evaluator, make_td3_collector  # noqa: E402
 

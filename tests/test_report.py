@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from psrab.bias import ReferencePose
-from psrab.bias.optimality_gap import nullspace_minimum
 from psrab.report.conditions import load_runs
+from psrab.report.nullspace_minimum import nullspace_minimum
 from psrab.report.report import render_report, write_report
 from psrab.report.summary import summarise
 from psrab.run.config import BiasConfig, TrainConfig, preset, replace, to_dict

@@ -23,7 +23,7 @@ from psrab.integrations.published_arms import published_arm
 from psrab.robot import IIWA14, PANDA, ROBOTS, Robot, get_robot
 from psrab.robot.kinematics import ArmKinematics
 from psrab.run.config import RobotName, TrainConfig, preset
-from psrab.run.environment import make_env
+from psrab.run.env_from_config import make_env
 from psrab.run.evaluate import evaluate_run
 from psrab.run.policy import Policy
 from psrab.run.train import train

@@ -265,7 +265,7 @@ def test_es_quick_preset_improves_reach_success(tmp_path):
 
 def test_a_shaped_run_is_validated_on_the_task_reward(tmp_path):
     """The L1 penalty shapes what the learner is trained on; validation returns are the task reward alone."""
-    from psrab.run.environment import make_env
+    from psrab.run.env_from_config import make_env
     from psrab.run.validation import validate
 
     config = tiny("td3", tmp_path, l1_penalty=1.0, total_episodes=8)
@@ -313,7 +313,7 @@ def test_an_extended_run_is_not_finished_until_its_new_final_episodes_are_writte
 def test_acting_while_updating_uses_the_actor_of_one_update_earlier_and_resumes_bit_identical(tmp_path):
     from psrab.learn.networks import flatten_mlp
     from psrab.run.agents.td3 import TD3Learner
-    from psrab.run.environment import make_env
+    from psrab.run.env_from_config import make_env
 
     config = tiny("td3", tmp_path / "whole")
     td3 = dataclasses.replace(config.td3, act_while_updating=True, warmup_steps=40, batch_size=16)
@@ -344,7 +344,7 @@ def test_acting_while_updating_uses_the_actor_of_one_update_earlier_and_resumes_
 @pytest.mark.parametrize(("ratio", "per_advance"), [(0.25, [1, 1, 1]), (0.3, [2, 1, 1]), (1.5, [6, 6, 6])])
 def test_updates_per_transition_sets_the_updates_of_each_step(tmp_path, ratio, per_advance):
     from psrab.run.agents.td3 import TD3Learner
-    from psrab.run.environment import make_env
+    from psrab.run.env_from_config import make_env
 
     config = tiny("td3", tmp_path)
     config = replace(
@@ -466,7 +466,7 @@ def test_the_constraints_file_pins_every_dependency_and_every_recorded_package()
     import tomllib
     from pathlib import Path
 
-    from psrab.run.environment_record import PACKAGES
+    from psrab.run.machine_record import PACKAGES
 
     root = Path(__file__).parents[1]
     lines = [line for line in (root / "constraints.txt").read_text().splitlines() if line and not line.startswith("#")]

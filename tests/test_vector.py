@@ -83,7 +83,7 @@ def test_one_builder_gives_a_runs_single_and_batched_envs_step_for_step(robot):
     import dataclasses
 
     from psrab.run.config import preset, replace
-    from psrab.run.environment import make_env
+    from psrab.run.env_from_config import make_env
 
     config = preset("quick", "td3", "reach")
     config = replace(config, robot=robot, bias=dataclasses.replace(config.bias, objective="reference", step_size=0.5))

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from psrab.run.config import TrainConfig, preset, replace
-from psrab.run.environment import make_env
+from psrab.run.env_from_config import make_env
 from psrab.run.view import KEY_B, KEY_RIGHT, KEY_SPACE, ViewerControls, switchable_bias_env, view_run
 
 SRC = Path(__file__).resolve().parents[1] / "src"

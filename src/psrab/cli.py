@@ -153,7 +153,7 @@ def _config(argv: list[str]) -> None:
         config = parse_config(defaults, rest, prog=f"{parser.prog} --spec {known.spec}")
     else:
         config, defaults = _run_config(parser, known, rest)
-    from psrab.run.provenance import explain, explanation
+    from psrab.run.config_sources import explain, explanation
 
     if known.explain:
         print(explanation(explain(config, defaults, preset_given=known.preset is not None, spec=spec_base)))

@@ -1,11 +1,11 @@
 """The one env builder: a psrab task on a robot or a Gymnasium id (someone else's MuJoCo arm env), single or
 batched, with the redundant action bias and the reward-shaping baseline when asked for.
 
-Training, validation, evaluation, videos, Ray workers and ``psrab view`` (through ``psrab.run.environment.make_env``,
-which reads a run's config) and ``gymnasium.make_vec`` of psrab's ids (the vector entry points of
-``psrab.envs.vector``) all build their envs here, so an env of a run is the same wherever it is made. This module
-imports only the envs, the integrations, the bias and the robots: nothing of ``run`` or ``scale`` (the leaf env
-factory of the layout in docs/guide.md).
+Training, validation, evaluation, videos, Ray workers and ``psrab view`` (through
+``psrab.run.env_from_config.make_env``, which reads a run's config) and ``gymnasium.make_vec`` of psrab's ids (the
+vector entry points of ``psrab.envs.make_vec``) all build their envs here, so an env of a run is the same wherever it
+is made. This module imports only the envs, the integrations, the bias and the robots: nothing of ``run`` or
+``scale`` (the leaf env factory of the layout in docs/guide.md).
 """
 
 from __future__ import annotations

@@ -33,9 +33,9 @@ class _TaskEntry(NamedTuple):
 
 
 _TASK_ENTRIES = (
-    _TaskEntry(ReachTask, "psrab.envs.reach:ReachEnv", "psrab.envs.vector:reach"),
-    _TaskEntry(PickAndLiftTask, "psrab.envs.pick_and_lift:PickAndLiftEnv", "psrab.envs.vector:pick_and_lift"),
-    _TaskEntry(ReachObstacleTask, "psrab.envs.reach_obstacle:ReachObstacleEnv", "psrab.envs.vector:reach_obstacle"),
+    _TaskEntry(ReachTask, "psrab.envs.reach:ReachEnv", "psrab.envs.make_vec:reach"),
+    _TaskEntry(PickAndLiftTask, "psrab.envs.pick_and_lift:PickAndLiftEnv", "psrab.envs.make_vec:pick_and_lift"),
+    _TaskEntry(ReachObstacleTask, "psrab.envs.reach_obstacle:ReachObstacleEnv", "psrab.envs.make_vec:reach_obstacle"),
 )
 _ENTRIES = {entry.task.name: entry for entry in _TASK_ENTRIES}
 TASKS: dict[str, type[Task]] = {name: entry.task for name, entry in _ENTRIES.items()}

@@ -13,7 +13,7 @@ import numpy as np
 from psrab.learn.vector_env import reset_ended
 from psrab.run.config import TrainConfig, replace
 from psrab.run.demonstrations import make_controller, perturb_joint_actions
-from psrab.run.environment import make_env
+from psrab.run.env_from_config import make_env
 from psrab.run.final_measures import distances_from_base, note_first_grasp_tilts
 from psrab.run.seeds import DEMONSTRATOR_SEED
 

@@ -3,7 +3,7 @@ final tip positions allow.
 
 Per run: ``mean L1(q_final) / mean L1(q_min)`` over its final episodes, where q_min is the nullspace minimum of the
 env's L1 (the run's reference pose, W = I: the L1 every report shows) from the stored final joint positions
-(``final_qpos``), the tip held (:func:`psrab.bias.optimality_gap.nullspace_minimum`). 1: the bias reached the
+(``final_qpos``), the tip held (:func:`psrab.report.nullspace_minimum.nullspace_minimum`). 1: the bias reached the
 nullspace minimum; 2: L1 ends at twice what the tip positions allow.
 """
 
@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from psrab.bias import ReferencePose
-from psrab.bias.optimality_gap import nullspace_minimum
+from psrab.report.nullspace_minimum import nullspace_minimum
 from psrab.run.config import TrainConfig
 
 

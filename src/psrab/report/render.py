@@ -169,7 +169,7 @@ def _gap_table(entry: dict[str, Any]) -> list[str]:
     lines = [
         "L1 optimality gap: per run, the mean final L1 over its final episodes against the mean of the least L1 "
         "that each episode's final tip position allows (projected descent in the nullspace from the final joint "
-        f"positions, the tip held; see psrab.bias.optimality_gap), {MEASURED_AT}; ratio: seed mean "
+        f"positions, the tip held; see psrab.report.nullspace_minimum), {MEASURED_AT}; ratio: seed mean "
         "[95% bootstrap interval], then the per-seed ratios. 1: the bias reached the nullspace minimum.",
         "",
         "| condition | n seeds | final L1 | nullspace minimum L1 | ratio | per seed |",

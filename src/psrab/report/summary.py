@@ -24,7 +24,7 @@ from psrab.report.grasp import tilt_numbers
 from psrab.report.hand_flip import flip_numbers
 from psrab.report.l1_gap import run_gap
 from psrab.report.stats import seed_estimate, welch_test
-from psrab.run.environment_record import PACKAGES, cpu_model, package_version
+from psrab.run.machine_record import PACKAGES, cpu_model, package_version
 from psrab.run.seeds import VALIDATION_SEED
 
 CURVE_COLUMNS = ("episodes", "val_success_rate", "val_l1", "val_reward_per_step", "val_episode_return")

@@ -11,7 +11,7 @@ import gymnasium as gym
 import numpy as np
 
 from psrab.run.config import TrainConfig, read_run_config
-from psrab.run.environment import make_env
+from psrab.run.env_from_config import make_env
 from psrab.run.policy import POLICY_FILES, Policy, PolicyChoice
 from psrab.run.seeds import VALIDATION_SEED
 from psrab.run.validation import validate

@@ -56,7 +56,7 @@ from typing import Any
 import numpy as np
 
 from psrab.run.config import TrainConfig, preset, read_run_config, replace, task_folder_part
-from psrab.run.environment import make_env
+from psrab.run.env_from_config import make_env
 from psrab.run.final_measures import FINAL_EPISODES_FILE, FINAL_MEASURES_FILE, is_finished, measure_final_episodes
 from psrab.run.policy import Policy
 from psrab.run.presets import PRESET_NAMES

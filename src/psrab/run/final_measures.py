@@ -4,7 +4,7 @@ evaluated and stored beside it in ``final_measures.npz``, so that ``psrab report
 The episodes are the final episodes' own: greedy, on the validation task seeds ``VALIDATION_SEED + i``. Per episode:
 
 - ``final_qpos`` (E, n) rad: the arm's joint positions at the last step (the L1 optimality gap,
-  :mod:`psrab.bias.optimality_gap`);
+  :mod:`psrab.report.nullspace_minimum`);
 - ``final_down_angle`` (E,) deg: the hand's *down angle* at the last step, the angle between its approach axis
   (its z axis, wrist to fingertips) and straight down (paper Fig. 3: a flipped gripper points its fingertips up);
 - ``grasp_tilt`` (E,) deg, pick-and-lift: the hand's *approach tilt* at the first grasped step (NaN: no grasp), the
@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from psrab.run.config import TrainConfig
-from psrab.run.environment import make_env
+from psrab.run.env_from_config import make_env
 from psrab.run.evaluate import greedy_episodes
 from psrab.run.policy import Policy
 from psrab.run.seeds import VALIDATION_SEED

@@ -1,7 +1,7 @@
 """Training runs: TD3 or OpenAI-ES on a psrab task, validated, logged, checkpointed, resumable.
 
 A run writes ``<runs_dir>/<name>/``: ``config.json`` (the resolved configuration), ``environment.json`` (the
-package versions and CPU of every call that trained it, :mod:`psrab.run.environment_record`), ``metrics.csv`` and
+package versions and CPU of every call that trained it, :mod:`psrab.run.machine_record`), ``metrics.csv`` and
 ``tensorboard/`` (one row per validation, paper Fig. 2), ``checkpoint.npz`` (everything needed to continue:
 parameters, optimiser states, replay buffer, RNG states, counters), ``policy.npz`` (the final greedy policy) and
 ``policy_best.npz`` (the best validated one, :mod:`psrab.run.best_policy`); ``psrab train`` and ``psrab experiment``
@@ -39,10 +39,10 @@ from psrab.run.agents.td3 import TD3Learner
 from psrab.run.best_policy import RANKING, ranks_above, validation_record
 from psrab.run.checkpoint import join_parts, load_checkpoint, save_checkpoint, split_parts
 from psrab.run.config import TrainConfig, read_run_config, replace, to_dict
-from psrab.run.environment import make_env
-from psrab.run.environment_record import record_environment
+from psrab.run.env_from_config import make_env
 from psrab.run.final_measures import drop_final_episodes
 from psrab.run.log import MetricsLog, progress_bar
+from psrab.run.machine_record import record_environment
 from psrab.run.policy import POLICY_FILES
 from psrab.run.validation import validate
 

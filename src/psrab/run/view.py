@@ -19,7 +19,7 @@ import gymnasium as gym
 from psrab.envs.factory import BiasSwitch
 from psrab.envs.live_viewer import LiveViewer
 from psrab.run.config import TrainConfig, replace
-from psrab.run.environment import make_env
+from psrab.run.env_from_config import make_env
 from psrab.run.evaluate import load_run
 from psrab.run.policy import PolicyChoice
 from psrab.run.seeds import VALIDATION_SEED

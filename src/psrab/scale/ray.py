@@ -59,7 +59,7 @@ from psrab.learn.population import PopulationEvaluation
 from psrab.learn.replay import ReplayBuffer
 from psrab.learn.td3_collect import CompletedEpisodes, TD3Collector
 from psrab.run.config import TrainConfig
-from psrab.run.environment import make_env
+from psrab.run.env_from_config import make_env
 from psrab.run.seeds import worker_seed_offset
 
 ResultT = TypeVar("ResultT", PopulationEvaluation, CompletedEpisodes)

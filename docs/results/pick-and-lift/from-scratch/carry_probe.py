@@ -33,7 +33,7 @@ from psrab.envs.pick_and_lift import SUCCESS_DISTANCE
 from psrab.envs.scripted import CLOSE, JacobianReacher
 from psrab.learn.networks import actor_apply
 from psrab.learn.td3 import critic_apply
-from psrab.run.environment import make_env
+from psrab.run.env_from_config import make_env
 from psrab.run.seeds import VALIDATION_SEED
 
 LIFT = 0.05

@@ -33,7 +33,7 @@ from psrab.learn.networks import actor_apply, mlp_apply, unflatten_mlp
 from psrab.learn.td3 import critic_apply
 from psrab.run.checkpoint import load_checkpoint
 from psrab.run.config import TrainConfig, read_run_config
-from psrab.run.environment import make_env
+from psrab.run.env_from_config import make_env
 from psrab.run.policy import Policy
 from psrab.run.seeds import VALIDATION_SEED
 

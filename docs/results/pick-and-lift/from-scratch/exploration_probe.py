@@ -36,7 +36,7 @@ from diagnosis import hovering, replay  # this folder's diagnosis of the same ag
 from psrab.learn.networks import actor_apply, unflatten_mlp
 from psrab.learn.td3 import hold_start_probability
 from psrab.run.config import read_run_config
-from psrab.run.environment import make_env
+from psrab.run.env_from_config import make_env
 from psrab.run.policy import Policy
 from psrab.run.seeds import VALIDATION_SEED
 

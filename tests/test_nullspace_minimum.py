@@ -7,7 +7,7 @@ import pytest
 
 from psrab.bias import ReferencePose
 from psrab.bias.nullspace import damped_pinv, nullspace_projector
-from psrab.bias.optimality_gap import nullspace_minimum
+from psrab.report.nullspace_minimum import nullspace_minimum
 from psrab.robot import IIWA14, PANDA
 from psrab.robot.kinematics import ArmKinematics
 
