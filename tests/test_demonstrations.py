@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from psrab.learn.replay import ReplayBuffer
+from psrab.learn.td3 import TD3Config
 from psrab.report.demonstrator import demonstrator_outcomes
 from psrab.run.agents.td3 import TD3Learner
 from psrab.run.config import preset, replace
@@ -19,7 +20,8 @@ def test_the_buffer_gets_the_unbiased_actions_of_successful_scripted_episodes():
     config = preset("quick", "td3", "pick-and-lift")
     config = replace(config, num_envs=4, nthread=0, bias=dataclasses.replace(config.bias, objective="reference"))
     buffer = ReplayBuffer(1000, 35, 8)
-    attempts = add_demonstrations(make_env(config, 4), buffer, "pick-and-lift", episodes=2, first_seed=100)
+    two = TD3Config(demo_episodes=2)
+    attempts = add_demonstrations(make_env(config, 4), buffer, "pick-and-lift", two, first_seed=100)
     # Replay the four scripted episodes one by one through a biased single env: the buffer holds the first two
     # successful ones, with the controller's actions (not the executed a + s b) and the env's rewards.
     expected, biases = [], []
@@ -48,8 +50,9 @@ def test_the_buffer_gets_the_unbiased_actions_of_successful_scripted_episodes():
 def test_n_step_demonstrations_sum_the_rewards_of_the_same_episodes():
     config = replace(preset("quick", "td3", "pick-and-lift"), num_envs=2, nthread=0)
     one, three = ReplayBuffer(1000, 35, 8), ReplayBuffer(1000, 35, 8)
-    add_demonstrations(make_env(config, 2), one, "pick-and-lift", episodes=1, first_seed=100)
-    add_demonstrations(make_env(config, 2), three, "pick-and-lift", episodes=1, first_seed=100, n_step=3, gamma=0.5)
+    add_demonstrations(make_env(config, 2), one, "pick-and-lift", TD3Config(demo_episodes=1), first_seed=100)
+    three_step = TD3Config(demo_episodes=1, n_step=3, gamma=0.5)
+    add_demonstrations(make_env(config, 2), three, "pick-and-lift", three_step, first_seed=100)
     rewards, got = one.state_dict()["reward"], three.state_dict()
     assert three.size == 100  # one transition per step, the last two spanning 2 and 1 steps
     np.testing.assert_array_equal(got["horizon"], [3.0] * 98 + [2.0, 1.0])
@@ -145,8 +148,8 @@ def test_noisy_demonstrations_store_the_executed_noisy_actions_and_still_succeed
     config = preset("quick", "td3", "reach")
     config = replace(config, num_envs=4, nthread=0)
     clean, noisy = ReplayBuffer(1000, 27, 8), ReplayBuffer(1000, 27, 8)
-    add_demonstrations(make_env(config, 4), clean, "reach", episodes=4, first_seed=100)
-    add_demonstrations(make_env(config, 4), noisy, "reach", episodes=4, first_seed=100, noise=0.1)
+    add_demonstrations(make_env(config, 4), clean, "reach", TD3Config(demo_episodes=4), first_seed=100)
+    add_demonstrations(make_env(config, 4), noisy, "reach", TD3Config(demo_episodes=4, demo_noise=0.1), first_seed=100)
     deviation = noisy.state_dict()["action"][:40, :7] - clean.state_dict()["action"][:40, :7]
     assert 0.05 < np.std(deviation) < 0.2  # the first step's perturbation is N(0, 0.1), later ones compound
     np.testing.assert_array_equal(noisy.state_dict()["action"][:, 7], clean.state_dict()["action"][:, 7])

@@ -137,11 +137,12 @@ def test_td3_collector_workers_feed_the_buffer_in_worker_order() -> None:
     env = make_env(config, 2)
     obs_dim, act_dim = env.single_observation_space.shape[0], env.single_action_space.shape[0]
     actor = td3_init(jax.random.PRNGKey(0), obs_dim, act_dim, config.td3).actor
-    args = {"seed": 1, "warmup_steps": 20, "exploration_noise": 0.4, "first_episode_seed": 100}
+    args = {"seed": 1, "warmup_steps": 20, "first_episode_seed": 100}
     buffer = ReplayBuffer(1000, obs_dim, act_dim)
     collector = make_td3_collector(config, buffer, **args)
     local_buffer = ReplayBuffer(1000, obs_dim, act_dim)
-    local = TD3Collector(env, local_buffer, **{**args, "warmup_steps": 10})  # 2 of the 4 envs: same 5 random steps
+    # 2 of the 4 envs: the same 5 random steps
+    local = TD3Collector(env, local_buffer, config.td3, **{**args, "warmup_steps": 10})
     try:
         steps, seeds = 42, []
         for step in range(steps):
@@ -173,10 +174,10 @@ def test_td3_collector_workers_write_n_step_transitions_as_a_local_collector() -
     env = make_env(config, 2)
     obs_dim, act_dim = env.single_observation_space.shape[0], env.single_action_space.shape[0]
     actor = td3_init(jax.random.PRNGKey(0), obs_dim, act_dim, config.td3).actor
-    args = {"seed": 1, "warmup_steps": 20, "exploration_noise": 0.4, "first_episode_seed": 100}
+    args = {"seed": 1, "warmup_steps": 20, "first_episode_seed": 100}
     buffer, local_buffer = ReplayBuffer(1000, obs_dim, act_dim), ReplayBuffer(1000, obs_dim, act_dim)
     collector = make_td3_collector(config, buffer, **args)
-    local = TD3Collector(env, local_buffer, **{**args, "warmup_steps": 10, "n_step": 3, "gamma": 0.9})
+    local = TD3Collector(env, local_buffer, config.td3, **{**args, "warmup_steps": 10})
     try:
         for _ in range(42):  # over the end of the 40-step episodes
             collector.step(actor, 0.3)

@@ -187,13 +187,13 @@ def test_the_collector_writes_k_relabelled_copies_per_step_and_the_config_refuse
     buffer = ReplayBuffer(10_000, env.single_observation_space.shape[0], 8)
     relabel = env.sim.task.goal_relabel(env.sim.observation_layout)
     assert isinstance(relabel, LiftTargetRelabel)
-    collector = TD3Collector(env, buffer, seed=0, warmup_steps=10_000, exploration_noise=0.4, hindsight_goals=3,
+    collector = TD3Collector(env, buffer, TD3Config(hindsight_goals=3), seed=0, warmup_steps=10_000,
                              goal_relabel=relabel)  # fmt: skip
     for _ in range(task.episode_steps):
         collector.step(None, 1.0)
     assert buffer.size == 2 * 100 * (1 + 3)
     with pytest.raises(ValueError, match="needs a goal_relabel"):
-        TD3Collector(env, buffer, seed=0, warmup_steps=0, exploration_noise=0.4, hindsight_goals=3)
+        TD3Collector(env, buffer, TD3Config(hindsight_goals=3), seed=0, warmup_steps=0)
     env.close()
     with pytest.raises(ValueError, match="needs one-step returns"):
         TD3Config(hindsight_goals=4, n_step=3)

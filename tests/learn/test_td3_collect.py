@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import numpy as np
 import pytest
@@ -13,6 +15,8 @@ from psrab.learn.td3_collect import TD3Collector
 
 B = 3
 CONFIG = TD3Config(hidden_sizes=(8,), warmup_steps=10_000, buffer_capacity=10_000)
+NO_NOISE = dataclasses.replace(CONFIG, exploration_noise=0.0)
+"""Greedy actions after the warm-up, but for the share epsilon of random ones."""
 
 
 def _target_of_seed(seed: int) -> np.ndarray:
@@ -24,7 +28,7 @@ def _target_of_seed(seed: int) -> np.ndarray:
 def test_truncated_episodes_fill_buffer_and_reset_with_next_seeds() -> None:
     buffer = ReplayBuffer(1000, 4, 2)
     collector = TD3Collector(
-        point_reach_vector_env(B), buffer, seed=0, warmup_steps=10_000, exploration_noise=0.4, first_episode_seed=50
+        point_reach_vector_env(B), buffer, CONFIG, seed=0, warmup_steps=10_000, first_episode_seed=50
     )
     state = td3_init(jax.random.PRNGKey(0), 4, 2, CONFIG)
     for _ in range(24):
@@ -51,9 +55,7 @@ def test_truncated_episodes_fill_buffer_and_reset_with_next_seeds() -> None:
 
 def test_terminations_partial_resets_and_greedy_actions() -> None:
     buffer = ReplayBuffer(1000, 4, 2)
-    collector = TD3Collector(
-        point_reach_vector_env(B, reach_radius=0.6), buffer, seed=1, warmup_steps=0, exploration_noise=0.0
-    )
+    collector = TD3Collector(point_reach_vector_env(B, reach_radius=0.6), buffer, NO_NOISE, seed=1, warmup_steps=0)
     state = td3_init(jax.random.PRNGKey(3), 4, 2, CONFIG)
     lengths, ended_terminated = [], 0
     for _ in range(60):
@@ -72,8 +74,8 @@ def test_n_step_transitions_sum_the_one_step_rewards_of_the_same_steps() -> None
     def run(n_step: int) -> dict[str, np.ndarray]:
         buffer = ReplayBuffer(1000, 4, 2)
         collector = TD3Collector(
-            point_reach_vector_env(B, reach_radius=0.6), buffer, seed=2, warmup_steps=10_000, exploration_noise=0.4,
-            n_step=n_step, gamma=0.9,
+            point_reach_vector_env(B, reach_radius=0.6), buffer, dataclasses.replace(CONFIG, n_step=n_step, gamma=0.9),
+            seed=2, warmup_steps=10_000,
         )  # fmt: skip
         state = td3_init(jax.random.PRNGKey(0), 4, 2, CONFIG)
         for _ in range(60):
@@ -98,9 +100,8 @@ def test_n_step_transitions_sum_the_one_step_rewards_of_the_same_steps() -> None
 def _greedy_run(epsilon: float, hold: int, steps: int) -> tuple[np.ndarray, np.ndarray]:
     """Actions (steps, B, act_dim) of a collector without noise, and whether each row was the greedy action."""
     buffer = ReplayBuffer(steps * B, 4, 2)
-    collector = TD3Collector(
-        point_reach_vector_env(B), buffer, seed=4, warmup_steps=0, exploration_noise=0.0, random_action_hold=hold
-    )
+    config = dataclasses.replace(NO_NOISE, random_action_hold=hold)
+    collector = TD3Collector(point_reach_vector_env(B), buffer, config, seed=4, warmup_steps=0)
     state = td3_init(jax.random.PRNGKey(5), 4, 2, CONFIG)
     for _ in range(steps):
         collector.step(state.actor, epsilon)
@@ -131,9 +132,7 @@ def test_held_random_actions_keep_the_share_epsilon() -> None:
 
 def test_state_dict_round_trip() -> None:
     def make() -> TD3Collector:
-        return TD3Collector(
-            point_reach_vector_env(B), ReplayBuffer(100, 4, 2), seed=7, warmup_steps=100, exploration_noise=0.4
-        )
+        return TD3Collector(point_reach_vector_env(B), ReplayBuffer(100, 4, 2), CONFIG, seed=7, warmup_steps=100)
 
     first = make()
     state = td3_init(jax.random.PRNGKey(0), 4, 2, CONFIG)
@@ -155,8 +154,6 @@ def test_state_dict_round_trip() -> None:
 
 
 def test_rejects_bad_epsilon() -> None:
-    collector = TD3Collector(
-        point_reach_vector_env(B), ReplayBuffer(100, 4, 2), seed=0, warmup_steps=0, exploration_noise=0.4
-    )
+    collector = TD3Collector(point_reach_vector_env(B), ReplayBuffer(100, 4, 2), CONFIG, seed=0, warmup_steps=0)
     with pytest.raises(ValueError, match="epsilon"):
         collector.step(td3_init(jax.random.PRNGKey(0), 4, 2, CONFIG).actor, 1.5)

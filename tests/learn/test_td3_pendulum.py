@@ -36,9 +36,9 @@ def test_td3_learns_pendulum() -> None:
     collector = TD3Collector(
         pendulum_vector_env(workers),
         buffer,
+        config,
         seed=seed,
         warmup_steps=config.warmup_steps,
-        exploration_noise=config.exploration_noise,
     )
     state = td3_init(jax.random.PRNGKey(seed), 3, 1, config)
     before = greedy_return(state)

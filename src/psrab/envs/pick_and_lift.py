@@ -158,9 +158,9 @@ def goal_terms(cube: np.ndarray, target: np.ndarray, grasped: np.ndarray) -> tup
 
 
 class LiftTargetRelabel:
-    """Hindsight relabelling (``psrab.learn.replay.HindsightWriter``) of pick-and-lift's goal, the lift target: the cube's position
-    achieves it, and the reward's goal terms (lift and success bonus) are paid anew for another target; the approach
-    and grasp terms do not depend on it. Observations are flat, (N, obs_dim), laid out as ``layout``
+    """Hindsight relabelling (``psrab.learn.replay.HindsightWriter``) of pick-and-lift's goal, the lift target: the
+    cube's position achieves it, and the reward's goal terms (lift and success bonus) are paid anew for another target;
+    the approach and grasp terms do not depend on it. Observations are flat, (N, obs_dim), laid out as ``layout``
     (``ArmSimulation.observation_layout``).
     """
 

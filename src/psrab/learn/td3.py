@@ -36,7 +36,7 @@ from psrab.learn.networks import (
     pytree_from_arrays,
     pytree_to_arrays,
 )
-from psrab.learn.replay import Batch
+from psrab.learn.replay import Batch, NStepWriter, ReplayBuffer
 
 Critics = tuple[MLPParams, MLPParams]
 
@@ -286,6 +286,14 @@ def epsilon_schedule(step: int, total_steps: int, start: float = 0.9, end: float
         raise ValueError(f"step must be >= 0, got {step}")
     fraction = min(step / total_steps, 1.0)
     return float(start + (end - start) * fraction)
+
+
+def n_step_writer(buffer: ReplayBuffer, num_envs: int, config: TD3Config) -> NStepWriter:
+    """The writer of B = ``num_envs`` workers' transitions into ``buffer`` for a learner of ``config``: each spans
+    ``config.n_step`` env steps and sums their rewards discounted by ``config.gamma``, the discount the update
+    bootstraps with (:func:`td3_target`'s gamma^horizon). TD3's collectors (local and on Ray) and its demonstrations
+    write through it, so the gamma of the rewards is the update's."""
+    return NStepWriter(buffer, num_envs, config.n_step, config.gamma)
 
 
 def td3_target(

@@ -27,8 +27,8 @@ import numpy.typing as npt
 
 from psrab.learn.metrics import ANY_INFO_KEYS, FINAL_INFO_KEYS
 from psrab.learn.networks import MLPParams
-from psrab.learn.replay import GoalRelabel, HindsightWriter, NStepWriter, ReplayBuffer
-from psrab.learn.td3 import exploration_action, hold_start_probability, random_action
+from psrab.learn.replay import GoalRelabel, HindsightWriter, ReplayBuffer
+from psrab.learn.td3 import TD3Config, exploration_action, hold_start_probability, n_step_writer, random_action
 from psrab.learn.vector_env import EpisodeInfoTracker, LockstepVectorEnv, reset_ended
 
 
@@ -84,40 +84,35 @@ class TD3Collector:
     Args:
         env: a ``VectorEnv`` with autoreset disabled, Box(-1, 1) actions of size ``buffer.act_dim``.
         buffer: the replay buffer to fill.
+        config: the TD3 hyper-parameters the collection follows: ``exploration_noise`` (Gaussian exploration std),
+            ``random_action_hold`` (env steps each random action after the warm-up is held; a hold ends early when
+            its episode does), ``n_step`` and ``gamma`` (the transitions written, through
+            :func:`~psrab.learn.td3.n_step_writer`) and ``hindsight_goals`` (relabelled copies of each transition
+            written at its episode's end, :class:`~psrab.learn.replay.HindsightWriter`, seeded by ``seed``).
         seed: seed of the exploration PRNG key.
         warmup_steps: purely random actions while ``buffer.size < warmup_steps``.
-        exploration_noise: Gaussian exploration std (TD3Config.exploration_noise).
-        random_action_hold: env steps each random action after the warm-up is held (TD3Config.random_action_hold);
-            a hold ends early when its episode does.
-        n_step: env steps each transition written to ``buffer`` spans (TD3Config.n_step; :class:`NStepWriter`).
-        gamma: the discount of an n-step transition's rewards (TD3Config.gamma; unused with ``n_step`` 1).
         first_episode_seed: reset seed of the first episode; episode k (counted over all workers, in
             reset order) uses ``first_episode_seed + k``.
         final_info_keys: info keys recorded at each episode's last step (when present).
         any_info_keys: info keys recorded as "truthy at any step" (when present).
         action_hook: called with the observations (B, obs_dim) and the actions (B, act_dim) of each step after the
             warm-up, just before the env steps them; None: nothing.
-        hindsight_goals: relabelled copies of each transition written at its episode's end (TD3Config.hindsight_goals;
-            :class:`~psrab.learn.replay.HindsightWriter`, seeded by ``seed``); 0: none.
-        goal_relabel: the task's goal relabelling (``Task.goal_relabel``); needed when ``hindsight_goals`` > 0.
+        goal_relabel: the task's goal relabelling (``Task.goal_relabel``); needed when ``config.hindsight_goals``
+            > 0.
     """
 
     def __init__(
         self,
         env: LockstepVectorEnv,
         buffer: ReplayBuffer,
+        config: TD3Config,
         *,
         seed: int,
         warmup_steps: int,
-        exploration_noise: float,
-        random_action_hold: int = 1,
-        n_step: int = 1,
-        gamma: float = 0.99,
         first_episode_seed: int = 0,
         final_info_keys: Sequence[str] = FINAL_INFO_KEYS,
         any_info_keys: Sequence[str] = ANY_INFO_KEYS,
         action_hook: Callable[[npt.NDArray[np.float32], npt.NDArray[np.float32]], None] | None = None,
-        hindsight_goals: int = 0,
         goal_relabel: GoalRelabel | None = None,
     ) -> None:
         self.env = env
@@ -125,19 +120,14 @@ class TD3Collector:
         self.buffer = buffer
         self.num_envs = int(env.num_envs)
         self.warmup_steps = int(warmup_steps)
-        self.exploration_noise = float(exploration_noise)
-        if random_action_hold < 1:
-            raise ValueError(f"random_action_hold must be >= 1 env step, got {random_action_hold}")
-        self.random_action_hold = int(random_action_hold)
-        self._writer = NStepWriter(buffer, self.num_envs, n_step, gamma)
+        self.exploration_noise = float(config.exploration_noise)
+        self.random_action_hold = int(config.random_action_hold)  # >= 1, as TD3Config checked
+        self._writer = n_step_writer(buffer, self.num_envs, config)
         self._hindsight: HindsightWriter | None = None
-        if hindsight_goals:
-            if goal_relabel is None or n_step != 1:
-                raise ValueError(
-                    f"hindsight_goals ({hindsight_goals}) needs a goal_relabel (got {goal_relabel!r}) and n_step 1 "
-                    f"(got {n_step})"
-                )
-            self._hindsight = HindsightWriter(buffer, goal_relabel, self.num_envs, hindsight_goals, seed)
+        if config.hindsight_goals:  # with n_step 1, as TD3Config checked
+            if goal_relabel is None:
+                raise ValueError(f"hindsight_goals ({config.hindsight_goals}) needs a goal_relabel, got None")
+            self._hindsight = HindsightWriter(buffer, goal_relabel, self.num_envs, config.hindsight_goals, seed)
         self._info = EpisodeInfoTracker(self.num_envs, final_info_keys, any_info_keys)
         self._key = jax.random.PRNGKey(seed)
         self._next_episode_seed = int(first_episode_seed)

@@ -25,7 +25,7 @@ class Backend(Protocol):
     def td3_collector(
         self, config: TrainConfig, env: VectorEnv, buffer: ReplayBuffer, **collector_args: Any
     ) -> ExperienceCollector:
-        """TD3's collector, filling ``buffer``; ``collector_args`` as for ``TD3Collector``."""
+        """TD3's collector of ``config.td3``, filling ``buffer``; ``collector_args`` as for ``TD3Collector``."""
         ...
 
     def es_evaluator(self, config: TrainConfig, env: VectorEnv) -> OffspringEvaluator:
@@ -39,7 +39,7 @@ class LocalBackend:
     def td3_collector(
         self, config: TrainConfig, env: VectorEnv, buffer: ReplayBuffer, **collector_args: Any
     ) -> ExperienceCollector:
-        return TD3Collector(env, buffer, **collector_args)
+        return TD3Collector(env, buffer, config.td3, **collector_args)
 
     def es_evaluator(self, config: TrainConfig, env: VectorEnv) -> OffspringEvaluator:
         return LocalEvaluator(env, config.es)

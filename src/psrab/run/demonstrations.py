@@ -18,7 +18,8 @@ import numpy as np
 from gymnasium.vector import VectorEnv
 
 from psrab.envs.scripted import JacobianReacher, ScriptedPickAndLift
-from psrab.learn.replay import NStepWriter, ReplayBuffer
+from psrab.learn.replay import ReplayBuffer
+from psrab.learn.td3 import TD3Config, n_step_writer
 from psrab.learn.vector_env import reset_ended
 
 CONTROLLERS = {
@@ -62,37 +63,33 @@ def add_demonstrations(
     env: VectorEnv,
     buffer: ReplayBuffer,
     task: str,
-    episodes: int,
+    config: TD3Config,
     first_seed: int,
-    noise: float = 0.0,
-    tilt_gain: float | None = None,
-    n_step: int = 1,
-    gamma: float = 0.99,
 ) -> int:
-    """Add the transitions of ``episodes`` successful scripted episodes of ``task`` to ``buffer``.
+    """Add the transitions of ``config.demo_episodes`` successful scripted episodes of ``task`` to ``buffer``.
 
     Args:
         env: the run's batched env (a ``VectorEnv`` over a ``BatchedArmEnv``, autoreset disabled).
-        buffer: the replay buffer; gets ``episodes * episode_steps`` transitions, episode after episode (one per
-            env step, also with ``n_step`` > 1: an episode's last ones then span fewer steps).
+        buffer: the replay buffer; gets ``demo_episodes * episode_steps`` transitions, episode after episode (one
+            per env step, also with ``n_step`` > 1: an episode's last ones then span fewer steps).
         task: the task name (a key of ``CONTROLLERS``).
-        episodes: successful episodes wanted.
+        config: the run's TD3 hyper-parameters: ``demo_episodes``, the successful episodes wanted; ``demo_noise``,
+            the std of Gaussian noise on the controller's joint actions (action units; the gripper entry is not
+            noised; the buffer stores the executed, noisy actions); ``demo_tilt_gain``, pick-and-lift only: steer
+            the hand's tilt at this gain (1/s) in the nullspace of position and yaw (``ScriptedPickAndLift``'s
+            ``tilt_gain``; None: the whole orientation is steered); ``n_step`` and ``gamma``: the transitions are
+            written as the agent's own (:func:`~psrab.learn.td3.n_step_writer`).
         first_seed: reset seed of the first scripted episode; later ones take the next seeds. It also seeds the
             noise.
-        noise: std of Gaussian noise on the controller's joint actions (action units; the gripper entry is not
-            noised); the buffer stores the executed, noisy actions.
-        tilt_gain: pick-and-lift only: steer the hand's tilt at this gain (1/s) in the nullspace of position and
-            yaw (``ScriptedPickAndLift``'s ``tilt_gain``); None: the whole orientation is steered.
-        n_step, gamma: written as n-step transitions of this discount, as the agent's own (``td3.n_step``,
-            :class:`~psrab.learn.replay.NStepWriter`); 1: one-step.
     Returns:
         the number of scripted episodes run (successful or not).
     Raises:
-        ValueError: for a task without a controller, or if fewer than ``episodes`` of
-            ``MAX_ATTEMPTS_PER_DEMO * episodes`` scripted episodes succeed.
+        ValueError: for a task without a controller, or if fewer than ``demo_episodes`` of
+            ``MAX_ATTEMPTS_PER_DEMO * demo_episodes`` scripted episodes succeed.
     """
-    controller = make_controller(task, tilt_gain)
-    writer = NStepWriter(buffer, 1, n_step, gamma)
+    episodes, noise = config.demo_episodes, config.demo_noise
+    controller = make_controller(task, config.demo_tilt_gain)
+    writer = n_step_writer(buffer, 1, config)
     rng = np.random.default_rng(first_seed)
     joints = env.unwrapped.sim.robot.dof
     num_envs, added, attempts = int(env.num_envs), 0, 0

@@ -362,9 +362,9 @@ class TD3Worker:
     """Ray actor: a batched env of B_w envs and a :class:`TD3Collector` over a :class:`ScratchBuffer`.
 
     Args:
-        config: the run's configuration.
+        config: the run's configuration; its ``td3`` is the collector's.
         num_envs: B_w.
-        collector_args: keyword arguments of :class:`TD3Collector` (seeds, warm-up, noise, info keys).
+        collector_args: keyword arguments of :class:`TD3Collector` (seeds, warm-up, info keys).
         state: a :meth:`TD3Collector.state_dict` to continue from (a replacement worker), or None.
     """
 
@@ -376,7 +376,7 @@ class TD3Worker:
             int(space.shape[0]) for space in (self.env.single_observation_space, self.env.single_action_space)
         )
         self.buffer = ScratchBuffer(obs_dim, act_dim)
-        self.collector = TD3Collector(self.env, self.buffer, **collector_args)  # type: ignore[arg-type]
+        self.collector = TD3Collector(self.env, self.buffer, config.td3, **collector_args)  # type: ignore[arg-type]
         if state is not None:
             self.collector.load_state_dict(state)
 
@@ -406,12 +406,11 @@ class RayTD3Collector:
 
     Args:
         config: the run's configuration: ``num_envs`` envs in all, split over ``ray_workers`` actors
-            (``np.array_split`` sizes); ``td3.warmup_steps``, ``td3.exploration_noise``, ``td3.random_action_hold``,
-            ``td3.n_step`` and ``td3.gamma`` unless given.
+            (``np.array_split`` sizes); every worker's collector follows ``config.td3`` (as :class:`TD3Collector`'s
+            ``config``).
         buffer: the learner's replay buffer; each :meth:`step` adds the transitions of ``num_envs`` env steps to it
-            (``num_envs`` one-step ones; with ``n_step`` > 1 the n-step ones the step completed).
-        seed, warmup_steps, exploration_noise, random_action_hold, n_step, gamma, first_episode_seed, final_info_keys,
-        any_info_keys:
+            (``num_envs`` one-step ones; with ``td3.n_step`` > 1 the n-step ones the step completed).
+        seed, warmup_steps, first_episode_seed, final_info_keys, any_info_keys:
             as for :class:`TD3Collector` (worker 0 uses them as they are; see the module docstring for w > 0).
     """
 
@@ -421,11 +420,7 @@ class RayTD3Collector:
         buffer: ReplayBuffer,
         *,
         seed: int,
-        warmup_steps: int | None = None,
-        exploration_noise: float | None = None,
-        random_action_hold: int | None = None,
-        n_step: int | None = None,
-        gamma: float | None = None,
+        warmup_steps: int,
         first_episode_seed: int = 0,
         final_info_keys: Sequence[str] = FINAL_INFO_KEYS,
         any_info_keys: Sequence[str] = ANY_INFO_KEYS,
@@ -436,19 +431,11 @@ class RayTD3Collector:
         self.config, self.buffer = config, buffer
         self.num_envs = int(config.num_envs)
         self.worker_envs = [len(a) for a in np.array_split(np.arange(self.num_envs), self.num_workers)]
-        self.warmup_steps = int(config.td3.warmup_steps if warmup_steps is None else warmup_steps)
+        self.warmup_steps = int(warmup_steps)
         self._args = [
             {
                 "seed": int(seed) if w == 0 else int(np.random.SeedSequence([int(seed), w]).generate_state(1)[0]),
                 "warmup_steps": self.warmup_steps,
-                "exploration_noise": float(
-                    config.td3.exploration_noise if exploration_noise is None else exploration_noise
-                ),
-                "random_action_hold": int(
-                    config.td3.random_action_hold if random_action_hold is None else random_action_hold
-                ),
-                "n_step": int(config.td3.n_step if n_step is None else n_step),
-                "gamma": float(config.td3.gamma if gamma is None else gamma),
                 "first_episode_seed": int(first_episode_seed) + worker_seed_offset(w, self.num_workers),
                 "final_info_keys": tuple(final_info_keys),
                 "any_info_keys": tuple(any_info_keys),
@@ -547,7 +534,8 @@ class RayTD3Collector:
 def make_td3_collector(config: TrainConfig, buffer: ReplayBuffer, **collector_args: Any) -> RayTD3Collector:
     """Connect to Ray (:func:`connect`) and start the TD3 collector of ``config`` feeding ``buffer``.
 
-    ``collector_args`` are :class:`TD3Collector`'s keyword arguments (``seed`` required).
+    ``collector_args`` are :class:`TD3Collector`'s keyword arguments (``seed`` and ``warmup_steps`` required); the
+    collectors follow ``config.td3``.
     """
     connect(config)
     return RayTD3Collector(config, buffer, **collector_args)

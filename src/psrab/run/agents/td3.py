@@ -69,17 +69,12 @@ class TD3Learner:
         collector_args: dict[str, Any] = {
             "seed": config.seed + 1,
             "warmup_steps": self.warmup_size,
-            "exploration_noise": td3.exploration_noise,
-            "random_action_hold": td3.random_action_hold,
-            "n_step": td3.n_step,
-            "gamma": td3.gamma,
             "first_episode_seed": training_seeds(config.seed).start,
         }
         if config.bias.critic:
             collector_args["action_hook"] = self._critic_row_hook(env)
         if td3.hindsight_goals:  # the config has checked: a psrab task with a goal, the local backend
             sim = env.unwrapped.sim
-            collector_args["hindsight_goals"] = td3.hindsight_goals
             collector_args["goal_relabel"] = sim.task.goal_relabel(sim.observation_layout)
         backend = backend_of(config)
         self.collector: ExperienceCollector = backend.td3_collector(config, env, self.buffer, **collector_args)
@@ -121,17 +116,7 @@ class TD3Learner:
         if not td3.demo_episodes:
             return None
         seed = demonstration_seeds(self.config.seed).start
-        attempts = add_demonstrations(
-            self.env,
-            self.buffer,
-            self.config.task,
-            td3.demo_episodes,
-            seed,
-            td3.demo_noise,
-            td3.demo_tilt_gain,
-            td3.n_step,
-            td3.gamma,
-        )
+        attempts = add_demonstrations(self.env, self.buffer, self.config.task, td3, seed)
         return (
             f"{self.demo_transitions} transitions of {td3.demo_episodes} successful scripted episodes "
             f"(of {attempts} run) put in the replay buffer"
