@@ -140,6 +140,7 @@ def bias_entries(
     constraint_rows: np.ndarray | None,
     step_size: float,
     action_scale: np.ndarray,
+    speed: np.ndarray | None,
     threshold: float,
     max_damping: float,
 ) -> list[Any]:
@@ -153,9 +154,10 @@ def bias_entries(
         constraint_rows: rows (*batch, c, n) over the arm's action entries that b must be orthogonal to, or None.
         step_size: alpha (rad/s per unit gradient).
         action_scale: joint units per action unit (n,).
+        speed: ``control.joint_speed(action_scale)``, the joint speed (n,) rad/s of one action unit (None for
+            torques), computed once by the caller: it does not change from step to step.
         threshold, max_damping: of the damped pseudo-inverse.
     """
-    speed = control.joint_speed(action_scale)
     if speed is None:
         if readout.batch_shape:
             raise ValueError("a joint-torque bias takes one env, not a batch")

@@ -252,6 +252,8 @@ class _Bias:
         self.entries = arm.action_indices(self.action_size)
         self.limits = _speed_limits(arm) if arm.qd_max is not None else _arm_box(action_space, arm, self.entries)
         self.caps = _speed_caps(arm, float(max_speed))
+        self.speed = arm.control.joint_speed(arm.action_scale)
+        """The joint speed (n,) rad/s of one action unit (None under torque control)."""
         self.l1, self.reports_l1 = _reported_l1(readout, reference_pose)
         robot = readout.robot
         q_ref = {} if reference_pose is None else {"q_ref": reference_pose}
@@ -325,6 +327,7 @@ class _Bias:
             None if extra is None else extra[..., entries],
             self.step_size,
             arm.action_scale,
+            self.speed,
             **self.projector,
         )
         scale, clipped = _scale_entries(vector_entries(actions[..., entries]), push, self.limits, self.caps)
