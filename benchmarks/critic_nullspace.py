@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from psrab.bias import bias_action
-from psrab.bias.task_space import task_jacobian
+from psrab.bias.readout import task_jacobian
 from psrab.bias.wrapper import bias_wrapper_of
 from psrab.learn.critic_probe import log_log_slope, value_changes
 from psrab.learn.td3 import act, critic_action_gradient, td3_state_from_arrays

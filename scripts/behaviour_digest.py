@@ -92,7 +92,7 @@ OBJECTIVES = ("none", "reference", "obstacle", "joint-limits")
 """``none`` and the names of ``psrab.bias.objectives.OBJECTIVES`` at the merge base (a new one: see
 :func:`unlisted_names`)."""
 TASK_SPACES = ("position", "position-yaw", "pose")
-"""The keys of ``psrab.bias.task_space.TASK_ROWS`` at the merge base."""
+"""The keys of ``TASK_ROWS`` at the merge base (then in ``psrab.bias.task_space``, now ``psrab.bias.readout``)."""
 MAX_SPEEDS = (math.inf, 0.3)
 """Bias max speeds (rad/s): none, and a cap that binds."""
 REFUSALS = (TypeError, ValueError)
@@ -379,8 +379,12 @@ def unlisted_names() -> list[str]:
     found = []
     try:
         from psrab.bias.objectives import OBJECTIVES as SHIPPED
-        from psrab.bias.task_space import TASK_ROWS
         from psrab.envs.registration import TASKS
+
+        try:
+            from psrab.bias.readout import TASK_ROWS
+        except ImportError:  # the merge base
+            from psrab.bias.task_space import TASK_ROWS
     except ImportError as error:
         return [f"(could not read psrab's lists: {error})"]
     found += [f"objective {name}" for name in SHIPPED if name not in OBJECTIVES]

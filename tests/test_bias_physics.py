@@ -357,7 +357,7 @@ def test_the_task_space_bias_is_bit_identical_alone_and_in_a_batch(task_space):
     """Three single envs and one batch of three, the same seeds and actions, constraint rows on some steps: the same
     executed biases, bit for bit, in the nullspace of the task Jacobian (and of the rows)."""
     from psrab.bias import BatchedRedundantActionBias
-    from psrab.bias.task_space import task_jacobian
+    from psrab.bias.readout import task_jacobian
     from psrab.envs import BatchedArmEnv
 
     seeds, steps = [21, 22, 23], 8

@@ -27,7 +27,7 @@ def test_with_the_critic_row_q_changes_to_second_order_along_the_bias_and_to_fir
     """Real reach states after random steps, random actions and an untrained critic (the property holds for any
     differentiable critic): mean |Q(s, a + eps b/|b|) - Q(s, a)| grows as eps (slope 1) along the kinematic bias and
     as eps^2 (slope 2) along the bias with the critic's row, whose first-order change g . b is 0."""
-    from psrab.bias.task_space import task_jacobian
+    from psrab.bias.readout import task_jacobian
 
     env = BatchedRedundantActionBias(BatchedArmEnv("reach", 32), "reference", task_space=task_space)
     obs, _ = env.reset(seed=list(range(32)))

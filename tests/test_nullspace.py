@@ -18,7 +18,7 @@ from psrab.bias.nullspace import (
     nullspace_projector,
     project_onto_nullspace,
 )
-from psrab.bias.task_space import TASK_SPACES, task_jacobian
+from psrab.bias.readout import TASK_SPACES, task_jacobian
 from psrab.robot import PANDA
 from psrab.robot.kinematics import ArmKinematics
 

@@ -21,7 +21,7 @@ import mujoco
 import numpy as np
 
 from psrab.bias.objectives import SecondaryObjective
-from psrab.bias.task_space import task_jacobian
+from psrab.bias.readout import task_jacobian
 from psrab.robot.arm import ArmDescription
 from psrab.robot.inertia import joint_inertia
 from psrab.robot.kinematics import as_slice

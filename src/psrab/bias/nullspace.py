@@ -1,7 +1,7 @@
 """The nullspace projector of a task Jacobian (PSRAB, CoRL 2021, eq. 9-10).
 
 ``N = I - J+ J`` with ``J+ = J^T (J J^T + lambda^2 I)^-1`` for J of shape (..., k, n), 1 <= k < n: the paper's
-``J = J_v`` (k = 3), or the 4- and 6-row task Jacobians of ``psrab.bias.task_space``, with any further constraint
+``J = J_v`` (k = 3), or the 4- and 6-row task Jacobians of ``psrab.bias.readout``, with any further constraint
 rows (a critic's gradient) stacked below. The damping ``lambda^2`` is zero while ``mu = 1 / trace((J J^T)^-1)``
 stays above ``threshold^2`` (so J+ is then exactly the Moore-Penrose pseudo-inverse) and rises smoothly to
 ``max_damping^2`` at a singular pose (so J+ stays finite): the adaptive damping of Maciejewski & Klein (1988), with

@@ -22,7 +22,7 @@ from those of ``a`` alone by exactly ``s b``: ``J_v (s b) = 0`` holds and the ti
 first order). ``info["bias"]`` is that executed ``s b`` and ``info["bias_scale"]`` is ``s``. Where no limit binds
 (every action in the box of the Panda and the iiwa, whose qd_max exceed 1 rad/s) ``clip(a)`` is ``a``.
 
-With ``task_space`` (ours, beyond the paper; ``psrab.bias.task_space``) the bias lies in the nullspace of more
+With ``task_space`` (ours, beyond the paper; ``psrab.bias.readout``) the bias lies in the nullspace of more
 rows than J_v: ``position-yaw`` adds the hand's yaw rate (the world-z row of its angular-velocity Jacobian J_w),
 ``pose`` all of J_w. A learner may hand the wrapper further constraint rows for the next step
 (:meth:`RedundantActionBias.constrain_next_step`, e.g. TD3's critic gradient grad_a Q(s, a), so that Q is unchanged
@@ -49,8 +49,7 @@ from psrab.bias.arm import MjDataReadout
 from psrab.bias.control import bias_entries, velocity_bias_entries
 from psrab.bias.nullspace import MAX_DAMPING, SINGULAR_THRESHOLD, entries_to_array, entry_ops, vector_entries
 from psrab.bias.objectives import ReferencePose, SecondaryObjective, make_objective
-from psrab.bias.readout import ArmReadout, SimulationReadout, is_psrab_env
-from psrab.bias.task_space import TASK_ROWS, check_task_space
+from psrab.bias.readout import TASK_ROWS, ArmReadout, SimulationReadout, check_task_space, is_psrab_env
 from psrab.robot.arm import ArmDescription
 from psrab.robot.description import Robot
 
@@ -378,7 +377,7 @@ class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
         max_speed: the largest joint speed (rad/s) of the executed bias (ours; inf: no cap, the paper); refused for
             a torque-controlled arm.
         task_space: the hand's velocities the bias leaves unchanged: ``position`` (the paper's), ``position-yaw``
-            or ``pose`` (see ``psrab.bias.task_space``).
+            or ``pose`` (see ``psrab.bias.readout``).
         threshold, max_damping: of the damped pseudo-inverse (see ``psrab.bias.nullspace``).
         arm: the arm's description (``psrab.robot.arm.ArmDescription``), read from the env's MjData
             (``psrab.bias.arm.MjDataReadout``); None: the env must be psrab's.

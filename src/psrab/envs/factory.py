@@ -124,7 +124,7 @@ def make_arm_env(
         bias_log_loss: the bias descends log L instead of L (see ``psrab.bias.wrapper``).
         bias_max_speed: the largest joint speed (rad/s) of the executed bias (inf: no cap).
         bias_task_space: the hand's velocities the bias leaves unchanged: ``position`` (the paper's), ``position-yaw``
-            or ``pose`` (see ``psrab.bias.task_space``).
+            or ``pose`` (see ``psrab.bias.readout``).
         l1_penalty: the reward-shaping baseline's weight of L1 in the reward (a psrab task's batch only; 0: none).
         bias_switch: turns the bias on and off between steps (a psrab task's; None: always on).
         options: a psrab task's own options (pick-and-lift's ``grasp``) and, for a single env, ``ArmEnv``'s

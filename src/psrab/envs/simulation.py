@@ -118,7 +118,7 @@ class ArmSimulation:
         """Tip linear-velocity Jacobians J_v (B, 3, n) in m/rad at the current state."""
         self.angular_jacobian = np.zeros((B, 3, robot.dof))
         """Tip angular-velocity Jacobians J_w (B, 3, n) in rad/rad at the current state, in the world frame (row 2: the
-        rate about world z); the task-space rows of the bias (``psrab.bias.task_space``)."""
+        rate about world z); the task-space rows of the bias (``psrab.bias.readout``)."""
         self.l1_value = (np.zeros(B), np.zeros((B, robot.dof)))
         """``self.l1`` at the current state: the loss (B,) in rad^2 and its gradient (B, n) in rad (a bias to the same
         reference pose reuses them instead of computing them again)."""

@@ -16,7 +16,7 @@ from typing import Any, Literal
 import numpy as np
 
 from psrab.bias.objectives import OBJECTIVES
-from psrab.bias.task_space import TASK_ROWS, TASK_SPACES
+from psrab.bias.readout import TASK_ROWS, TASK_SPACES
 from psrab.envs.pick_and_lift import FRICTION_GRASP, GRASPS
 from psrab.envs.registration import TASKS, robot_tasks
 from psrab.envs.task import Task
