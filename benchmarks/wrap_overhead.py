@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 import psrab
-from psrab.bias.arm_wrapper import ArmLosses
+from psrab.bias.wrapper import ArmLosses
 from psrab.integrations.gymnasium_mujoco import PUSHER
 
 Q_REF = np.array([0.3, 0.3, 0.3, -0.5, 0.3, -0.5, 0.3])

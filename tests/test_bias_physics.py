@@ -406,3 +406,17 @@ def test_constraint_rows_hold_for_one_step_and_are_checked():
         env.constrain_next_step(np.ones((3, 8)))
     with pytest.raises(ValueError, match="unknown task space 'yaw'"):
         RedundantActionBias(gym.make("psrab/PandaReach-v0"), "reference", task_space="yaw")
+
+
+def test_alpha_set_between_steps_switches_the_bias_and_a_bad_one_is_refused_keeping_the_old():
+    env = RedundantActionBias(gym.make("psrab/PandaReach-v0"), "reference", step_size=1.0)
+    env.reset(seed=0)
+    action = np.zeros(env.action_space.shape)
+    assert np.abs(env.step(action)[4]["bias"]).max() > 1e-3
+    env.step_size = 0.0
+    _, _, _, _, info = env.step(action)
+    assert np.all(info["bias"] == 0.0) and info["secondary_loss"] > 0  # off: no bias, the loss still reported
+    with pytest.raises(ValueError, match="step_size"):
+        env.step_size = float("nan")
+    assert env.step_size == 0.0
+    env.close()

@@ -10,8 +10,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from psrab.bias.arm_wrapper import ArmLosses
-from psrab.bias.wrapper import bias_wrapper_of
+from psrab.bias.wrapper import ArmLosses, bias_wrapper_of
 from psrab.envs.factory import make_arm_env
 from psrab.run.checkpoint import load_checkpoint
 from psrab.run.config import TrainConfig, ValidationConfig, preset, replace

@@ -15,8 +15,8 @@ import gymnasium as gym
 import numpy as np
 
 import psrab
-from psrab.bias.arm_wrapper import ArmLosses
 from psrab.bias.control import JointTorque
+from psrab.bias.wrapper import ArmLosses
 from psrab.integrations.gymnasium_mujoco import PUSHER
 from psrab.run.evaluate import load_run
 from psrab.run.seeds import VALIDATION_SEED

@@ -357,7 +357,45 @@ def _reported_l1(readout: ArmReadout, reference_pose: np.ndarray | None) -> tupl
     return l1, True
 
 
-class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
+class _BiasedSteps:
+    """What the single and the batched wrapper share: ``self.bias`` (a ``_Bias``) steps ``self.env``."""
+
+    bias: _Bias
+    env: Any
+
+    @property
+    def objective(self) -> SecondaryObjective:
+        """The secondary objective the bias descends."""
+        return self.bias.objective
+
+    @property
+    def step_size(self) -> float:
+        """alpha (rad/s per unit gradient); settable between steps (0: the bias is exactly zero, the losses are
+        still reported)."""
+        return self.bias.step_size
+
+    @step_size.setter
+    def step_size(self, step_size: float) -> None:
+        self.bias.step_size = check_step_size(step_size)
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        return self.bias.reset(self.env, self.env.reset(**kwargs))
+
+    def step(self, action: np.ndarray) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
+        return self.bias.step(self.env.step, action)
+
+    def constrain_next_step(self, rows: np.ndarray) -> None:
+        """Make the next step's bias orthogonal to ``rows`` ((*batch, c, action_size)) as well, below the task rows.
+
+        Only the rows' directions over the arm's entries count (they are used at unit length; the gripper's entries
+        are not read), and they hold in action units: ``rows . b = 0``. After that one step the rows are dropped.
+        E.g. a critic's grad_a Q(s, a) at the action a about to be stepped: Q(s, a + s b) = Q(s, a) to first order.
+        Raises ValueError for a wrong shape, NaN, or rows that with the task's leave the arm no nullspace.
+        """
+        self.bias.constrain_next_step(rows)
+
+
+class RedundantActionBias(_BiasedSteps, gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Executes ``clip(a) + s b`` in an env holding a redundant arm; ``info`` adds ``bias`` (the action's shape, the
     executed s b), ``bias_scale`` (s), ``secondary_loss`` (this objective's loss after the step or reset) and ``l1``.
 
@@ -385,7 +423,7 @@ class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """
 
     executes_bias = True
-    """Whether the env is handed ``clip(a) + s b`` (``psrab.bias.arm_wrapper.ArmLosses``, the unbiased twin, only
+    """Whether the env is handed ``clip(a) + s b`` (``ArmLosses``, the unbiased twin, only
     reports)."""
 
     def __init__(
@@ -428,28 +466,8 @@ class RedundantActionBias(gym.Wrapper, gym.utils.RecordConstructorArgs):
             max_damping=max_damping,
         )
 
-    @property
-    def objective(self) -> SecondaryObjective:
-        return self.bias.objective
 
-    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        return self.bias.reset(self.env, self.env.reset(**kwargs))
-
-    def step(self, action: np.ndarray) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        return self.bias.step(self.env.step, action)
-
-    def constrain_next_step(self, rows: np.ndarray) -> None:
-        """Make the next step's bias orthogonal to ``rows`` (c, action_size) as well, below the task rows.
-
-        Only the rows' directions over the arm's entries count (they are used at unit length; the gripper's entries
-        are not read), and they hold in action units: ``rows . b = 0``. After that one step the rows are dropped.
-        E.g. a critic's grad_a Q(s, a) at the action a about to be stepped: Q(s, a + s b) = Q(s, a) to first order.
-        Raises ValueError for a wrong shape, NaN, or rows that with the task's leave the arm no nullspace.
-        """
-        self.bias.constrain_next_step(rows)
-
-
-class BatchedRedundantActionBias(VectorWrapper):
+class BatchedRedundantActionBias(_BiasedSteps, VectorWrapper):
     """The batched form: executes ``clip(a) + s b`` for every env of a ``BatchedArmEnv`` at once, read from its
     simulator (env i bit for bit as a single env).
 
@@ -484,19 +502,33 @@ class BatchedRedundantActionBias(VectorWrapper):
             max_damping=max_damping,
         )
 
-    @property
-    def objective(self) -> SecondaryObjective:
-        return self.bias.objective
 
-    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        return self.bias.reset(self.env, self.env.reset(**kwargs))
+class ArmLosses(RedundantActionBias):
+    """The unbiased twin of :class:`RedundantActionBias`: reports the same ``secondary_loss`` and ``l1`` and executes
+    the policy's action unchanged. The unbiased agent of a comparison runs in it, so that both conditions report the
+    same L1.
 
-    def step(self, actions: np.ndarray) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
-        return self.bias.step(self.env.step, actions)
+    Args:
+        env, objective, reference_pose, arm: as :class:`RedundantActionBias` (``arm`` may be given positionally).
+    """
 
-    def constrain_next_step(self, rows: np.ndarray) -> None:
-        """:meth:`RedundantActionBias.constrain_next_step` for every env: ``rows`` (B, c, action_size)."""
-        self.bias.constrain_next_step(rows)
+    def __init__(
+        self,
+        env: gym.Env,
+        arm: ArmDescription | None = None,
+        objective: str | SecondaryObjective = "reference",
+        reference_pose: np.ndarray | None = None,
+    ):
+        gym.utils.RecordConstructorArgs.__init__(  # first: the base class's record would stand otherwise
+            self, arm=arm, objective=objective, reference_pose=reference_pose
+        )
+        super().__init__(env, objective, step_size=0.0, arm=arm, reference_pose=reference_pose)
+
+    executes_bias = False
+
+    def step(self, action: np.ndarray) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return obs, reward, terminated, truncated, self.bias.report(info)
 
 
 def bias_wrapper_of(env: Any) -> RedundantActionBias | BatchedRedundantActionBias | None:

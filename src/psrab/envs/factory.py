@@ -64,7 +64,7 @@ class BiasSwitch:
 
     def _apply(self) -> None:
         if self._wrapper is not None:
-            self._wrapper.bias.step_size = float(self._step_size) if self._on else 0.0
+            self._wrapper.step_size = self._step_size if self._on else 0.0
 
 
 def _bias_objective(

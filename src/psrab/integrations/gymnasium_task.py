@@ -26,8 +26,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from psrab.bias.arm_wrapper import ArmLosses
 from psrab.bias.objectives import SecondaryObjective
+from psrab.bias.wrapper import ArmLosses
 from psrab.envs.registration import TASKS
 from psrab.integrations import describe, wrap
 
