@@ -6,7 +6,8 @@ offspring episodes at a time. The env is a ``gymnasium.vector.VectorEnv`` with a
 (``gymnasium.vector.AutoresetMode.DISABLED``): ``reset(seed=[B ints])`` -> ``(obs (B, obs_dim), info)``;
 ``step(actions (B, act_dim))`` -> ``(obs, reward (B,), terminated (B,), truncated (B,), info)``, with
 ``info`` a dict of ``(B,)`` arrays (Gymnasium adds boolean ``"_key"`` masks saying which entries are set).
-Sub-environments that ended are reset with ``options={"reset_mask": mask}`` (Gymnasium >= 1.1).
+Sub-environments that ended are reset with ``options={"reset_mask": mask}`` (Gymnasium >= 1.1). The episodes that
+ended are reported to the training loop as :data:`EpisodeResults` (:func:`episode_table`).
 """
 
 from __future__ import annotations
@@ -16,6 +17,10 @@ from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
+
+EpisodeResults = list[dict[str, np.ndarray]]
+"""Training episodes that ended, as tables of ``(E,)`` arrays: ``returns``, ``final_<key>``, ``any_<key>``
+(:func:`episode_table`)."""
 
 
 class LockstepVectorEnv(Protocol):
@@ -130,3 +135,17 @@ class EpisodeInfoTracker:
             values[envs] = np.nan
         for values in self.any.values():
             values[envs] = 0.0
+
+
+def episode_table(
+    returns: npt.ArrayLike, final_info: Mapping[str, npt.ArrayLike], any_info: Mapping[str, npt.ArrayLike]
+) -> EpisodeResults:
+    """Ended episodes as :data:`EpisodeResults`: their ``returns`` and the aggregates of an
+    :class:`EpisodeInfoTracker` (``final`` and ``any``, by key), each flattened to ``(E,)``."""
+    return [
+        {
+            "returns": np.ravel(returns),
+            **{f"final_{key}": np.ravel(value) for key, value in final_info.items()},
+            **{f"any_{key}": np.ravel(value) for key, value in any_info.items()},
+        }
+    ]

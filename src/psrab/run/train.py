@@ -33,8 +33,9 @@ import numpy as np
 from gymnasium.vector import VectorEnv
 
 from psrab.learn.metrics import METRICS
+from psrab.learn.vector_env import EpisodeResults
 from psrab.run.agents.es import ESLearner
-from psrab.run.agents.protocol import EpisodeResults, Learner
+from psrab.run.agents.protocol import Learner
 from psrab.run.agents.td3 import TD3Learner
 from psrab.run.best_policy import RANKING, ranks_above, validation_record
 from psrab.run.checkpoint import join_parts, load_checkpoint, save_checkpoint, split_parts

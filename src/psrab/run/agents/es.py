@@ -24,7 +24,8 @@ from psrab.learn.openai_es import (
     policy_layer_sizes,
     tell,
 )
-from psrab.run.agents.protocol import CheckpointParts, EpisodeResults, episode_table
+from psrab.learn.vector_env import EpisodeResults, episode_table
+from psrab.run.agents.protocol import CheckpointParts
 from psrab.run.backend import backend_of
 from psrab.run.checkpoint import CheckpointError
 from psrab.run.config import TrainConfig

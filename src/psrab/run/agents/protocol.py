@@ -1,32 +1,18 @@
-"""What the training loop uses of an agent, and the form of the training episodes an agent reports."""
+"""What the training loop uses of an agent (the form of the training episodes it reports:
+:data:`psrab.learn.vector_env.EpisodeResults`)."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import Any, Protocol
 
 import numpy as np
 
+from psrab.learn.vector_env import EpisodeResults
 from psrab.run.policy import Policy
 
-EpisodeResults = list[dict[str, np.ndarray]]
-"""Training episodes that ended, as tables of ``(E,)`` arrays: ``returns``, ``final_<key>``, ``any_<key>``."""
 CheckpointParts = dict[str, dict[str, np.ndarray]]
 """An agent's state as named parts of named arrays (``{"buffer": {"obs": ...}, ...}``); the checkpoint file stores
 array ``<part>.<name>`` for each (:func:`psrab.run.checkpoint.join_parts`)."""
-
-
-def episode_table(
-    returns: np.ndarray, final_info: Mapping[str, np.ndarray], any_info: Mapping[str, np.ndarray]
-) -> EpisodeResults:
-    """Ended episodes as :data:`EpisodeResults`: their ``returns`` and info keys, all ``(E,)``."""
-    return [
-        {
-            "returns": np.ravel(returns),
-            **{f"final_{key}": np.ravel(value) for key, value in final_info.items()},
-            **{f"any_{key}": np.ravel(value) for key, value in any_info.items()},
-        }
-    ]
 
 
 class Learner(Protocol):

@@ -37,7 +37,8 @@ from psrab.learn.td3 import (
     td3_update_steps,
 )
 from psrab.learn.td3_collect import ExperienceCollector
-from psrab.run.agents.protocol import CheckpointParts, EpisodeResults, episode_table
+from psrab.learn.vector_env import EpisodeResults, episode_table
+from psrab.run.agents.protocol import CheckpointParts
 from psrab.run.backend import backend_of
 from psrab.run.checkpoint import CheckpointError
 from psrab.run.config import TrainConfig
