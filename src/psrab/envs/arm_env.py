@@ -2,21 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import gymnasium as gym
 import mujoco
 import numpy as np
 
 from psrab.envs.live_viewer import LiveViewer
-from psrab.envs.simulation import ArmSimulation
-from psrab.envs.task import Task, TaskOutcome
-
-
-def step_info(outcome: TaskOutcome, readings: dict[str, np.ndarray], index: Any = 0) -> dict[str, Any]:
-    """The ``info`` of env ``index`` (an int, or ``slice(None)`` for the whole batch's arrays), copied."""
-    entries = {**outcome.terms, **outcome.extra, **readings, "is_success": outcome.success}
-    return {key: np.array(value[index]) if np.ndim(value[index]) else value[index] for key, value in entries.items()}
+from psrab.envs.simulation import ArmSimulation, step_info
+from psrab.envs.task import Task
 
 
 class ArmEnv(gym.Env):

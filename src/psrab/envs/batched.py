@@ -16,9 +16,8 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from psrab.envs.arm_env import step_info
 from psrab.envs.registration import make_task
-from psrab.envs.simulation import ArmSimulation
+from psrab.envs.simulation import ArmSimulation, step_info
 from psrab.envs.task import Task
 from psrab.robot.description import Robot
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import functools
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -41,6 +42,14 @@ def build_model(task: Task) -> mujoco.MjModel:
     spec = task.robot.load_spec()
     task.build_scene(spec)
     return spec.compile()
+
+
+def step_info(outcome: TaskOutcome, readings: dict[str, np.ndarray], index: Any = 0) -> dict[str, Any]:
+    """The Gymnasium ``info`` of a step (the task's outcome and the readings of :meth:`ArmSimulation.step`) for env
+    ``index`` (an int, or ``slice(None)`` for the whole batch's arrays), copied; used by the single and the batched
+    env alike."""
+    entries = {**outcome.terms, **outcome.extra, **readings, "is_success": outcome.success}
+    return {key: np.array(value[index]) if np.ndim(value[index]) else value[index] for key, value in entries.items()}
 
 
 class ArmSimulation:
