@@ -16,6 +16,7 @@ Each *case* is one seeded piece of behaviour, reduced to a sha256 of every numbe
   reach-obstacle on the iiwa; OpenAI-ES on reach) in a temporary folder, through the command line: every array of
   ``checkpoint.npz``, ``policy.npz`` and ``policy_best.npz`` (sorted by name, their JSON headers without wall times)
   and ``metrics.csv`` without its wall-time column.
+- ``spec/<spec>/<budget>``: every run configuration each shipped ``configs/*.toml`` expands to (run names included).
 - ``evaluate/<published run>/...``: committed runs of ``docs/results/raw`` (config.json + policy.npz, copied to a
   temporary folder) evaluated greedily by ``psrab.run.evaluate``: ``evaluate_run``'s means, and through
   ``greedy_episodes`` every step's info and each episode's length and final info.
@@ -525,6 +526,22 @@ def greedy_digests(run_dir: Path, episodes: int) -> tuple[str, str]:
     return steps.hexdigest(), Digest().add(lengths, finals).hexdigest()
 
 
+def spec_cases(only: str) -> Iterator[tuple[str, Outcome]]:
+    """``spec/<spec>/<budget>``: every run configuration (``psrab.run.config.to_dict``, run names included) that each
+    ``configs/*.toml`` beside the imported psrab expands to, per budget."""
+    import psrab
+    from psrab.run.config import to_dict
+    from psrab.run.experiment import load_spec
+
+    for path in sorted((Path(psrab.__file__).resolve().parents[2] / "configs").glob("*.toml")):
+        spec = load_spec(path)
+        for budget in sorted(spec.budgets):
+            name = f"spec/{path.stem}/{budget}"
+            if _selected(name, only):
+                configs = [to_dict(config) for config in spec.runs(budget, "experiments")]
+                yield name, Outcome(Digest().add(json.dumps(configs, sort_keys=True)).hexdigest())
+
+
 def _selected(name: str, only: str) -> bool:
     return only in name
 
@@ -588,6 +605,8 @@ def compute(only: str = "", report: Callable[[str], None] = print) -> dict[str, 
         for name, make, until_done in generate():
             if _selected(name, only):
                 record(name, step_env(make, case_seed(name), until_done=until_done))
+    for name, outcome in spec_cases(only):
+        record(name, outcome)
     with tempfile.TemporaryDirectory(prefix="behaviour-digest-") as folder:
         for name, outcome in train_cases(only, Path(folder) / "runs"):
             record(name, outcome)
