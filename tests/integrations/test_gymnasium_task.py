@@ -14,6 +14,7 @@ from psrab.bias.wrapper import ArmLosses, bias_wrapper_of
 from psrab.envs.factory import make_arm_env
 from psrab.run.checkpoint import load_checkpoint
 from psrab.run.config import TrainConfig, ValidationConfig, preset, replace
+from psrab.run.env_from_config import make_env
 from psrab.run.policy import Policy
 from psrab.run.train import train
 
@@ -89,8 +90,7 @@ def test_a_pusher_run_trains_reports_l1_and_resumes_bit_identical(tmp_path):
         ({"task": "NoSuchEnv-v0"}, "neither a psrab task"),
         ({"task": "psrab/Reach-v0"}, "name it by its task name"),
         ({"robot": "iiwa14"}, "robot: psrab's own tasks only"),
-        ({"bias": {"task_space": "pose"}}, "bias.task_space: psrab's own tasks only"),
-        ({"bias": {"max_speed": 1.0}}, "bias.max_speed: psrab's own tasks only"),
+        ({"bias": {"critic": True}}, "bias.critic: psrab's own tasks only"),
         ({"l1_penalty": 0.1}, "l1_penalty: psrab's own tasks only"),
     ],
 )
@@ -205,7 +205,21 @@ def test_the_builder_gives_a_gymnasium_ids_single_and_batched_envs_step_for_step
 
 
 def test_the_builder_refuses_psrab_options_for_a_gymnasium_id_and_unknown_names_by_name():
-    with pytest.raises(ValueError, match=r"robot, bias_max_speed, l1_penalty: psrab's own tasks only; .*'Pusher-v5'"):
-        make_arm_env("Pusher-v5", 2, robot="panda", bias_max_speed=1.0, l1_penalty=0.1, reference_pose=Q_REF)
+    with pytest.raises(ValueError, match=r"robot, l1_penalty: psrab's own tasks only; .*'Pusher-v5'"):
+        make_arm_env("Pusher-v5", 2, robot="panda", l1_penalty=0.1, reference_pose=Q_REF)
     with pytest.raises(ValueError, match=r"'rech' is neither a psrab task .*did you mean psrab's 'reach'\?"):
         make_arm_env("rech")
+
+
+def test_a_gymnasium_tasks_bias_takes_the_task_space_and_refuses_a_speed_cap_on_torques_by_name(tmp_path):
+    config = tiny_pusher(tmp_path)
+    posed = replace(config, bias=dataclasses.replace(config.bias, task_space="pose"))
+    env = make_env(posed, None)
+    assert bias_wrapper_of(env).bias.task_space == "pose"
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(env.action_space.shape))
+    assert np.abs(info["bias"]).max() > 0
+    env.close()
+    capped = replace(config, bias=dataclasses.replace(config.bias, max_speed=0.5))
+    with pytest.raises(ValueError, match=r"max_speed caps the bias's joint speed, but arm .* is under JointTorque"):
+        make_env(capped, None)

@@ -146,18 +146,22 @@ def make_arm_env(
         psrab_only = {
             "robot": robot is not None,
             "nthread": nthread != 0,
-            "bias_max_speed": bias_max_speed != np.inf,
-            "bias_task_space": bias_task_space != "position",
             "l1_penalty": l1_penalty != 0.0,
             "bias_switch": bias_switch is not None,
         }
         if given := [name for name, set_ in psrab_only.items() if set_]:
             raise ValueError(
                 f"{', '.join(given)}: psrab's own tasks only; the Gymnasium env {task!r} brings its own arm and "
-                "takes the bias of psrab.wrap (objective, step size, log loss, reference pose, weights)"
+                "takes the bias of psrab.wrap (objective, step size, log loss, max speed, task space, reference "
+                "pose, weights)"
             )
         objective = None if unbiased else _bias_objective(bias, reference_pose, bias_weights)
-        bias_options = {"step_size": bias_step_size, "log_loss": bias_log_loss}
+        bias_options = {
+            "step_size": bias_step_size,
+            "log_loss": bias_log_loss,
+            "max_speed": bias_max_speed,
+            "task_space": bias_task_space,
+        }
 
         def make() -> gym.Env:
             return gymnasium_env(task, objective, reference_pose, bias_options, options)

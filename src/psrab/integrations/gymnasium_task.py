@@ -95,8 +95,8 @@ def gymnasium_env(
 ) -> gym.Env:
     """One env of ``env_id`` as a psrab task (see the module docstring): ``gym.make(env_id, **make_options)``, its
     observations flat (:func:`flat_observations`), biased by ``psrab.wrap`` towards ``objective`` (a name or an
-    objective, with ``bias_options``: ``step_size``, ``log_loss``) or, ``objective`` None, measured by ``ArmLosses``
-    (L1 to ``reference_pose``, rad (n,)), its actions rescaled to [-1, 1]. Built by
+    objective, with ``bias_options``: ``step_size``, ``log_loss``, ``max_speed``, ``task_space``) or, ``objective``
+    None, measured by ``ArmLosses`` (L1 to ``reference_pose``, rad (n,)), its actions rescaled to [-1, 1]. Built by
     ``psrab.envs.factory.make_arm_env``, which checks the id first (:func:`gymnasium_spec`)."""
     env = gym.make(env_id, **make_options)
     try:

@@ -240,20 +240,21 @@ class TrainConfig:
 
     def _check_gymnasium_task(self) -> None:
         """A Gymnasium id that exists, with only what ``psrab.wrap`` does on someone else's env (the arm's reference
-        pose and weights are checked against its limits when the env is built)."""
+        pose and weights are checked against its limits, ``bias.max_speed`` against its control level, when the env
+        is built). The critic's row is not: the learner hands it to a batched psrab env's bias, and a Gymnasium id's
+        batch is B separate envs whose actions are rescaled after the bias."""
         gymnasium_spec(self.task)
         unsupported = {
             "robot": self.robot != "panda",
-            "bias.task_space": self.bias.task_space != "position",
             "bias.critic": self.bias.critic,
-            "bias.max_speed": self.bias.max_speed is not None,
             "l1_penalty": self.l1_penalty != 0.0,
             "backend": self.backend != "local",
         }
         if given := [name for name, set_ in unsupported.items() if set_]:
             raise ValueError(
                 f"{', '.join(given)}: psrab's own tasks only; the Gymnasium env {self.task!r} brings its own arm "
-                "and takes the bias of psrab.wrap (objective, step size, log loss, reference pose, weights)"
+                "and takes the bias of psrab.wrap (objective, step size, log loss, max speed, task space, reference "
+                "pose, weights)"
             )
 
     def _check_bias_nullspace(self) -> None:

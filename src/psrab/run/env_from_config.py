@@ -15,9 +15,9 @@ from psrab.run.config import TrainConfig
 
 def env_arguments(config: TrainConfig, shaped: bool) -> dict[str, Any]:
     """The keyword arguments of :func:`make_arm_env` for the run's env: its reference pose and bias (weights of W:
-    ``config.bias.weights``, empty: 1 for every joint) and, for a psrab task, its robot, physics threads, the bias's
-    speed cap and task space, the task's own options (pick-and-lift's ``grasp``) and, if ``shaped``, the L1 penalty
-    (a Gymnasium id brings its own arm, and ``TrainConfig`` refuses those options for it)."""
+    ``config.bias.weights``, empty: 1 for every joint; speed cap; task space) and, for a psrab task, its robot,
+    physics threads, the task's own options (pick-and-lift's ``grasp``) and, if ``shaped``, the L1 penalty (a
+    Gymnasium id brings its own arm, and ``TrainConfig`` refuses those options for it)."""
     bias = config.bias
     arguments: dict[str, Any] = {
         "reference_pose": config.reference_pose,
@@ -25,6 +25,8 @@ def env_arguments(config: TrainConfig, shaped: bool) -> dict[str, Any]:
         "bias_weights": np.array(bias.weights or 1.0),
         "bias_step_size": bias.step_size,
         "bias_log_loss": bias.log_loss,
+        "bias_max_speed": np.inf if bias.max_speed is None else bias.max_speed,
+        "bias_task_space": bias.task_space,
     }
     if config.gymnasium_task:
         return arguments
@@ -32,8 +34,6 @@ def env_arguments(config: TrainConfig, shaped: bool) -> dict[str, Any]:
         **arguments,
         "robot": config.robot_description,
         "nthread": config.nthread,
-        "bias_max_speed": np.inf if bias.max_speed is None else bias.max_speed,
-        "bias_task_space": bias.task_space,
         "l1_penalty": config.l1_penalty if shaped else 0.0,
         **({"grasp": config.grasp} if config.task == "pick-and-lift" else {}),
     }
