@@ -181,6 +181,12 @@ def _git(*args: str, cwd: Path = REPO) -> str:
     return done.stdout.strip()
 
 
+def _current_code() -> tuple[str, str, str]:
+    """What the current code is: HEAD, the diff of src against it and src's untracked files."""
+    untracked = _git("ls-files", "--others", "--exclude-standard", "--", "src")
+    return _git("rev-parse", "HEAD"), _git("diff", "HEAD", "--", "src"), untracked
+
+
 def base_worktree(rev: str, path: Path) -> tuple[str, Path]:
     """The commit ``rev`` names and its source folder, in a detached worktree at ``path`` (made when missing; an
     existing one must hold that commit)."""
@@ -238,6 +244,7 @@ def main() -> None:
     sources = {"base": base_src, "current": REPO / "src"}
     head = _git("rev-parse", "HEAD")
     dirty = _git("status", "--porcelain", "--", "src")
+    code = _current_code()
     load_before, started = os.getloadavg(), time.perf_counter()
     rates: dict[str, dict[str, list[float]]] = {case: {"base": [], "current": []} for case in cases}
     for repetition in range(args.repetitions):
@@ -258,6 +265,8 @@ def main() -> None:
             f"{statistics.median(ratios):.3f} | {min(ratios):.3f} - {max(ratios):.3f} |"
         )
     changed = f", plus uncommitted changes under src ({len(dirty.splitlines())} paths)" if dirty else ""
+    if _current_code() != code:
+        changed += " (HEAD or src changed during the run: the current code was not the same in every repetition)"
     print(
         f"\nbase: {args.rev} = {commit} (worktree {args.worktree}); current: the working tree at HEAD {head}{changed}. "
         f"{args.repetitions} alternating repetitions, {args.seconds:g} s per env measurement; rates are medians "
