@@ -51,7 +51,7 @@ from psrab.bias.nullspace import MAX_DAMPING, SINGULAR_THRESHOLD, entries_to_arr
 from psrab.bias.objectives import ReferencePose, SecondaryObjective, make_objective
 from psrab.bias.readout import TASK_ROWS, ArmReadout, SimulationReadout, check_task_space, is_psrab_env
 from psrab.robot.arm import ArmDescription
-from psrab.robot.description import Robot
+from psrab.robot.description import Robot, check_actions
 
 
 def bias_action(
@@ -266,6 +266,15 @@ class _Bias:
         self.log_loss = bool(log_loss)
         self.projector = projector
         self.batch_shape = readout.batch_shape
+        self.action_shape = (*self.batch_shape, self.action_size)
+        self.action_holds = (
+            robot.describe_action()
+            if isinstance(robot, Robot)
+            else f"{self.action_size} entries, arm {arm.name!r}'s {arm.dof} joints at {self.entries.start}:"
+            f"{self.entries.stop}"
+        )
+        """What an action holds, for the error on an action of the wrong shape: psrab's robot's description, or
+        where a described arm's joints lie in the env's action."""
         self.gradient = np.zeros(0)
         self.constraint_rows: np.ndarray | None = None
         """The rows (*batch, c, action_size) the next step's bias must also be orthogonal to (then dropped)."""
@@ -286,18 +295,6 @@ class _Bias:
         _check_nullspace_left(self.task_space, rows.shape[-2], self.readout.arm.dof)
         self.constraint_rows = rows
 
-    def _check_actions(self, actions: np.ndarray) -> np.ndarray:
-        """``actions`` as a float array (*batch, action_size), checked finite."""
-        actions = np.asarray(actions, dtype=float)
-        expected = (*self.batch_shape, self.action_size)
-        if actions.shape != expected:
-            raise ValueError(f"action must have shape {expected}, got shape {actions.shape}")
-        bad = ~np.isfinite(actions)
-        if np.any(bad):
-            index = tuple(int(i) for i in np.argwhere(bad)[0])
-            raise ValueError(f"action holds {actions[index]} at index {index}: every entry must be finite")
-        return actions
-
     def report(self, info: dict[str, Any]) -> dict[str, Any]:
         """Evaluate the objective at the current q (its gradient kept for the next step); its loss, and the L1 where
         the env does not report it, into ``info``."""
@@ -315,7 +312,7 @@ class _Bias:
         return obs, self.report(info)
 
     def step(self, env_step: Callable[[np.ndarray], tuple], actions: np.ndarray) -> tuple:
-        actions = self._check_actions(actions)
+        actions = check_actions(actions, self.action_shape, self.action_holds)
         readout, arm, entries = self.readout, self.readout.arm, self.entries
         extra, self.constraint_rows = self.constraint_rows, None
         push = bias_entries(

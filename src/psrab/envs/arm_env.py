@@ -9,6 +9,7 @@ import numpy as np
 from psrab.envs.live_viewer import LiveViewer
 from psrab.envs.simulation import ArmSimulation, step_info
 from psrab.envs.task import Task
+from psrab.robot.description import check_actions
 
 
 class ArmEnv(gym.Env):
@@ -62,7 +63,9 @@ class ArmEnv(gym.Env):
         return self.sim.observe(outcome.observation)[0], {"tip_position": self.sim.tip[0].copy()}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
-        outcome, readings = self.sim.step_checked(self.task.robot.check_actions(action)[None])
+        outcome, readings = self.sim.step_checked(
+            check_actions(action, self.action_space.shape, self.sim.action_holds)[None]
+        )
         self._steps += 1
         info = step_info(outcome, readings)
         truncated = bool(self._steps >= self.task.episode_steps or info["sim_unstable"])

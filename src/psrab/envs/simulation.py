@@ -20,6 +20,7 @@ from mujoco import rollout
 
 from psrab.bias.objectives import ReferencePose
 from psrab.envs.task import StepReadings, Task, TaskOutcome
+from psrab.robot.description import check_actions
 from psrab.robot.kinematics import ArmKinematics, as_slice
 from psrab.robot.scene import TABLE_CONTACT_SENSOR, arm_contact_sensor, torque_sensor
 
@@ -103,6 +104,9 @@ class ArmSimulation:
             None if gripper is None else as_slice([model.actuator(n).id for n in gripper.finger_actuators])
         )
         B = self.num_envs
+        self._action_shape = (B, robot.action_size)
+        self.action_holds = robot.describe_action()
+        """What an action holds (``robot.describe_action()``), for the error on an action of the wrong shape."""
         self._control_spec = mujoco.mjtState.mjSTATE_CTRL
         self.attached = np.zeros(B, dtype=bool)
         """Whether the task's attachment weld holds env i's object to the hand (B,)."""
@@ -196,10 +200,10 @@ class ArmSimulation:
             in a normal grasp, do not count), ``secondary_loss`` and ``l1`` (B,), both the L1 to the reference pose
             (a bias wrapper replaces ``secondary_loss`` with its own objective's), ``sim_unstable`` (B,).
         """
-        return self.step_checked(self.robot.check_actions(actions, (self.num_envs,)))
+        return self.step_checked(check_actions(actions, self._action_shape, self.action_holds))
 
     def step_checked(self, actions: np.ndarray) -> tuple[TaskOutcome, dict[str, np.ndarray]]:
-        """:meth:`step` for ``actions`` already checked by :meth:`psrab.robot.Robot.check_actions`."""
+        """:meth:`step` for ``actions`` already checked by :func:`psrab.robot.description.check_actions`."""
         robot = self.robot
         joint_velocity = np.clip(actions[:, : robot.dof] * robot.action_scale, -robot.qd_max, robot.qd_max)
         self._control[:, :, self._arm_actuators] = joint_velocity[:, None, :]

@@ -47,6 +47,26 @@ psrab's servos deliver within 1.4%, the five-link test arm within 2%; a gear of 
 command is a factor off."""
 
 
+def check_actions(actions: np.ndarray, shape: tuple[int, ...], holds: str) -> np.ndarray:
+    """``actions`` as a float array after checking its shape (``shape``: the batch's, then an action's entries) and
+    that every entry is finite; the one check of the actions psrab's envs and the bias wrapper step.
+
+    Args:
+        holds: what an action holds, named in the shape error (``Robot.describe_action()`` on psrab's envs).
+    Raises:
+        ValueError: naming the expected shape and ``holds`` and the shape given, or the first non-finite entry and
+            where it is.
+    """
+    actions = np.asarray(actions, dtype=float)
+    if actions.shape != shape:
+        raise ValueError(f"action must have shape {shape} ({holds}), got shape {actions.shape}")
+    bad = ~np.isfinite(actions)
+    if np.any(bad):
+        index = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise ValueError(f"action holds {actions[index]} at index {index}: every entry must be finite")
+    return actions
+
+
 class ObservationPart(NamedTuple):
     """One named piece of an observation (the robot's or a task's), in the order the pieces are joined."""
 
@@ -186,7 +206,7 @@ class Robot:
         return sum(part.size for part in self.observation_parts)
 
     def describe_action(self) -> str:
-        """What an action holds, for error messages."""
+        """What an action holds, for the error messages of :func:`check_actions`."""
         gripper = " + gripper" if self.gripper is not None else ""
         return f"{self.dof} joint velocities{gripper}"
 
@@ -197,23 +217,6 @@ class Robot:
             ValueError: naming the offending joint and value and the allowed range.
         """
         return check_joint_positions(q, self.arm_joints, self.q_min, self.q_max, what)
-
-    def check_actions(self, actions: np.ndarray, batch_shape: tuple[int, ...] = ()) -> np.ndarray:
-        """Return ``actions`` as a float array of shape (*batch_shape, action_size) after checking shape and
-        finiteness.
-
-        Raises:
-            ValueError: naming the expected shape, or the first non-finite entry and where it is.
-        """
-        actions = np.asarray(actions, dtype=float)
-        expected = (*batch_shape, self.action_size)
-        if actions.shape != expected:
-            raise ValueError(f"action must have shape {expected} ({self.describe_action()}), got shape {actions.shape}")
-        bad = ~np.isfinite(actions)
-        if np.any(bad):
-            index = tuple(int(i) for i in np.argwhere(bad)[0])
-            raise ValueError(f"action holds {actions[index]} at index {index}: every entry must be finite")
-        return actions
 
     def load_spec(self) -> mujoco.MjSpec:
         """The robot on psrab's table as an editable ``mujoco.MjSpec`` (tasks add their objects to it)."""
