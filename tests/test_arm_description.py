@@ -6,10 +6,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from psrab.bias.arm import ArmDescription
-from psrab.bias.control import JointVelocity
 from psrab.integrations.measure import delivered_fraction
 from psrab.robot import PANDA
+from psrab.robot.arm import ArmDescription, JointVelocity
 
 
 def _panda(action_slice: slice) -> ArmDescription:

@@ -69,8 +69,8 @@ def test_the_own_env_lines_name_what_psrab_has_and_the_pusher_line_runs() -> Non
     import numpy as np
 
     import psrab
-    from psrab.bias.arm import ArmDescription
     from psrab.integrations.published_arms import published_arm
+    from psrab.robot.arm import ArmDescription
 
     _, own_env = _code_blocks("python")
     compile(own_env, "README.md", "exec")  # robosuite and Kitchen lines need their venvs: compiled, not run

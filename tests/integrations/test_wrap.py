@@ -11,10 +11,9 @@ import pytest
 
 import psrab
 from psrab.bias import RedundantActionBias, ReferencePose
-from psrab.bias.arm import ArmDescription
 from psrab.integrations.gymnasium_mujoco import PUSHER
 from psrab.robot import PANDA
-from psrab.robot.arm import JointVelocity
+from psrab.robot.arm import ArmDescription, JointVelocity
 from tests.integrations.zero_action_check import zero_action_check
 
 PANDA_ARM = ArmDescription(
@@ -101,7 +100,7 @@ def test_a_non_mujoco_env_is_refused():
 
 def test_an_unknown_mujoco_env_without_a_description_is_refused():
     with pytest.raises(
-        ValueError, match=r"psrab does not know the arm of ReacherEnv .*arm=psrab.bias.arm.ArmDescription"
+        ValueError, match=r"psrab does not know the arm of ReacherEnv .*arm=psrab.robot.arm.ArmDescription"
     ):
         psrab.wrap(gym.make("Reacher-v5"))
 

@@ -15,9 +15,9 @@ import gymnasium as gym
 import numpy as np
 
 import psrab
-from psrab.bias.control import JointTorque
 from psrab.bias.wrapper import ArmLosses
 from psrab.integrations.gymnasium_mujoco import PUSHER
+from psrab.robot.arm import JointTorque
 from psrab.run.evaluate import load_run
 from psrab.run.seeds import VALIDATION_SEED
 

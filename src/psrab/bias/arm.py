@@ -1,6 +1,6 @@
 """A redundant arm inside someone else's MuJoCo env, read for the bias: :class:`MjDataReadout`.
 
-The arm is described by a ``psrab.robot.arm.ArmDescription`` (re-exported here): how to get the env's ``MjModel``
+The arm is described by a ``psrab.robot.arm.ArmDescription``: how to get the env's ``MjModel``
 and ``MjData`` (asked again after every reset: robosuite builds new ones on reset), the arm's joints, the tip (a
 site or a body), the arm's entries of the action and their units, the gripper's entries, and how an action reaches
 the joints (its control level). Nothing of psrab's own table or tasks is assumed, and no third-party package is
@@ -24,8 +24,6 @@ from psrab.bias.objectives import SecondaryObjective
 from psrab.bias.readout import task_jacobian
 from psrab.robot.arm import ArmDescription
 from psrab.robot.kinematics import ArmKinematics
-
-__all__ = ["ArmDescription", "MjDataReadout"]
 
 
 def with_model_limits(arm: ArmDescription, model: mujoco.MjModel, ids: list[int]) -> ArmDescription:

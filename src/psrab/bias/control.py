@@ -30,18 +30,7 @@ from psrab.bias.nullspace import (
     vector_entries,
 )
 from psrab.bias.readout import ArmReadout
-from psrab.robot.arm import ControlLevel, JointTorque, JointVelocity, VelocityServo
-
-__all__ = [
-    "ControlLevel",
-    "JointTorque",
-    "JointVelocity",
-    "VelocityServo",
-    "bias_entries",
-    "dynamically_consistent_projection",
-    "torque_bias",
-    "velocity_bias_entries",
-]
+from psrab.robot.arm import ControlLevel, JointTorque
 
 
 def _unit(rows: np.ndarray) -> np.ndarray:

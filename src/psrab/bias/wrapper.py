@@ -219,7 +219,7 @@ def arm_readout(env: Any, arm: ArmDescription | None, batched: bool) -> ArmReado
     if not is_psrab_env(env):
         raise TypeError(
             "the redundant action bias needs a psrab env (ArmEnv or BatchedArmEnv) or the arm's description "
-            f"(arm=psrab.bias.arm.ArmDescription(...); psrab.wrap finds it for the envs it knows), got {env!r}"
+            f"(arm=psrab.robot.arm.ArmDescription(...); psrab.wrap finds it for the envs it knows), got {env!r}"
         )
     return SimulationReadout(env.unwrapped.sim, batched)
 

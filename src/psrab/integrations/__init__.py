@@ -1,7 +1,7 @@
 """``psrab.wrap``: the redundant action bias on psrab's own envs and on other people's MuJoCo arm envs.
 
 Every env goes through the one wrapper, ``RedundantActionBias``: psrab's envs read from their simulator (bit for bit
-as before), any other env with an arm description (``psrab.bias.arm.ArmDescription``) read from its MjData: given
+as before), any other env with an arm description (``psrab.robot.arm.ArmDescription``) read from its MjData: given
 as ``arm=``, or found by one of the thin adapters below for the envs psrab knows (Gymnasium's Pusher-v5, robosuite,
 Gymnasium-Robotics' Franka Kitchen). An adapter's package is imported only when an env of that package is wrapped,
 so none of them is a dependency of psrab.
@@ -62,7 +62,7 @@ def describe(env: gym.Env) -> ArmDescription:
         )
     raise ValueError(
         f"psrab does not know the arm of {type(unwrapped).__qualname__} ({module}): describe it with "
-        "arm=psrab.bias.arm.ArmDescription(model_data=..., arm_joints=..., tip=..., control=..., action_scale=..., "
+        "arm=psrab.robot.arm.ArmDescription(model_data=..., arm_joints=..., tip=..., control=..., action_scale=..., "
         "action_slice=...), see docs/integrations.md"
     )
 
