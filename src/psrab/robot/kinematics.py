@@ -128,10 +128,12 @@ class ArmKinematics:
     def mass_matrix(self, qpos: np.ndarray) -> np.ndarray:
         """The arm's block of the joint-space inertia matrix M(q) (armature included), shape (n, n), kg m^2, at the
         whole state ``qpos`` (nq,)."""
-        data = self._data
+        model, data = self._model, self._data
         data.qpos[:] = self._check_qpos(qpos)
-        mujoco.mj_fwdPosition(self._model, data)
-        return joint_inertia(self._model, data, self._model.jnt_dofadr[self.joint_ids])
+        mujoco.mj_kinematics(model, data)  # what M needs of the forward pass (mj_fwdPosition also collides)
+        mujoco.mj_comPos(model, data)
+        mujoco.mj_makeM(model, data)
+        return joint_inertia(model, data, model.jnt_dofadr[self.joint_ids])
 
     def _check_qpos(self, qpos: np.ndarray) -> np.ndarray:
         qpos = np.asarray(qpos, dtype=float)
