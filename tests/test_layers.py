@@ -1,4 +1,4 @@
-"""psrab's packages import only downward (DESIGN.md: robot <- bias <- envs <- learn <- run <- cli; ``integrations``
+"""psrab's packages import only downward (docs/guide.md's layout: robot <- bias <- envs <- learn <- run <- cli; ``integrations``
 (the adapters of ``psrab.wrap``) beside ``envs``, ``scale`` beside ``run``, ``report`` above it), so no import cycle
 can form between them; nor does any file import itself round a circle of files (``a`` imports ``b``, ``b`` imports
 ``a``); ``learn`` knows no MuJoCo."""
@@ -123,7 +123,7 @@ def test_every_package_imports_only_its_level_or_below() -> None:
         if relative.parts == ("__init__.py",):
             continue  # the package root registers the envs
         own = relative.parts[0].removesuffix(".py")
-        assert own in LEVELS, f"{relative}: a new package needs a level in LEVELS (DESIGN.md's layout)"
+        assert own in LEVELS, f"{relative}: a new package needs a level in LEVELS (docs/guide.md's layout)"
         for module in _imports(path):
             if module.startswith("psrab.") and LEVELS[_package(module)] > LEVELS[own]:
                 upward.append(f"{relative} imports {module}")
