@@ -1,7 +1,7 @@
-"""psrab's packages import only downward (docs/guide.md's layout: robot <- bias <- envs <- learn <- run <- cli; ``integrations``
-(the adapters of ``psrab.wrap``) beside ``envs``, ``scale`` beside ``run``, ``report`` above it), so no import cycle
-can form between them; nor does any file import itself round a circle of files (``a`` imports ``b``, ``b`` imports
-``a``); ``learn`` knows no MuJoCo."""
+"""psrab's packages import only downward (docs/guide.md's layout: robot <- bias <- envs <- learn <- run <- cli;
+``integrations`` (the adapters of ``psrab.wrap``) beside ``envs``, ``scale`` beside ``run``, ``report`` above it), so
+no import cycle can form between them; nor does any file import itself round a circle of files (``a`` imports
+``b``, ``b`` imports ``a``); ``learn`` knows no MuJoCo."""
 
 from __future__ import annotations
 
