@@ -28,8 +28,11 @@ from psrab.robot import PANDA
 
 
 def rate(step, seconds: float, per_call: int = 1) -> float:
-    """Calls of ``step`` per second (times ``per_call``), over about ``seconds`` of wall time."""
-    step()
+    """Calls of ``step`` per second (times ``per_call``), over about ``seconds`` of wall time after a warm-up of a
+    fifth of that."""
+    start = time.perf_counter()
+    while time.perf_counter() - start < seconds / 5:
+        step()
     calls, start = 0, time.perf_counter()
     while (elapsed := time.perf_counter() - start) < seconds:
         for _ in range(10):

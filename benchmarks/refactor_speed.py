@@ -39,9 +39,10 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+from env_throughput import rate  # the benchmarks' one timer (this folder is on sys.path)
 
 REPO = Path(__file__).resolve().parents[1]
 """The repository holding this script: its ``src`` is the current code."""
@@ -91,20 +92,6 @@ def _check_psrab(src: Path) -> None:
         raise SystemExit(f"psrab imported from {where}, expected it under {src} (PYTHONPATH={path})")
 
 
-def _steps_per_second(step: Callable[[], None], seconds: float, per_call: int = 1) -> float:
-    """Calls of ``step`` per second times ``per_call``, over about ``seconds`` of wall time after a warm-up of a
-    fifth of that."""
-    start = time.perf_counter()
-    while time.perf_counter() - start < seconds / 5:
-        step()
-    calls, start = 0, time.perf_counter()
-    while (elapsed := time.perf_counter() - start) < seconds:
-        for _ in range(10):
-            step()
-        calls += 10
-    return calls * per_call / elapsed
-
-
 def _env_rate(env: Any, seconds: float, low: float, per_call: int = 1) -> float:
     """Steps/s of ``env`` (one or batched: ``per_call`` envs) with seeded random actions in [-low, low], reset when
     an episode ends (any of a batch: psrab's batches end together)."""
@@ -120,9 +107,9 @@ def _env_rate(env: Any, seconds: float, low: float, per_call: int = 1) -> float:
         if np.any(terminated) or np.any(truncated):
             env.reset()
 
-    rate = _steps_per_second(step, seconds, per_call)
+    steps_per_second = rate(step, seconds, per_call)
     env.close()
-    return rate
+    return steps_per_second
 
 
 def _td3_rate(work: Path) -> float:

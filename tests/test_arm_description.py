@@ -2,27 +2,20 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import gymnasium as gym
 import numpy as np
 import pytest
 
 from psrab.integrations.measure import delivered_fraction
-from psrab.robot import PANDA
-from psrab.robot.arm import ArmDescription, JointVelocity
+from psrab.robot.arm import ArmDescription
+from tests.integrations.test_wrap import PANDA_ARM
 
 
 def _panda(action_slice: slice) -> ArmDescription:
     """psrab's Panda env described as a third-party arm, its arm entries given by ``action_slice``."""
-    return ArmDescription(
-        name="psrab-panda",
-        model_data=lambda env: (env.model, env.data),
-        arm_joints=PANDA.arm_joints,
-        tip=PANDA.tip_site,
-        control=JointVelocity(),
-        action_scale=PANDA.action_scale,
-        action_slice=action_slice,
-        gripper_slice=slice(7, 8),
-    )
+    return dataclasses.replace(PANDA_ARM, action_slice=action_slice)
 
 
 @pytest.mark.parametrize("action_slice", [slice(0, 7), slice(None, 7), slice(0, -1), slice(-8, -1)])
