@@ -13,6 +13,11 @@
 - ``RescaleAction`` to the box [-1, 1] of psrab's learners (where the env's box is another), so the bias acts in
   the env's own units (Pusher: N m) and the learner stores its own unbiased action in [-1, 1].
 
+A robosuite env is named ``robosuite:ENV/ROBOT[/JOINT_VELOCITY][/horizon=N]`` (``robosuite:Lift/Panda``), which
+``psrab.integrations.robosuite_task`` turns into a spec (robosuite is imported only then); a user's own Gymnasium id
+of robosuite's ``GymWrapper`` cannot be made by ``gym.make`` (the wrapper hides the spec ``gym.make`` gives its
+robosuite env), and is refused naming that form.
+
 Batched, B such envs step in a ``SyncVectorEnv`` with autoreset disabled (``psrab.learn.vector_env``). The env is
 built by ``psrab.envs.factory.make_arm_env``, the one env builder, as psrab's own tasks are.
 """
@@ -31,6 +36,9 @@ from psrab.bias.wrapper import ArmLosses
 from psrab.envs.registration import TASKS
 from psrab.integrations import describe, wrap
 
+ROBOSUITE_PREFIX = "robosuite:"
+"""How the id of a robosuite task starts (``psrab.integrations.robosuite_task``)."""
+
 
 def is_gymnasium_task(task: str) -> bool:
     """Whether ``task`` names a Gymnasium env (anything but psrab's own task names)."""
@@ -40,10 +48,19 @@ def is_gymnasium_task(task: str) -> bool:
 def gymnasium_spec(env_id: str) -> gym.envs.registration.EnvSpec:
     """The registered spec of ``env_id`` (``module:Id`` imports ``module`` first).
 
+    A robosuite task's id (``robosuite:Lift/Panda``) is turned into its spec by
+    ``psrab.integrations.robosuite_task.robosuite_spec``.
+
     Raises:
         ValueError: naming the id, psrab's own tasks, and what was wrong: an unknown id, a module that does not
             import, or an env without ``max_episode_steps`` (psrab's learners need a fixed episode length).
     """
+    if env_id.startswith(ROBOSUITE_PREFIX):
+        try:
+            from psrab.integrations.robosuite_task import robosuite_spec
+        except ImportError as error:
+            raise ValueError(f"task {env_id!r} needs robosuite: pip install 'psrab[robosuite]' ({error})") from None
+        return robosuite_spec(env_id)
     module, _, name = env_id.rpartition(":")
     known = f"a psrab task ({', '.join(TASKS)}) nor a registered Gymnasium id such as Pusher-v5"
     if name.startswith("psrab/"):
@@ -98,7 +115,12 @@ def gymnasium_env(
     objective, with ``bias_options``: ``step_size``, ``log_loss``, ``max_speed``, ``task_space``) or, ``objective``
     None, measured by ``ArmLosses`` (L1 to ``reference_pose``, rad (n,)), its actions rescaled to [-1, 1]. Built by
     ``psrab.envs.factory.make_arm_env``, which checks the id first (:func:`gymnasium_spec`)."""
-    env = gym.make(env_id, **make_options)
+    spec = gymnasium_spec(env_id)
+    try:
+        env = gym.make(spec, **make_options)
+    except AssertionError:  # gym.make's ``assert env.spec is not None``: robosuite's GymWrapper among others
+        _refuse_robosuite_gymwrapper(env_id, spec)
+        raise
     try:
         env = flat_observations(env, env_id)
         if objective is None:
@@ -113,6 +135,24 @@ def gymnasium_env(
         unit = np.ones(space.shape, dtype=space.dtype)
         env = gym.wrappers.RescaleAction(env, -unit, unit)
     return env
+
+
+def _refuse_robosuite_gymwrapper(env_id: str, spec: gym.envs.registration.EnvSpec) -> None:
+    """Raise a ValueError naming the robosuite id form when ``spec``'s env is robosuite's ``GymWrapper`` (whose
+    ``env.spec`` stays None after ``gym.make`` sets its robosuite env's); return otherwise."""
+    entry = spec.entry_point
+    env = (entry if callable(entry) else gym.envs.registration.load_env_creator(entry))(**spec.kwargs)
+    inner = env.unwrapped
+    try:
+        if not type(inner).__module__.startswith("robosuite."):
+            return
+        form = f"robosuite:{type(inner).__name__}/{inner.robots[0].name}/horizon={spec.max_episode_steps}"
+    finally:
+        env.close()
+    raise ValueError(
+        f"Gymnasium id {env_id!r} builds robosuite's GymWrapper, which gym.make cannot give a spec; name the task "
+        f"{form} instead (robosuite:ENV/ROBOT[/JOINT_VELOCITY][/horizon=N], psrab.integrations.robosuite_task)"
+    ) from None
 
 
 def gymnasium_episode_steps(env_id: str) -> int:
