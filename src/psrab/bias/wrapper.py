@@ -34,6 +34,25 @@ rad/s. The bias grows with the loss's gradient (for L1 at alpha = 1, ``|qd_0| ~ 
 is as fast as the policy's whole action range (+-1 rad/s for the Panda) the policy can no longer hold a pose
 against it. Capped, the bias keeps its direction, so it stays in the nullspace, and near the reference, where
 it is slow, it is the paper's bias unchanged.
+
+With ``limit_margin`` m (rad; ours, beyond the paper; default ``LIMIT_MARGIN``) ``s`` also keeps the bias from driving
+a joint towards a limit it is near: the bias's objective may hold a reference pose at or beyond a limit (or the
+joint-limit objective may lose to another), and a joint on its stop is a joint the policy can no longer use. For
+joint i at q_i, with u_i the joint speed of one action unit (rad/s) and k = ``LIMIT_RATE`` (1/s), the executed
+velocity ``u_i (clip(a_i) + s b_i)`` may head towards the limit the bias heads for at most at k times the joint's
+distance to the margin before it:
+
+    b_i > 0:  clip(a_i) + s b_i <= k (q_max,i - m - q_i) / u_i,
+    b_i < 0:  clip(a_i) + s b_i >= -k (q_i - q_min,i - m) / u_i,
+
+so ``s <= max(k (q_max,i - m - q_i) / u_i - clip(a_i), 0) / b_i`` (and its mirror), 0 where the joint is already
+within m of the limit or the policy alone takes it there. Over a control step dt <= 1 / k (psrab's 0.05 s, robosuite's
+and Gymnasium's, Kitchen's 0.08 s) a joint that follows its commanded velocity keeps a share (1 - k dt) of its distance
+to the margin, so the bias never takes it within m of the limit; a joint the bias pushes away from its limit is not
+limited. One s shortens the whole vector b, so the bias stays in the nullspace (clipping joint by joint would not). An
+infinite limit (a continuous joint) limits nothing. The guard acts on the velocity levels (``JointVelocity``,
+``VelocityServo``); a torque bias (``JointTorque``) sets no velocity and is not guarded. ``limit_margin=None`` turns it
+off: psrab's published envs and runs (``make_arm_env``, ``BiasConfig``) keep it off unless asked.
 """
 
 from __future__ import annotations
@@ -52,6 +71,12 @@ from psrab.bias.objectives import ReferencePose, SecondaryObjective, make_object
 from psrab.bias.readout import TASK_ROWS, ArmReadout, SimulationReadout, check_task_space, is_psrab_env
 from psrab.robot.arm import ArmDescription
 from psrab.robot.description import Robot, check_actions
+
+LIMIT_MARGIN = 0.1
+"""The joint-limit guard's default margin m (rad): the bias takes no joint closer than this to a limit."""
+LIMIT_RATE = 10.0
+"""The guard's rate k (1/s): the bias may close at most k times a joint's distance to its margin per second, a half
+per control step of 0.05 s; the guarantee holds for control steps up to 1 / k = 0.1 s."""
 
 
 def bias_action(
@@ -78,15 +103,25 @@ def bias_action(
     return _as_action(1.0, push, robot.action_size, arm.action_slice)
 
 
-def bias_scale(actions: np.ndarray, bias: np.ndarray, robot: Robot, max_speed: float = np.inf) -> np.ndarray:
+def bias_scale(
+    actions: np.ndarray,
+    bias: np.ndarray,
+    robot: Robot,
+    max_speed: float = np.inf,
+    q: np.ndarray | None = None,
+    limit_margin: float | None = None,
+) -> np.ndarray:
     """The largest s in [0, 1] per action such that ``clip(a) + s b`` keeps every joint within its limit and
-    every joint of ``s b`` within ``max_speed``.
+    every joint of ``s b`` within ``max_speed``, and, with ``limit_margin``, heads for no joint limit faster than the
+    joint-limit guard allows at the joint positions ``q`` (see the module docstring).
 
     Args:
         actions: policy actions a (..., action_size), joint entries in units of ``robot.action_scale`` rad/s.
         bias: biases b (..., action_size) in the same units (the gripper entry, if any, is ignored).
-        robot: the arm whose limits qd_max bind.
+        robot: the arm whose limits qd_max (and q_min, q_max) bind.
         max_speed: the largest joint speed (rad/s) of the shortened bias ``s b``; inf: no cap (the paper).
+        q: joint positions (..., n) in rad, for the guard.
+        limit_margin: the guard's margin m (rad); None: no guard.
     Returns:
         s, shape (...). The executed joint velocity ``clip(a) + s b`` then needs no clipping, so the bias stays
         exactly in the nullspace of J_v; a policy action beyond a limit is clipped as without the bias.
@@ -95,7 +130,16 @@ def bias_scale(actions: np.ndarray, bias: np.ndarray, robot: Robot, max_speed: f
     arm = ArmDescription.of_robot(robot)
     limits, caps = _speed_limits(arm), _speed_caps(arm, max_speed)
     joints = arm.action_slice
-    scale, _ = _scale_entries(vector_entries(actions[..., joints]), vector_entries(bias[..., joints]), limits, caps)
+    guard = None
+    if (margin := check_limit_margin(limit_margin)) is not None:
+        if q is None:
+            raise ValueError("limit_margin guards the joint limits at the joint positions q: give q (..., n) rad")
+        positions = np.broadcast_to(np.asarray(q, dtype=float), (*actions.shape[:-1], arm.dof))
+        speed = arm.control.joint_speed(arm.action_scale).tolist()
+        guard = _guard_bounds(vector_entries(positions), robot.q_min.tolist(), robot.q_max.tolist(), speed, margin)
+    scale, _ = _scale_entries(
+        vector_entries(actions[..., joints]), vector_entries(bias[..., joints]), limits, caps, guard
+    )
     return np.asarray(scale, dtype=float)
 
 
@@ -136,19 +180,38 @@ def _arm_box(space: gym.Space, arm: ArmDescription, entries: slice) -> list[floa
 
 
 def _scale_entries(
-    actions: list[Any], bias: list[Any], limits: list[float], caps: list[float]
+    actions: list[Any],
+    bias: list[Any],
+    limits: list[float],
+    caps: list[float],
+    guard: tuple[list[Any], list[Any]] | None = None,
 ) -> tuple[Any, list[Any]]:
     """:func:`bias_scale` on entries: the policy's n arm ``actions`` and the bias's n, the n limits and caps (action
-    units). Returns s and the n policy entries clipped to the limits, ``clip(a)``."""
+    units), and the joint-limit guard's bounds (:func:`_guard_bounds`, or None: no guard). Returns s and the n policy
+    entries clipped to the limits, ``clip(a)``."""
     ops = entry_ops(bias[0])
     scale: Any = 1.0
     clipped = []
-    for action, push, limit, cap in zip(actions, bias, limits, caps, strict=True):
+    for i, (action, push, limit, cap) in enumerate(zip(actions, bias, limits, caps, strict=True)):
         policy = ops.minimum(ops.maximum(action, -limit), limit)
         room = ops.minimum(ops.select(push > 0, limit - policy, limit + policy), cap)  # to the limit the bias heads for
+        if guard is not None:  # and to the joint limit's margin, at the guard's rate
+            upper, lower = guard[0][i], guard[1][i]
+            room = ops.minimum(room, ops.maximum(ops.select(push > 0, upper - policy, lower + policy), 0.0))
         scale = ops.minimum(scale, ops.fraction(room, abs(push)))  # the share of the push that fits
         clipped.append(policy)
     return scale, clipped
+
+
+def _guard_bounds(
+    q: list[Any], q_min: list[float], q_max: list[float], speed: list[float], margin: float
+) -> tuple[list[Any], list[Any]]:
+    """The joint-limit guard's bounds on the executed entries (action units; see the module docstring): the n
+    largest ``k (q_max - m - q) / u`` towards q_max and the n ``k (q - q_min - m) / u`` towards q_min, for the n
+    joint positions ``q`` (rad; floats or arrays over a batch); an infinite limit gives an infinite bound."""
+    upper = [LIMIT_RATE * (high - margin - x) / u for x, high, u in zip(q, q_max, speed, strict=True)]
+    lower = [LIMIT_RATE * (x - low - margin) / u for x, low, u in zip(q, q_min, speed, strict=True)]
+    return upper, lower
 
 
 def _as_action(scale: Any, bias: list[Any], action_size: int, entries: slice) -> np.ndarray:
@@ -167,6 +230,15 @@ def is_same_l1(objective: SecondaryObjective, l1: ReferencePose) -> bool:
         and np.array_equal(objective.q_ref, l1.q_ref)
         and np.array_equal(objective.weights, l1.weights)
     )
+
+
+def check_limit_margin(limit_margin: float | None) -> float | None:
+    """The joint-limit guard's margin m as a float (None: no guard); refused unless finite and >= 0 (rad)."""
+    if limit_margin is None:
+        return None
+    if not (np.isfinite(limit_margin) and limit_margin >= 0):
+        raise ValueError(f"limit_margin must be finite and >= 0 rad (None: no joint-limit guard), got {limit_margin}")
+    return float(limit_margin)
 
 
 def check_step_size(step_size: float) -> float:
@@ -238,10 +310,12 @@ class _Bias:
         max_speed: float,
         task_space: str,
         reference_pose: np.ndarray | None,
+        limit_margin: float | None,
         **projector: float,
     ):
         arm = readout.arm
         self.step_size = check_step_size(step_size)
+        margin = check_limit_margin(limit_margin)
         if not max_speed > 0:
             raise ValueError(f"max_speed must be > 0 rad/s (inf: no cap), got {max_speed}")
         self.task_space = check_task_space(task_space)
@@ -255,6 +329,13 @@ class _Bias:
         """The joint speed (n,) rad/s of one action unit (None under torque control)."""
         self.l1, self.reports_l1 = _reported_l1(readout, reference_pose)
         robot = readout.robot
+        self.guard = (
+            None
+            if margin is None or self.speed is None
+            else (robot.q_min.tolist(), robot.q_max.tolist(), self.speed.tolist(), margin)
+        )
+        """The joint-limit guard's q_min, q_max (n rad each), u (n rad/s) and m (rad); None: no guard (off, or a
+        torque-controlled arm)."""
         q_ref = {} if reference_pose is None else {"q_ref": reference_pose}
 
         def named(name: str) -> SecondaryObjective:
@@ -326,7 +407,8 @@ class _Bias:
             self.speed,
             **self.projector,
         )
-        scale, clipped = _scale_entries(vector_entries(actions[..., entries]), push, self.limits, self.caps)
+        guard = None if self.guard is None else _guard_bounds(vector_entries(readout.q()), *self.guard)
+        scale, clipped = _scale_entries(vector_entries(actions[..., entries]), push, self.limits, self.caps, guard)
         bias = _as_action(scale, push, self.action_size, entries)
         # clip(a) + s b, not a + s b: where a is beyond a limit, the env's own clip would cut into s b. Within the
         # limits clip(a) is a, bit for bit (the Panda and the iiwa for every action in the box).
@@ -413,6 +495,8 @@ class RedundantActionBias(_BiasedSteps, gym.Wrapper, gym.utils.RecordConstructor
             a torque-controlled arm.
         task_space: the hand's velocities the bias leaves unchanged: ``position`` (the paper's), ``position-yaw``
             or ``pose`` (see ``psrab.bias.readout``).
+        limit_margin: m (rad, >= 0), the joint-limit guard's margin: the bias drives no joint closer than m to its
+            limits (see the module docstring; ours); None: no guard (the paper). Not applied to a torque bias.
         threshold, max_damping: of the damped pseudo-inverse (see ``psrab.bias.nullspace``).
         arm: the arm's description (``psrab.robot.arm.ArmDescription``), read from the env's MjData
             (``psrab.bias.arm.MjDataReadout``); None: the env must be psrab's.
@@ -436,6 +520,7 @@ class RedundantActionBias(_BiasedSteps, gym.Wrapper, gym.utils.RecordConstructor
         *,
         arm: ArmDescription | None = None,
         reference_pose: np.ndarray | None = None,
+        limit_margin: float | None = LIMIT_MARGIN,
     ):
         gym.utils.RecordConstructorArgs.__init__(
             self,
@@ -448,6 +533,7 @@ class RedundantActionBias(_BiasedSteps, gym.Wrapper, gym.utils.RecordConstructor
             max_damping=max_damping,
             arm=arm,
             reference_pose=reference_pose,
+            limit_margin=limit_margin,
         )
         gym.Wrapper.__init__(self, env)
         self.bias = _Bias(
@@ -459,6 +545,7 @@ class RedundantActionBias(_BiasedSteps, gym.Wrapper, gym.utils.RecordConstructor
             max_speed,
             task_space,
             reference_pose,
+            limit_margin,
             threshold=threshold,
             max_damping=max_damping,
         )
@@ -484,6 +571,7 @@ class BatchedRedundantActionBias(_BiasedSteps, VectorWrapper):
         max_damping: float = MAX_DAMPING,
         *,
         reference_pose: np.ndarray | None = None,
+        limit_margin: float | None = LIMIT_MARGIN,
     ):
         super().__init__(env)
         self.bias = _Bias(
@@ -495,6 +583,7 @@ class BatchedRedundantActionBias(_BiasedSteps, VectorWrapper):
             max_speed,
             task_space,
             reference_pose,
+            limit_margin,
             threshold=threshold,
             max_damping=max_damping,
         )

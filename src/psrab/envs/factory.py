@@ -99,6 +99,7 @@ def make_arm_env(
     bias_log_loss: bool = False,
     bias_max_speed: float = np.inf,
     bias_task_space: str = "position",
+    bias_limit_margin: float | None = None,
     l1_penalty: float = 0.0,
     bias_switch: BiasSwitch | None = None,
     **options: Any,
@@ -125,6 +126,9 @@ def make_arm_env(
         bias_max_speed: the largest joint speed (rad/s) of the executed bias (inf: no cap).
         bias_task_space: the hand's velocities the bias leaves unchanged: ``position`` (the paper's), ``position-yaw``
             or ``pose`` (see ``psrab.bias.readout``).
+        bias_limit_margin: m (rad), the bias's joint-limit guard (``RedundantActionBias``'s ``limit_margin``: the
+            bias takes no joint within m of a limit); None (the default here, unlike the wrapper's): no guard, the
+            published envs and runs bit for bit.
         l1_penalty: the reward-shaping baseline's weight of L1 in the reward (a psrab task's batch only; 0: none).
         bias_switch: turns the bias on and off between steps (a psrab task's; None: always on).
         options: a psrab task's own options (pick-and-lift's ``grasp``) and, for a single env, ``ArmEnv``'s
@@ -161,6 +165,7 @@ def make_arm_env(
             "log_loss": bias_log_loss,
             "max_speed": bias_max_speed,
             "task_space": bias_task_space,
+            "limit_margin": bias_limit_margin,
         }
 
         def make() -> gym.Env:
@@ -188,6 +193,7 @@ def make_arm_env(
                 log_loss=bias_log_loss,
                 max_speed=bias_max_speed,
                 task_space=bias_task_space,
+                limit_margin=bias_limit_margin,
             )
             if bias_switch is not None:
                 bias_switch._attach(env, bias_step_size)

@@ -1,0 +1,113 @@
+"""The scripted reacher with the reference-pose bias towards a pose near a joint limit, with and without the bias's
+joint-limit guard (``RedundantActionBias``'s ``limit_margin``).
+
+For each arm and each joint j, the reference pose is the arm's upright pose with joint j moved to ``--inside`` rad
+(0.05) inside the limit nearer to it; the bias (alpha 1) pulls joint j towards that limit while ``JacobianReacher``
+reaches for the target. A joint on its stop is one the reacher can no longer move, so an unguarded bias may cost
+successes. Each row runs the same episodes (env i of the batch seeded with i, ``--episodes`` 100) without the bias,
+with the unguarded bias (``limit_margin=None``) and with the guarded one (``LIMIT_MARGIN``). Columns: the reach
+success of each, and the closest joint j came to a limit over the episodes (rad).
+
+    python benchmarks/reach_near_limits.py [--episodes 100] [--arms panda iiwa14] [--inside 0.05]
+
+The robosuite arms (``psrab.integrations.published_arms``: sawyer, kinova3, ur5e) need robosuite's package files:
+run with robosuite's venv's python and ``--arms sawyer kinova3 ur5e``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+
+import numpy as np
+
+from psrab.bias.wrapper import LIMIT_MARGIN
+from psrab.envs.factory import make_arm_env
+from psrab.envs.scripted import JacobianReacher
+from psrab.robot import Robot, get_robot
+
+
+def reference_near_limit(robot: Robot, joint: int, inside: float) -> np.ndarray:
+    """``robot``'s upright pose (rad, (n,)) with ``joint`` moved to ``inside`` rad inside the limit nearer to it
+    (refused for a joint without limits)."""
+    low, high = float(robot.q_min[joint]), float(robot.q_max[joint])
+    if not (np.isfinite(low) and np.isfinite(high)):
+        raise ValueError(f"joint {joint} of {robot.name!r} has no limit to approach: [{low}, {high}] rad")
+    q_ref = np.array(robot.upright_pose, dtype=float)
+    q_ref[joint] = low + inside if q_ref[joint] - low <= high - q_ref[joint] else high - inside
+    return q_ref
+
+
+@dataclass(frozen=True)
+class ReachOutcome:
+    """The outcome of a batch of scripted reach episodes: the success rate and, per joint, the closest it came to one
+    of its limits (rad, (n,)) over all steps and episodes."""
+
+    success: float
+    closest: np.ndarray
+
+
+def scripted_reach(
+    robot: Robot, q_ref: np.ndarray | None, limit_margin: float | None, episodes: int, seed: int = 0
+) -> ReachOutcome:
+    """``episodes`` reach episodes of ``JacobianReacher`` on ``robot`` (env i seeded with ``seed + i``), with the
+    reference-pose bias to ``q_ref`` (alpha 1) guarded at ``limit_margin`` (None: unguarded), or without a bias
+    (``q_ref`` None), built by ``make_arm_env``."""
+    env = make_arm_env(
+        "reach",
+        episodes,
+        robot=robot,
+        reference_pose=q_ref,
+        bias=None if q_ref is None else "reference",
+        bias_limit_margin=limit_margin,
+    )
+    try:
+        env.reset(seed=seed)
+        sim = env.unwrapped.sim
+        reacher, success, closest = JacobianReacher(), np.zeros(episodes, dtype=bool), np.full(robot.dof, np.inf)
+        for _ in range(env.unwrapped.task.episode_steps):
+            _, _, _, _, info = env.step(reacher(env))
+            success |= info["is_success"]
+            q = sim.arm_q
+            closest = np.minimum(closest, np.min(np.minimum(q - robot.q_min, robot.q_max - q), axis=0))
+    finally:
+        env.close()
+    return ReachOutcome(float(success.mean()), closest)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--arms", nargs="+", default=["panda", "iiwa14"])
+    parser.add_argument("--inside", type=float, default=0.05, help="rad inside the limit of the reference pose")
+    args = parser.parse_args()
+    print(
+        f"| arm | joint j | q_ref[j] (its limit) | no bias | bias | bias, guard m = {LIMIT_MARGIN} | closest to a "
+        "limit: no bias / bias / guarded (rad) |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for name in args.arms:
+        robot = _robot(name)
+        unbiased = scripted_reach(robot, None, None, args.episodes)
+        for joint in range(robot.dof):
+            q_ref = reference_near_limit(robot, joint, args.inside)
+            limit = robot.q_min[joint] if q_ref[joint] < robot.upright_pose[joint] else robot.q_max[joint]
+            bare = scripted_reach(robot, q_ref, None, args.episodes)
+            guarded = scripted_reach(robot, q_ref, LIMIT_MARGIN, args.episodes)
+            print(
+                f"| {name} | {joint + 1} | {q_ref[joint]:+.3f} ({limit:+.3f}) | {unbiased.success:.2f} | "
+                f"{bare.success:.2f} | {guarded.success:.2f} | {unbiased.closest[joint]:.3f} / "
+                f"{bare.closest[joint]:.3f} / {guarded.closest[joint]:.3f} |",
+                flush=True,
+            )
+
+
+def _robot(name: str) -> Robot:
+    """psrab's arm ``name``, or a published one (``psrab.integrations.published_arms``, robosuite's files)."""
+    from psrab.integrations.published_arms import PUBLISHED_ARMS, published_arm
+
+    return published_arm(name) if name in PUBLISHED_ARMS else get_robot(name)
+
+
+if __name__ == "__main__":
+    main()
