@@ -27,14 +27,22 @@ from psrab.robot.kinematics import ArmKinematics
 
 
 def with_model_limits(arm: ArmDescription, model: mujoco.MjModel, ids: list[int]) -> ArmDescription:
-    """``arm`` with its joint limits: as given, or the ranges in ``model`` of its joints (``ids``, base to tip;
-    refused where a joint has none). The objectives bind to it."""
-    if arm.q_min is not None:
-        return arm
-    for joint, joint_id in zip(arm.arm_joints, ids, strict=True):
-        if not model.jnt_limited[joint_id]:
-            raise ValueError(f"arm {arm.name!r}: joint {joint!r} has no range in the model: give q_min, q_max")
-    return dataclasses.replace(arm, q_min=model.jnt_range[ids, 0], q_max=model.jnt_range[ids, 1])
+    """``arm`` with its joint limits: as given, or the ranges in ``model`` of its joints (``ids``, base to tip), -inf
+    and +inf for a hinge without one (a continuous joint). The objectives bind to it.
+
+    Raises:
+        ValueError: a slide joint without limits (a continuous joint must be a hinge), naming it and what to give.
+    """
+    limited = model.jnt_limited[ids].astype(bool)
+    q_min = np.where(limited, model.jnt_range[ids, 0], -np.inf) if arm.q_min is None else arm.q_min
+    q_max = np.where(limited, model.jnt_range[ids, 1], np.inf) if arm.q_max is None else arm.q_max
+    for joint, joint_id, lower in zip(arm.arm_joints, ids, q_min, strict=True):
+        if not np.isfinite(lower) and model.jnt_type[joint_id] != mujoco.mjtJoint.mjJNT_HINGE:
+            raise ValueError(
+                f"arm {arm.name!r}: slide joint {joint!r} has no limits (only a hinge may turn without end): give "
+                "its range in the model, or q_min, q_max"
+            )
+    return arm if arm.q_min is not None else dataclasses.replace(arm, q_min=q_min, q_max=q_max)
 
 
 def _model_data(arm: ArmDescription, env: Any) -> tuple[mujoco.MjModel, mujoco.MjData]:

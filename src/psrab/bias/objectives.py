@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 
 from psrab.robot.description import Robot
+from psrab.robot.limits import limited_joints, wrapped_difference
 
 
 class SecondaryObjective(Protocol):
@@ -116,7 +117,10 @@ def _check_weights(weights: float | Sequence[float] | np.ndarray, count: int, wh
 
 
 class ReferencePose(RobotObjective):
-    """L1 = 1/2 (q - q_ref)^T W (q - q_ref), W = diag(weights) (unit: rad^2).
+    """L1 = 1/2 (q - q_ref)^T W (q - q_ref), W = diag(weights) (unit: rad^2); for a continuous joint (no limits:
+    q_min = -inf, q_max = +inf) its entry of q - q_ref is the wrapped angle difference in [-pi, pi]
+    (``psrab.robot.limits.wrapped_difference``), so L1 is 2 pi periodic in that joint, and the bias turns it the
+    short way round to q_ref.
 
     Args:
         q_ref: reference pose (rad), shape (n,), within the joint limits; default the robot's upright pose
@@ -148,15 +152,19 @@ class ReferencePose(RobotObjective):
             raise ValueError(f"reference pose must have {robot.dof} joint positions, got shape {q_ref.shape}")
         self.q_ref = robot.check_joint_positions(q_ref, "reference pose")
         self.weights = _check_weights(weights, robot.dof, "reference-pose weights")
+        self._continuous = ~limited_joints(robot.q_min, robot.q_max)
 
     def _evaluate(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         error = q - self.q_ref
+        if np.any(self._continuous):
+            error = np.where(self._continuous, wrapped_difference(q, self.q_ref), error)
         gradient = self.weights * error
         return 0.5 * np.sum(error * gradient, axis=-1), gradient
 
 
 class JointLimitAvoidance(RobotObjective):
-    """1/(2n) sum_i w_i ((q_i - q_mid,i) / (q_max,i - q_min,i))^2 (dimensionless), n arm joints.
+    """1/(2n) sum_i w_i ((q_i - q_mid,i) / (q_max,i - q_min,i))^2 (dimensionless), n arm joints; a continuous joint
+    (no limits: q_min = -inf, q_max = +inf) is left out (its w_i is 0).
 
     Args:
         weights: per-joint weights, a scalar or shape (n,), each >= 0.
@@ -169,9 +177,13 @@ class JointLimitAvoidance(RobotObjective):
         super().__init__(robot, weights=weights)
 
     def _build(self, robot: Robot, weights: float | Sequence[float] | np.ndarray) -> None:
-        self.weights = _check_weights(weights, robot.dof, "joint-limit weights")
-        self._middle = (robot.q_max + robot.q_min) / 2
-        self._span = robot.q_max - robot.q_min
+        limited = limited_joints(robot.q_min, robot.q_max)
+        if not np.any(limited):
+            raise ValueError(f"no joint of arm {robot.name!r} has limits: JointLimitAvoidance needs at least one")
+        self.weights = np.where(limited, _check_weights(weights, robot.dof, "joint-limit weights"), 0.0)
+        q_min, q_max = np.where(limited, robot.q_min, 0.0), np.where(limited, robot.q_max, 1.0)
+        self._middle = (q_max + q_min) / 2
+        self._span = q_max - q_min
 
     def _evaluate(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         dof = len(self._span)

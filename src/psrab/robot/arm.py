@@ -118,11 +118,20 @@ def _check_slice(arm: str, what: str, entries: slice | None, selects: str) -> No
         raise ValueError(f"arm {arm!r}: {what} must select {selects}, a slice of step 1, got {entries!r}")
 
 
-def _values(arm: str, what: str, values: Any, n: int) -> np.ndarray:
-    """``values`` as a read-only float array (n,), finite."""
-    array = np.array(values, dtype=float)
-    if array.shape != (n,) or not np.all(np.isfinite(array)):
-        raise ValueError(f"{what} of arm {arm!r} must be {n} finite values, got {values}")
+def _floats(arm: str, what: str, values: Any) -> np.ndarray:
+    """``values`` as a new float array, or a ValueError naming them."""
+    try:
+        return np.array(values, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} of arm {arm!r} must be numbers, got {values!r}") from None
+
+
+def _values(arm: str, what: str, values: Any, n: int, unbounded: float | None = None) -> np.ndarray:
+    """``values`` as a read-only float array (n,), each finite or ``unbounded`` (a limit a joint does not have)."""
+    array = _floats(arm, what, values)
+    allowed = "finite" if unbounded is None else f"finite or {unbounded} (a continuous joint's)"
+    if array.shape != (n,) or not np.all(np.isfinite(array) | (array == unbounded)):
+        raise ValueError(f"{what} of arm {arm!r} must be {n} values, each {allowed}, got {values}")
     array.setflags(write=False)
     return array
 
@@ -143,8 +152,10 @@ class ArmDescription:
             selects n consecutive entries (``slice(0, 7)``, ``slice(None, 7)``, ``slice(0, -2)`` of a 9-entry
             action); checked against the action's size by :meth:`action_indices`.
         gripper_slice: the gripper's entries of the action (never biased), or None.
-        q_min, q_max: joint limits (rad), (n,) each; None: the joints' ranges in the model
-            (``psrab.bias.arm.MjDataReadout`` reads them).
+        q_min, q_max: joint limits (rad), (n,) each: finite, or -inf and +inf for a continuous joint (a hinge that
+            turns without end: L1 measures its wrapped angle, joint-limit avoidance leaves it out); None: the joints'
+            ranges in the model, -inf and +inf for a hinge without one (``psrab.bias.arm.MjDataReadout`` reads
+            them).
         upright_pose: the arm's upright pose (rad, (n,)), the default q_ref of L1; None: psrab knows none.
         qd_max: the joint speeds (rad/s, (n,)) to which the env clips a commanded joint velocity (psrab's envs); the
             bias is then shortened to keep ``clip(a) + s b`` within ``qd_max / action_scale``. None: the env clips
@@ -190,7 +201,13 @@ class ArmDescription:
                 f"arm {name!r}: action_slice must select {n} consecutive entries (one per arm joint), "
                 f"got {self.action_slice}"
             )
-        scale = np.broadcast_to(np.asarray(self.action_scale, dtype=float), (n,)).copy()
+        scale = _floats(name, "action_scale", self.action_scale)
+        if scale.shape not in ((), (n,)):
+            raise ValueError(
+                f"arm {name!r}: action_scale must be a scalar or {n} values (one per arm joint), got shape "
+                f"{scale.shape}: {self.action_scale}"
+            )
+        scale = np.broadcast_to(scale, (n,)).copy()
         if not (np.all(np.isfinite(scale)) and np.all(scale > 0)):
             raise ValueError(f"arm {name!r}: action_scale must be finite and > 0 per joint, got {scale}")
         scale.setflags(write=False)
@@ -199,12 +216,15 @@ class ArmDescription:
         if (self.q_min is None) != (self.q_max is None):
             raise ValueError(f"arm {name!r}: give both q_min and q_max, or neither (the model's ranges)")
         if self.q_min is not None:
-            q_min, q_max = _values(name, "q_min", self.q_min, n), _values(name, "q_max", self.q_max, n)
-            if np.any(q_min >= q_max):
-                joint = int(np.argmax(q_min >= q_max))
+            q_min = _values(name, "q_min", self.q_min, n, -np.inf)
+            q_max = _values(name, "q_max", self.q_max, n, np.inf)
+            half_open = np.isfinite(q_min) != np.isfinite(q_max)
+            if np.any(half_open | (q_min >= q_max)):
+                joint = int(np.argmax(half_open | (q_min >= q_max)))
                 raise ValueError(
                     f"arm {name!r}, joint {self.arm_joints[joint]!r}: limits [{q_min[joint]}, {q_max[joint]}] rad "
-                    "are inverted or empty (need q_min < q_max)"
+                    "are inverted, empty or half open (need finite q_min < q_max, or -inf and +inf for a continuous "
+                    "joint)"
                 )
             object.__setattr__(self, "q_min", q_min)
             object.__setattr__(self, "q_max", q_max)
@@ -248,7 +268,8 @@ class ArmDescription:
         """The arm's entries of an action of ``action_size`` entries, as ``slice(start, start + n)``.
 
         Raises:
-            ValueError: ``action_slice`` does not select n consecutive entries of such an action.
+            ValueError: ``action_slice`` does not select n consecutive entries of such an action, or
+                ``gripper_slice`` selects none of its entries or some of the arm's.
         """
         start, stop, _ = self.action_slice.indices(action_size)
         if stop - start != self.dof:
@@ -256,6 +277,13 @@ class ArmDescription:
                 f"arm {self.name!r}: action_slice must select {self.dof} consecutive entries (one per arm joint) of "
                 f"the env's {action_size}-entry action, got {self.action_slice}"
             )
+        if self.gripper_slice is not None:
+            first, last, _ = self.gripper_slice.indices(action_size)
+            if last <= first or (first < stop and start < last):
+                raise ValueError(
+                    f"arm {self.name!r}: gripper_slice must select entries of the env's {action_size}-entry action "
+                    f"outside the arm's {start}:{stop}, got {self.gripper_slice} (None: no gripper)"
+                )
         return slice(start, stop)
 
     def check_joint_positions(self, q: Sequence[float] | np.ndarray, what: str = "joint positions") -> np.ndarray:

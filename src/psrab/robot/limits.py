@@ -1,5 +1,9 @@
-"""Joint position limits: the check every arm description (``Robot``, ``ArmDescription``) makes of a pose. Angles in
-rad."""
+"""Joint position limits: the check every arm description (``Robot``, ``ArmDescription``) makes of a pose, and the
+continuous joints. Angles in rad.
+
+A continuous joint (a hinge that turns without end, such as joints 1, 3, 5 and 7 of a Kinova Gen3) has no limits:
+q_min = -inf and q_max = +inf. Its positions q and q + 2 pi k are the same posture, so the distance between two of
+them is the wrapped angle difference (:func:`wrapped_difference`)."""
 
 from __future__ import annotations
 
@@ -35,3 +39,15 @@ def check_joint_positions(
             f"[{q_min[joint]:.4f}, {q_max[joint]:.4f}] rad"
         )
     return q
+
+
+def limited_joints(q_min: np.ndarray, q_max: np.ndarray) -> np.ndarray:
+    """Which joints have limits, (n,) bool: False for a continuous joint (q_min = -inf, q_max = +inf)."""
+    return np.isfinite(q_min) & np.isfinite(q_max)
+
+
+def wrapped_difference(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+    """The angle from ``q_ref`` to ``q`` (rad, broadcast shape) taken the short way round, in [-pi, pi]:
+    ``atan2(sin(q - q_ref), cos(q - q_ref))``, 2 pi periodic in each entry."""
+    difference = q - q_ref
+    return np.arctan2(np.sin(difference), np.cos(difference))
