@@ -1,4 +1,5 @@
-"""robosuite (1.5.x): its single-arm robots under the JOINT_VELOCITY controller, described for the bias.
+"""robosuite (1.5.x): its single-arm robots under the JOINT_VELOCITY controller, described for the bias (an env of
+two robots, or a robot of two arms such as Baxter or GR1ArmsOnly, is refused).
 
 ``psrab.wrap`` takes a robosuite env (``robosuite.make(...)``, then wrapped in robosuite's ``GymWrapper``) or a
 ``GymWrapper``; the arm is ``env.robots[0]``'s right arm, the tip its grip site (``eef_site_id``), the model and
@@ -24,6 +25,10 @@ from robosuite.wrappers import GymWrapper
 
 from psrab.robot.arm import ArmDescription, JointVelocity
 from psrab.robot.panda import PANDA
+
+SINGLE_ARM_ROBOTS = ("Panda", "Sawyer", "IIWA", "Jaco", "Kinova3", "UR5e")
+"""The single-arm robots robosuite 1.5 ships (without robosuite_models), each biased by ``psrab.wrap``; the Kinova3's
+continuous joints 1, 3, 5 and 7 (no range in its MJCF) have no limits (``psrab.robot.limits``)."""
 
 UPRIGHT_POSES = {"Panda": PANDA.upright_pose}
 """Upright poses of the robosuite robots psrab knows (robosuite's Panda has the Franka's joint conventions)."""
@@ -102,10 +107,20 @@ def describe(env: Any) -> ArmDescription:
     """The right arm of ``env.robots[0]`` under JOINT_VELOCITY, as psrab's bias needs it.
 
     Raises:
-        ValueError: the arm is under another controller (naming it and how to get JOINT_VELOCITY).
+        ValueError: the env has more than one robot or the robot more than one arm (naming the robots psrab.wrap
+            takes), or the arm is under another controller (naming it and how to get JOINT_VELOCITY).
     """
     inner = _robosuite_env(env)
+    supported = f"a single-arm robot, one of {', '.join(SINGLE_ARM_ROBOTS)} (robosuite.make(..., robots='Panda'))"
+    if len(inner.robots) != 1:
+        names = ", ".join(robot.name for robot in inner.robots)
+        raise ValueError(f"the env has {len(inner.robots)} robots ({names}); psrab.wrap biases one: {supported}")
     robot = inner.robots[0]
+    if len(robot.arms) != 1:
+        raise ValueError(
+            f"robosuite robot {robot.name!r} has {len(robot.arms)} arms ({', '.join(robot.arms)}); psrab.wrap biases "
+            f"one arm: {supported}"
+        )
     controller = robot.part_controllers["right"]
     if not isinstance(controller, generic.JointVelocityController):
         raise ValueError(
