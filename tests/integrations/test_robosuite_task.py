@@ -1,6 +1,6 @@
 """``psrab train td3 robosuite:Lift/Panda``: a robosuite task as a psrab task (trained, resumed bit-identically,
-evaluated, rendered), seeded, and the clear error for a user's own Gymnasium id of robosuite's ``GymWrapper``; run in
-a venv with the ``[robosuite]`` extra (.ci/run)."""
+evaluated, rendered, reported), seeded, and the clear error for a user's own Gymnasium id of robosuite's
+``GymWrapper``; run in a venv with the ``[robosuite]`` extra (.ci/run)."""
 
 from __future__ import annotations
 
@@ -16,10 +16,12 @@ suite = pytest.importorskip("robosuite", reason="robosuite is tested in its own 
 from psrab.envs.factory import make_arm_env  # noqa: E402
 from psrab.integrations import robosuite_task  # noqa: E402
 from psrab.integrations.robosuite import gym_env, joint_velocity_config  # noqa: E402
+from psrab.report.report import write_report  # noqa: E402
 from psrab.robot import PANDA  # noqa: E402
 from psrab.run.checkpoint import load_checkpoint  # noqa: E402
 from psrab.run.config import TrainConfig, ValidationConfig, preset, replace  # noqa: E402
 from psrab.run.evaluate import record_episode  # noqa: E402
+from psrab.run.experiment import finish_run  # noqa: E402
 from psrab.run.policy import Policy  # noqa: E402
 from psrab.run.train import train  # noqa: E402
 
@@ -139,3 +141,12 @@ def test_td3_on_lift_trains_resumes_bit_identical_and_records_an_episode(tmp_pat
     frames, infos = record_episode(tiny_lift(tmp_path / "whole"), policy, width=64, height=48)
     assert len(frames) == 51 and len(infos) == 50 and frames[0].shape == (48, 64, 3)
     assert frames[0].std() > 1.0  # a picture, not a blank frame
+
+    finish_run(tiny_lift(tmp_path / "whole"), 2)  # as psrab train does after training
+    report = write_report([tmp_path / "whole"], tmp_path / "report").read_text()
+    assert f"## TD3 on {LIFT}" in report
+    figures = sorted(path.name for path in (tmp_path / "report").glob("*.png"))
+    assert figures == [
+        "curves-td3-robosuite-Lift-Panda-horizon=50.png",
+        "episodes-td3-robosuite-Lift-Panda-horizon=50.png",
+    ]

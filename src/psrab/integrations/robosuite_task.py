@@ -34,7 +34,6 @@ import numpy as np
 import robosuite
 from robosuite.wrappers import GymWrapper
 
-from psrab.integrations.gymnasium_task import ROBOSUITE_PREFIX
 from psrab.integrations.robosuite import joint_velocity_config
 
 CONTROLLER = "JOINT_VELOCITY"
@@ -51,7 +50,7 @@ def parse_robosuite_id(env_id: str) -> tuple[str, str, int]:
         ValueError: naming the id and the form: a missing part, another controller, a horizon that is not a
             positive integer, an unknown robosuite env or robot.
     """
-    parts = env_id.removeprefix(ROBOSUITE_PREFIX).split("/")
+    parts = env_id.partition(":")[2].split("/")  # after "robosuite:"
     if len(parts) < 2 or not all(parts):
         raise ValueError(f"robosuite task {env_id!r}: expected {ID_FORM}")
     env, robot, *rest = parts

@@ -19,6 +19,7 @@ from psrab.report.figures import filmstrip, learning_curves, tilt_histogram, tra
 from psrab.report.grasp import SIDE_TILT
 from psrab.report.hand_flip import FLIPPED_ANGLE
 from psrab.report.stats import INTERVAL_TEXT, Estimate
+from psrab.run.config import task_folder_part
 from psrab.run.video import rendering_error
 
 MEASURED_AT = "measured when each run was evaluated (final_measures.npz)"
@@ -51,11 +52,12 @@ def render(summary: dict[str, Any], out_dir: Path, filmstrip_episodes: bool = Tr
 def _section(section: dict[str, Any], out_dir: Path, filmstrip_episodes: bool, no_rendering: str | None) -> list[str]:
     algorithm, task, entry = section["algorithm"], section["task"], section["conditions"]
     title = f"{algorithm.upper()} {task}"
+    files = f"{algorithm}-{task_folder_part(task)}"  # a Gymnasium id's ':' and '/' make no folders
     curves = {
         label: [{key: np.asarray(values) for key, values in run.items()} for run in runs]
         for label, runs in section["curves"].items()
     }
-    figure = learning_curves(title, curves, section["reward_key"], out_dir / f"curves-{algorithm}-{task}.png")
+    figure = learning_curves(title, curves, section["reward_key"], out_dir / f"curves-{files}.png")
     lines = [f"## {algorithm.upper()} on {task}", "", f"![learning curves]({figure.name})", ""]
     lines += _final_table(entry)
     lines += _per_run_table(entry, section["seeds"])
@@ -70,26 +72,24 @@ def _section(section: dict[str, Any], out_dir: Path, filmstrip_episodes: bool, n
             )
             for label, row in entry.items()
         }
-        figure = tradeoff(points, f"{title}: bias vs reward shaping", out_dir / f"tradeoff-{algorithm}-{task}.png")
+        figure = tradeoff(points, f"{title}: bias vs reward shaping", out_dir / f"tradeoff-{files}.png")
         lines += ["", f"![success vs L1]({figure.name})"]
     if filmstrip_episodes and no_rendering:
         lines += ["", f"Filmstrips and video skipped: MuJoCo cannot render here ({no_rendering}); {INSTALL_HINT}."]
     elif filmstrip_episodes and section["replayed"]:
-        figure = _filmstrip(section["replayed"], out_dir / f"episodes-{algorithm}-{task}.png", title)
+        figure = _filmstrip(section["replayed"], out_dir / f"episodes-{files}.png", title)
         lines += ["", f"![final episodes]({figure.name})"]
         if section["compared"] is not None:
             from psrab.run.video import render_runs
 
             left, right = section["compared"]["labels"]
-            video = render_runs(
-                section["compared"]["runs"], out_dir / f"compare-{algorithm}-{task}.mp4", width=320, height=240
-            )
+            video = render_runs(section["compared"]["runs"], out_dir / f"compare-{files}.mp4", width=320, height=240)
             lines += ["", f"[Side-by-side video, same task seed: {left} (left) vs {right} (right)]({video.name})"]
     if not section.get("psrab_task", True):  # a report.json from before Gymnasium tasks: psrab tasks only
         lines += ["", GYMNASIUM_TASK_NOTE]
     elif task == "pick-and-lift":
         lines += ["", *_gap_table(entry)]
-        lines += ["", *_tilt_table(entry, out_dir / f"tilt-{algorithm}-{task}.png", title)]
+        lines += ["", *_tilt_table(entry, out_dir / f"tilt-{files}.png", title)]
         lines += ["", *_distance_table(entry)]
     else:
         lines += ["", *_gap_table(entry), "", *_flip_table(entry)]
