@@ -122,6 +122,22 @@ def test_an_unknown_joint_is_refused_with_the_models_names():
         psrab.wrap(gym.make("Pusher-v5"), arm=arm, reference_pose=np.zeros(7) - 0.1)
 
 
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"action_scale": np.ones(6)}, r"action_scale must be a scalar or 7 values \(one per arm joint\), got shape"),
+        ({"action_scale": [[1.0] * 7] * 2}, r"action_scale must be a scalar or 7 values .*got shape \(2, 7\)"),
+        ({"action_scale": "fast"}, "action_scale of arm 'pusher' must be numbers, got 'fast'"),
+        ({"gripper_slice": slice(5, 7)}, "gripper_slice must select entries of the env's 7-entry action outside"),
+        ({"gripper_slice": slice(7, 9)}, "gripper_slice must select entries of the env's 7-entry action outside"),
+        ({"q_min": np.full(7, -np.inf), "q_max": np.full(7, 2.0)}, "limits .-inf, 2.0. rad are .*half open"),
+    ],
+)
+def test_an_arm_that_does_not_fit_is_refused_naming_what_to_pass(change, message):
+    with pytest.raises(ValueError, match=message):
+        psrab.wrap(gym.make("Pusher-v5"), arm=dataclasses.replace(PUSHER, **change), reference_pose=np.zeros(7) - 0.1)
+
+
 def _l1_after_steps(env: gym.Env, q_of: Callable[[gym.Env], np.ndarray], steps: int = 3) -> tuple[list, list]:
     """``info["l1"]`` after a reset and ``steps`` zero-action steps, and the arm's q after each."""
     _, info = env.reset(seed=4)
