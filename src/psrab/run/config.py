@@ -114,7 +114,8 @@ class TrainConfig:
     task: str = "reach"
     """Environment: a psrab task (reach, pick-and-lift, reach-obstacle), or a registered Gymnasium id of a MuJoCo arm
     env (e.g. Pusher-v5; ``module:Id`` imports ``module`` first), biased by ``psrab.wrap``
-    (``psrab.integrations.gymnasium_task``)."""
+    (``psrab.integrations.gymnasium_task``), or a robosuite task, ``robosuite:ENV/ROBOT[/JOINT_VELOCITY][/horizon=N]``
+    (e.g. robosuite:Lift/Panda; ``psrab.integrations.robosuite_task``)."""
     robot: RobotName = "panda"
     """Arm of a psrab task: panda, or iiwa14 (KUKA LBR iiwa 14 R820, no gripper: reach and reach-obstacle)."""
     preset: PresetName = DEFAULT_PRESET
