@@ -8,10 +8,11 @@ successes. Each row runs the same episodes (env i of the batch seeded with i, ``
 with the unguarded bias (``limit_margin=None``) and with the guarded one (``LIMIT_MARGIN``). Columns: the reach
 success of each, and the closest joint j came to a limit over the episodes (rad).
 
-    python benchmarks/reach_near_limits.py [--episodes 100] [--arms panda iiwa14] [--inside 0.05]
+    python benchmarks/reach_near_limits.py [--episodes 100] [--arms panda iiwa14] [--inside 0.05] [--steps 200]
 
-The robosuite arms (``psrab.integrations.published_arms``: sawyer, kinova3, ur5e) need robosuite's package files:
-run with robosuite's venv's python and ``--arms sawyer kinova3 ur5e``.
+The robosuite arms (``psrab.integrations.published_arms``: sawyer, kinova3, ur5e; and robosuite's own MJCFs of the
+iiwa and the Panda, :data:`ROBOSUITE_TWINS`) need robosuite's package files: run with robosuite's venv's python and
+``--arms sawyer kinova3 ur5e robosuite-iiwa robosuite-panda``.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import numpy as np
 from psrab.bias.wrapper import LIMIT_MARGIN
 from psrab.envs.factory import make_arm_env
 from psrab.envs.scripted import JacobianReacher
-from psrab.robot import Robot, get_robot
+from psrab.robot import IIWA14, PANDA, Robot, get_robot
 
 
 def reference_near_limit(robot: Robot, joint: int, inside: float) -> np.ndarray:
@@ -48,11 +49,17 @@ class ReachOutcome:
 
 
 def scripted_reach(
-    robot: Robot, q_ref: np.ndarray | None, limit_margin: float | None, episodes: int, seed: int = 0
+    robot: Robot,
+    q_ref: np.ndarray | None,
+    limit_margin: float | None,
+    episodes: int,
+    steps: int | None = None,
+    seed: int = 0,
 ) -> ReachOutcome:
-    """``episodes`` reach episodes of ``JacobianReacher`` on ``robot`` (env i seeded with ``seed + i``), with the
-    reference-pose bias to ``q_ref`` (alpha 1) guarded at ``limit_margin`` (None: unguarded), or without a bias
-    (``q_ref`` None), built by ``make_arm_env``."""
+    """``episodes`` reach episodes of ``JacobianReacher`` on ``robot`` (env i seeded with ``seed + i``) of ``steps``
+    control steps (None: the task's 40; a success at any step counts), with the reference-pose bias to ``q_ref``
+    (alpha 1) guarded at ``limit_margin`` (None: unguarded), or without a bias (``q_ref`` None), built by
+    ``make_arm_env``."""
     env = make_arm_env(
         "reach",
         episodes,
@@ -65,7 +72,7 @@ def scripted_reach(
         env.reset(seed=seed)
         sim = env.unwrapped.sim
         reacher, success, closest = JacobianReacher(), np.zeros(episodes, dtype=bool), np.full(robot.dof, np.inf)
-        for _ in range(env.unwrapped.task.episode_steps):
+        for _ in range(env.unwrapped.task.episode_steps if steps is None else steps):
             _, _, _, _, info = env.step(reacher(env))
             success |= info["is_success"]
             q = sim.arm_q
@@ -80,6 +87,7 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--arms", nargs="+", default=["panda", "iiwa14"])
     parser.add_argument("--inside", type=float, default=0.05, help="rad inside the limit of the reference pose")
+    parser.add_argument("--steps", type=int, default=None, help="control steps per episode (default the task's 40)")
     args = parser.parse_args()
     print(
         f"| arm | joint j | q_ref[j] (its limit) | no bias | bias | bias, guard m = {LIMIT_MARGIN} | closest to a "
@@ -87,13 +95,13 @@ def main() -> None:
     )
     print("|---|---|---|---|---|---|---|")
     for name in args.arms:
-        robot = _robot(name)
-        unbiased = scripted_reach(robot, None, None, args.episodes)
+        robot = arm(name)
+        unbiased = scripted_reach(robot, None, None, args.episodes, args.steps)
         for joint in range(robot.dof):
             q_ref = reference_near_limit(robot, joint, args.inside)
             limit = robot.q_min[joint] if q_ref[joint] < robot.upright_pose[joint] else robot.q_max[joint]
-            bare = scripted_reach(robot, q_ref, None, args.episodes)
-            guarded = scripted_reach(robot, q_ref, LIMIT_MARGIN, args.episodes)
+            bare = scripted_reach(robot, q_ref, None, args.episodes, args.steps)
+            guarded = scripted_reach(robot, q_ref, LIMIT_MARGIN, args.episodes, args.steps)
             print(
                 f"| {name} | {joint + 1} | {q_ref[joint]:+.3f} ({limit:+.3f}) | {unbiased.success:.2f} | "
                 f"{bare.success:.2f} | {guarded.success:.2f} | {unbiased.closest[joint]:.3f} / "
@@ -102,10 +110,39 @@ def main() -> None:
             )
 
 
-def _robot(name: str) -> Robot:
-    """psrab's arm ``name``, or a published one (``psrab.integrations.published_arms``, robosuite's files)."""
+ROBOSUITE_TWINS = {"robosuite-iiwa": ("iiwa", IIWA14, "joint_{}"), "robosuite-panda": ("panda", PANDA, "joint{}")}
+"""robosuite's own MJCFs of the arms psrab also ships: name -> (robosuite's folder, psrab's robot, joint names)."""
+
+
+def robosuite_twin(name: str) -> Robot:
+    """robosuite's MJCF of an arm psrab ships too (``ROBOSUITE_TWINS``), loaded through ``Robot.from_mjcf`` as
+    ``psrab.integrations.published_arms`` loads the others (velocity servos, the tip 0.1 m beyond robosuite's
+    flange), with psrab's robot's speeds, torques, start and upright poses (the same arm); limits the MJCF's."""
+    from psrab.integrations.published_arms import TIP_BODY, TIP_OFFSET, robosuite_assets
+
+    folder, twin, joints = ROBOSUITE_TWINS[name]
+    return Robot.from_mjcf(
+        robosuite_assets() / folder / "robot.xml",
+        tuple(joints.format(i) for i in range(1, 8)),
+        "tip",
+        qd_max=twin.qd_max,
+        tau_max=twin.tau_max,
+        start_pose=twin.start_pose,
+        upright_pose=twin.upright_pose,
+        name=name,
+        velocity_servos=True,
+        tip_body=TIP_BODY,
+        tip_offset=TIP_OFFSET,
+    )
+
+
+def arm(name: str) -> Robot:
+    """psrab's arm ``name``, a published one (``psrab.integrations.published_arms``) or a robosuite twin
+    (``ROBOSUITE_TWINS``); the last two read robosuite's files."""
     from psrab.integrations.published_arms import PUBLISHED_ARMS, published_arm
 
+    if name in ROBOSUITE_TWINS:
+        return robosuite_twin(name)
     return published_arm(name) if name in PUBLISHED_ARMS else get_robot(name)
 
 

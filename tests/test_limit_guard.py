@@ -169,3 +169,4 @@ def test_the_scripted_reacher_succeeds_as_often_with_the_guarded_bias_towards_a_
             f"with it (guarded); joint {joint + 1}'s closest to a limit {guarded.closest[joint]:.3f} rad"
         )
         assert guarded.success >= unbiased.success
+        assert guarded.closest[joint] > 0.5 * LIMIT_MARGIN  # off its stop (the reacher may move it into the margin)
