@@ -90,7 +90,6 @@ def robosuite_spec(env_id: str) -> gym.envs.registration.EnvSpec:
         id=f"robosuite/{env}-{robot}",
         entry_point=RobosuiteTask,
         max_episode_steps=horizon,
-        disable_env_checker=True,  # robosuite's GymWrapper declares float32 observations; RobosuiteTask's are float64
         kwargs={"env_name": env, "robot": robot, "horizon": horizon},
     )
 
