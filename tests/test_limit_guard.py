@@ -17,6 +17,7 @@ from psrab.bias.wrapper import LIMIT_MARGIN, LIMIT_RATE, BatchedRedundantActionB
 from psrab.envs import BatchedArmEnv
 from psrab.envs.factory import make_arm_env
 from psrab.robot import IIWA14, PANDA, Robot
+from psrab.robot.arm import ArmDescription
 
 JOINT = 3
 """The Panda's joint 4 (upper limit -0.07 rad), started near its upper limit."""
@@ -32,12 +33,20 @@ def near_limit_panda(distance: float) -> tuple[Robot, np.ndarray]:
     return dataclasses.replace(PANDA, name="panda-near-limit", start_pose=start), q_ref
 
 
-def zero_action_rollout(limit_margin: float | None, steps: int = 80) -> tuple[np.ndarray, np.ndarray, list[float]]:
+def zero_action_rollout(
+    limit_margin: float | None, foreign: bool = False, steps: int = 80
+) -> tuple[np.ndarray, np.ndarray, list[float]]:
     """Zero policy actions with the L1 bias (alpha 2) towards joint 4's stop: joint 4's distance to its upper limit
-    (rad) and the tip's offset from its start (m) after each step, and the bias scales s."""
+    (rad) and the tip's offset from its start (m) after each step, and the bias scales s. ``foreign``: the env read
+    as someone else's (its arm described, ``MjDataReadout``), as ``psrab.wrap`` reads robosuite's."""
     robot, q_ref = near_limit_panda(0.3)
+    arm = dataclasses.replace(ArmDescription.of_robot(robot), qd_max=None) if foreign else None
     env = RedundantActionBias(
-        gym.make("psrab/PandaReach-v0", robot=robot), step_size=2.0, reference_pose=q_ref, limit_margin=limit_margin
+        gym.make("psrab/PandaReach-v0", robot=robot),
+        step_size=2.0,
+        reference_pose=q_ref,
+        limit_margin=limit_margin,
+        arm=arm,
     )
     _, info = env.reset(seed=0)
     start_tip, distance, offset, scales = info["tip_position"], [], [], []
@@ -51,9 +60,10 @@ def zero_action_rollout(limit_margin: float | None, steps: int = 80) -> tuple[np
     return np.array(distance), np.array(offset), scales
 
 
-def test_the_guarded_bias_keeps_a_joint_outside_the_margin_while_the_tip_stays_put():
-    bare_distance, bare_offset, _ = zero_action_rollout(None)
-    distance, offset, scales = zero_action_rollout(LIMIT_MARGIN)
+@pytest.mark.parametrize("foreign", [False, True], ids=["psrab-env", "described-arm"])
+def test_the_guarded_bias_keeps_a_joint_outside_the_margin_while_the_tip_stays_put(foreign):
+    bare_distance, bare_offset, _ = zero_action_rollout(None, foreign)
+    distance, offset, scales = zero_action_rollout(LIMIT_MARGIN, foreign)
     print(
         f"joint 4 to its limit: unguarded min {bare_distance.min():.4f} rad, guarded min {distance.min():.4f} rad "
         f"(margin {LIMIT_MARGIN}), final {distance[-1]:.4f}; tip offset guarded max {offset.max() * 1e3:.2f} mm, "
