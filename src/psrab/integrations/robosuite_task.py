@@ -5,7 +5,8 @@
 +-0.5 rad/s per joint, ``psrab.integrations.robosuite.joint_velocity_config``), episodes of ``horizon`` steps at
 robosuite's 20 Hz (default: robosuite's own horizon, 1000). The id's parts:
 
-- ``ENV``: a robosuite environment (``robosuite.ALL_ENVIRONMENTS``), ``ROBOT``: a single-arm robot of robosuite;
+- ``ENV``: a single-arm robosuite environment (``robosuite.ALL_ENVIRONMENTS`` but the ``TwoArm`` ones), ``ROBOT``:
+  a single-arm robot of robosuite (``psrab.integrations.robosuite.SINGLE_ARM_ROBOTS``);
 - ``JOINT_VELOCITY`` (optional; the only controller accepted, any other is refused by name);
 - ``horizon=N`` (optional): N steps per episode, the spec's ``max_episode_steps``.
 
@@ -32,9 +33,11 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import robosuite
+from robosuite.environments.base import REGISTERED_ENVS
+from robosuite.environments.manipulation.two_arm_env import TwoArmEnv
 from robosuite.wrappers import GymWrapper
 
-from psrab.integrations.robosuite import joint_velocity_config
+from psrab.integrations.robosuite import SINGLE_ARM_ROBOTS, joint_velocity_config
 
 CONTROLLER = "JOINT_VELOCITY"
 """The one robosuite controller psrab biases (``psrab.integrations.robosuite``)."""
@@ -66,13 +69,14 @@ def parse_robosuite_id(env_id: str) -> tuple[str, str, int]:
                 f"robosuite task {env_id!r}: controller {part!r} is not biased by psrab, only {CONTROLLER} "
                 f"(expected {ID_FORM})"
             )
-    if env not in robosuite.ALL_ENVIRONMENTS:
+    if env not in REGISTERED_ENVS:
+        raise ValueError(f"robosuite task {env_id!r}: no robosuite env {env!r}; robosuite's: {sorted(REGISTERED_ENVS)}")
+    if issubclass(REGISTERED_ENVS[env], TwoArmEnv):
+        raise ValueError(f"robosuite task {env_id!r}: {env!r} is a two-arm env; psrab biases one arm")
+    if robot not in SINGLE_ARM_ROBOTS:
         raise ValueError(
-            f"robosuite task {env_id!r}: no robosuite env {env!r}; robosuite's: {sorted(robosuite.ALL_ENVIRONMENTS)}"
-        )
-    if robot not in robosuite.ALL_ROBOTS:
-        raise ValueError(
-            f"robosuite task {env_id!r}: no robosuite robot {robot!r}; robosuite's: {sorted(robosuite.ALL_ROBOTS)}"
+            f"robosuite task {env_id!r}: robot {robot!r} is not a single-arm robot of robosuite's: "
+            f"{', '.join(SINGLE_ARM_ROBOTS)}"
         )
     return env, robot, horizon
 
