@@ -52,7 +52,9 @@ to the margin, so the bias never takes it within m of the limit; a joint the bia
 limited. One s shortens the whole vector b, so the bias stays in the nullspace (clipping joint by joint would not). An
 infinite limit (a continuous joint) limits nothing. The guard acts on the velocity levels (``JointVelocity``,
 ``VelocityServo``); a torque bias (``JointTorque``) sets no velocity and is not guarded. ``limit_margin=None`` turns it
-off: psrab's published envs and runs (``make_arm_env``, ``BiasConfig``) keep it off unless asked.
+off: ``make_arm_env`` keeps it off unless asked (``bias_limit_margin``), and with it every published env and run (a
+``TrainConfig`` has no such option). With one s, a joint held at its margin by a bias that still pulls it there holds
+the whole bias at 0 until the posture or the policy's action changes.
 """
 
 from __future__ import annotations
