@@ -223,3 +223,21 @@ def test_max_speed_on_a_torque_arm_is_refused_by_name():
         ValueError, match=r"max_speed caps the bias's joint speed, but arm 'pusher' is under JointTorque"
     ):
         psrab.wrap(gym.make("Pusher-v5"), reference_pose=np.zeros(7), max_speed=0.1)
+
+
+@pytest.mark.parametrize(
+    ("option", "message"),
+    [
+        ({"step_size": np.ones(7)}, r"step_size \(alpha\) must be one real number"),
+        ({"max_speed": np.ones(3)}, "max_speed must be one real number"),
+        ({"max_speed": "fast"}, "max_speed must be one real number"),
+        ({"threshold": -1.0}, "threshold must be finite and > 0"),
+        ({"max_damping": float("nan")}, "max_damping must be finite and >= 0"),
+        ({"limit_margin": [0.1, 0.2]}, "limit_margin must be one real number"),
+    ],
+)
+def test_a_bias_option_that_is_not_one_valid_number_is_refused_naming_it(option, message):
+    env = gym.make("psrab/PandaReach-v0")
+    with pytest.raises(ValueError, match=message):
+        psrab.wrap(env, **option)
+    env.close()

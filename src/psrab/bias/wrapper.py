@@ -234,20 +234,44 @@ def is_same_l1(objective: SecondaryObjective, l1: ReferencePose) -> bool:
     )
 
 
+def _number(value: Any, name: str) -> float:
+    """``value`` as one float; refused (naming ``name``) unless a real number: one alpha, cap or threshold serves
+    every joint."""
+    if isinstance(value, bool) or np.ndim(value) != 0 or not np.isrealobj(value):
+        raise ValueError(f"{name} must be one real number, got {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be one real number, got {value!r}") from None
+
+
 def check_limit_margin(limit_margin: float | None) -> float | None:
     """The joint-limit guard's margin m as a float (None: no guard); refused unless finite and >= 0 (rad)."""
     if limit_margin is None:
         return None
-    if not (np.isfinite(limit_margin) and limit_margin >= 0):
+    margin = _number(limit_margin, "limit_margin")
+    if not (np.isfinite(margin) and margin >= 0):
         raise ValueError(f"limit_margin must be finite and >= 0 rad (None: no joint-limit guard), got {limit_margin}")
-    return float(limit_margin)
+    return margin
 
 
 def check_step_size(step_size: float) -> float:
     """alpha as a float; refused unless finite and >= 0."""
-    if not (np.isfinite(step_size) and step_size >= 0):
+    alpha = _number(step_size, "step_size (alpha)")
+    if not (np.isfinite(alpha) and alpha >= 0):
         raise ValueError(f"step_size (alpha) must be finite and >= 0, got {step_size}")
-    return float(step_size)
+    return alpha
+
+
+def check_projector(threshold: float, max_damping: float) -> dict[str, float]:
+    """The damped pseudo-inverse's options (``psrab.bias.nullspace``): ``threshold`` finite and > 0 (the rows'
+    units), ``max_damping`` finite and >= 0."""
+    threshold, max_damping = _number(threshold, "threshold"), _number(max_damping, "max_damping")
+    if not (np.isfinite(threshold) and threshold > 0):
+        raise ValueError(f"threshold must be finite and > 0, got {threshold}")
+    if not (np.isfinite(max_damping) and max_damping >= 0):
+        raise ValueError(f"max_damping must be finite and >= 0, got {max_damping}")
+    return {"threshold": threshold, "max_damping": max_damping}
 
 
 def bound_objective(
@@ -318,7 +342,7 @@ class _Bias:
         arm = readout.arm
         self.step_size = check_step_size(step_size)
         margin = check_limit_margin(limit_margin)
-        if not max_speed > 0:
+        if not _number(max_speed, "max_speed") > 0:
             raise ValueError(f"max_speed must be > 0 rad/s (inf: no cap), got {max_speed}")
         self.task_space = check_task_space(task_space)
         _check_nullspace_left(self.task_space, 0, arm.dof)
@@ -347,7 +371,7 @@ class _Bias:
         self.objective = self.l1 if self.l1 is not None and is_same_l1(bound, self.l1) else bound
         """The objective; the reported L1 itself when the same (evaluated once per step, by the env on psrab's)."""
         self.log_loss = bool(log_loss)
-        self.projector = projector
+        self.projector = check_projector(**projector)
         self.batch_shape = readout.batch_shape
         self.action_shape = (*self.batch_shape, self.action_size)
         self.action_holds = (
