@@ -3,7 +3,6 @@ trained, resumed and refused where it cannot be."""
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 
 import gymnasium as gym
@@ -17,6 +16,7 @@ from psrab.run.config import TrainConfig, ValidationConfig, preset, replace
 from psrab.run.env_from_config import make_env
 from psrab.run.policy import Policy
 from psrab.run.train import train
+from tests.test_train import rows, without_time
 
 Q_REF = (0.3, 0.3, 0.3, -0.5, 0.3, -0.5, 0.3)
 """A reference a few tenths of a rad from Pusher's reset pose (all zeros), as tests/integrations/test_pusher.py."""
@@ -58,8 +58,7 @@ def tiny_pusher(runs_dir, **changes) -> TrainConfig:
 
 
 def _rows(run_dir) -> list[dict[str, str]]:
-    with (run_dir / "metrics.csv").open() as file:
-        return [{k: v for k, v in row.items() if k != "wall_time_s"} for row in csv.DictReader(file)]
+    return without_time(rows(run_dir))
 
 
 def test_a_pusher_run_trains_reports_l1_and_resumes_bit_identical(tmp_path):

@@ -4,7 +4,6 @@ evaluated, rendered, reported), seeded, and the clear error for a user's own Gym
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 
 import gymnasium as gym
@@ -24,6 +23,7 @@ from psrab.run.evaluate import record_episode  # noqa: E402
 from psrab.run.experiment import finish_run  # noqa: E402
 from psrab.run.policy import Policy  # noqa: E402
 from psrab.run.train import train  # noqa: E402
+from tests.test_train import rows, without_time  # noqa: E402
 
 LIFT = "robosuite:Lift/Panda/horizon=50"
 """Lift with the Panda under JOINT_VELOCITY, 50-step episodes (robosuite steps at about 90 env steps/s)."""
@@ -116,8 +116,7 @@ def tiny_lift(runs_dir, **changes) -> TrainConfig:
 
 
 def _rows(run_dir) -> list[dict[str, str]]:
-    with (run_dir / "metrics.csv").open() as file:
-        return [{k: v for k, v in row.items() if k != "wall_time_s"} for row in csv.DictReader(file)]
+    return without_time(rows(run_dir))
 
 
 def test_td3_on_lift_trains_resumes_bit_identical_and_records_an_episode(tmp_path):
