@@ -1,4 +1,5 @@
-"""robosuite's other arms: the Kinova3 (continuous joints, no ranges) biased without limits given, two-arm robots
+"""robosuite's other arms: the Kinova3 (continuous joints, no ranges) biased without limits given, the Sawyer (its first
+joint against a standing self-contact) biased without that joint by the delivery check, two-arm robots
 refused naming the supported ones, and an arm description that does not fit refused naming what to pass. Run in a
 venv with the ``[robosuite]`` extra (.ci/run)."""
 
@@ -22,7 +23,9 @@ KINOVA3_RESET = np.array([0.0, 0.65, 0.0, 1.89, 0.0, 0.6, -np.pi / 2])
 """robosuite's Kinova3 ``init_qpos`` (the reset pose without initialization noise)."""
 CONTINUOUS = np.array([True, False, True, False, True, False, True])
 """The Kinova3's joints 1, 3, 5 and 7 turn without end: the MJCF gives them no range."""
-Q_REF = KINOVA3_RESET + np.array([0.3, -0.3, 0.3, 0.3, 0.3, -0.3, 0.3])
+OFFSET = np.array([0.3, -0.3, 0.3, 0.3, 0.3, -0.3, 0.3])
+"""Each test's reference pose: the reset pose plus this (rad)."""
+Q_REF = KINOVA3_RESET + OFFSET
 
 
 def _make(robots: str | list[str], task: str = "Lift"):
@@ -57,6 +60,27 @@ def test_kinova3_zero_action_with_the_bias_keeps_the_tip_and_lowers_l1():
     check = zero_action_check(_kinova3, describe(_kinova3()), Q_REF)
     assert check.tip_offset < 0.002
     assert check.l1_drop >= 0.2
+    assert check.unprojected_tip_offset >= 0.05
+
+
+def _sawyer():
+    return _make("Sawyer")
+
+
+@pytest.mark.parametrize("delivery_check", [True, False], ids=["checked", "unchecked"])
+def test_sawyer_zero_action_keeps_the_tip_only_with_the_delivery_check(delivery_check):
+    # the Sawyer's link0 rests against its base: joint 0 delivers 0.3% of the velocity commanded (JOINT_VELOCITY)
+    arm = describe(_sawyer())
+    env = _sawyer()
+    q_ref = MjDataReadout(arm, env.unwrapped).q() + OFFSET
+    env.close()
+    check = zero_action_check(_sawyer, arm, q_ref, delivery_check=delivery_check)
+    print(f"Sawyer, delivery check {delivery_check}: {check}")
+    if delivery_check:
+        assert check.tip_offset < 0.002
+        assert check.l1_drop >= 0.2
+    else:
+        assert check.tip_offset > 0.02  # the bias counts on joint 0 moving: the tip moves 3.4 cm
     assert check.unprojected_tip_offset >= 0.05
 
 

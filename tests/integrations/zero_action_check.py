@@ -35,12 +35,17 @@ class ZeroActionCheck(NamedTuple):
 
 
 def _rollout(
-    make_env: Callable[[], gym.Env], arm: ArmDescription, q_ref: np.ndarray, bias: str | None, seed: int
+    make_env: Callable[[], gym.Env],
+    arm: ArmDescription,
+    q_ref: np.ndarray,
+    bias: str | None,
+    seed: int,
+    delivery_check: bool,
 ) -> tuple[np.ndarray, float]:
     """The tip (3,) and L1 after the steps: ``bias`` None (none), ``"projected"`` or ``"unprojected"``."""
     env = make_env()
     if bias is not None:
-        env = psrab.wrap(env, "reference", reference_pose=q_ref, arm=arm)
+        env = psrab.wrap(env, "reference", reference_pose=q_ref, arm=arm, delivery_check=delivery_check)
         if bias == "unprojected":
             env.bias.readout = Unprojected(arm, env.unwrapped)
     env.reset(seed=seed)
@@ -55,12 +60,17 @@ def _rollout(
 
 
 def zero_action_check(
-    make_env: Callable[[], gym.Env], arm: ArmDescription, q_ref: np.ndarray, seed: int = 0
+    make_env: Callable[[], gym.Env],
+    arm: ArmDescription,
+    q_ref: np.ndarray,
+    seed: int = 0,
+    delivery_check: bool = True,
 ) -> ZeroActionCheck:
-    """Run the three rollouts from the same seed and compare them."""
-    plain_tip, plain_l1 = _rollout(make_env, arm, q_ref, None, seed)
-    tip, l1 = _rollout(make_env, arm, q_ref, "projected", seed)
-    loose_tip, _ = _rollout(make_env, arm, q_ref, "unprojected", seed)
+    """Run the three rollouts from the same seed and compare them (the biased ones with the wrapper's delivery
+    check, or without)."""
+    plain_tip, plain_l1 = _rollout(make_env, arm, q_ref, None, seed, delivery_check)
+    tip, l1 = _rollout(make_env, arm, q_ref, "projected", seed, delivery_check)
+    loose_tip, _ = _rollout(make_env, arm, q_ref, "unprojected", seed, delivery_check)
     return ZeroActionCheck(
         float(np.linalg.norm(tip - plain_tip)), float(np.linalg.norm(loose_tip - plain_tip)), 1 - l1 / plain_l1
     )

@@ -97,7 +97,7 @@ def torque_bias(
     """
     mass = readout.mass_matrix()  # type: ignore[attr-defined]
     velocity = -step_size * project_onto_nullspace(task_rows, gradient, **projector)
-    posture = level.velocity_gain * mass @ (velocity - readout.qd())  # type: ignore[attr-defined]
+    posture = level.velocity_gain * mass @ (velocity - readout.qd())
     return dynamically_consistent_projection(task_rows, mass, posture, torque_rows, **projector)
 
 

@@ -3,6 +3,8 @@
 A readout answers, at the arm's current state (after the env's last reset or step):
 
 - ``q()``: the arm's joint positions, (*batch, n) rad;
+- ``qd()``: the arm's joint velocities, (*batch, n) rad/s (the wrapper's delivery check compares them with the
+  velocities it commanded);
 - ``task_rows(task_space)``: the task Jacobian whose nullspace the bias lies in (:func:`task_jacobian`),
   (*batch, k, n): J_v in m/rad, then the rows of J_w (rad/rad) the task space needs;
 - ``loss(objective)``: the objective's loss (*batch) and gradient (*batch, n) at q;
@@ -11,8 +13,8 @@ A readout answers, at the arm's current state (after the env's last reset or ste
 and holds ``arm`` (its ``psrab.robot.arm.ArmDescription``), ``robot`` (what the objectives bind to: psrab's
 ``Robot``, or the description with its limits read from the model), ``model`` (the ``MjModel``, for objectives
 that read the scene), ``batch_shape`` (``()`` for one env, ``(B,)`` for a batch) and ``env_l1`` (the L1 the env
-itself reports in ``info["l1"]``, or None). A readout whose arm is torque-controlled also gives ``qd()`` (*batch, n)
-rad/s and ``mass_matrix()`` (*batch, n, n) kg m^2.
+itself reports in ``info["l1"]``, or None). A readout whose arm is torque-controlled also gives ``mass_matrix()``
+(*batch, n, n) kg m^2.
 
 Two readouts exist: :class:`SimulationReadout` (psrab's envs, batched, its numbers those the simulator computed
 anyway) and ``psrab.bias.arm.MjDataReadout`` (someone else's env, recomputed on a private ``MjData``).
@@ -88,6 +90,10 @@ class ArmReadout(Protocol):
         """Joint positions (*batch, n) in rad."""
         ...
 
+    def qd(self) -> np.ndarray:
+        """Joint velocities (*batch, n) in rad/s."""
+        ...
+
     def task_rows(self, task_space: str) -> np.ndarray:
         """The task Jacobian (*batch, k, n) of ``task_space`` at q."""
         ...
@@ -105,8 +111,9 @@ def is_psrab_env(env: Any) -> bool:
 
 class SimulationReadout:
     """psrab's ``ArmSimulation`` as a readout: every number is one the simulator computed on its last reset or step
-    (``sim.arm_q``, ``sim.jacobian``, ``sim.angular_jacobian``, and for the env's own L1 ``sim.l1_value``), so the
-    bias adds no MuJoCo call and env i of a batch reads bit for bit what a single env reads.
+    (``sim.arm_q``, ``sim.qvel``, ``sim.jacobian``, ``sim.angular_jacobian``, and for the env's own L1
+    ``sim.l1_value``), so the bias adds no MuJoCo call and env i of a batch reads bit for bit what a single env
+    reads.
 
     Args:
         sim: the env's ``ArmSimulation`` (``env.unwrapped.sim``).
@@ -127,6 +134,10 @@ class SimulationReadout:
 
     def q(self) -> np.ndarray:
         return self.sim.arm_q[self._index]
+
+    def qd(self) -> np.ndarray:
+        sim = self.sim
+        return sim.qvel[:, sim.arm_dof_adr][self._index]
 
     def task_rows(self, task_space: str) -> np.ndarray:
         sim = self.sim

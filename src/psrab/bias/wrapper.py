@@ -55,6 +55,28 @@ infinite limit (a continuous joint) limits nothing. The guard acts on the veloci
 off: ``make_arm_env`` keeps it off unless asked (``bias_limit_margin``), and with it every published env and run (a
 ``TrainConfig`` has no such option). With one s, a joint held at its margin by a bias that still pulls it there holds
 the whole bias at 0 until the posture or the policy's action changes.
+
+With ``delivery_check`` (ours, beyond the paper; on by default, off in ``make_arm_env``: ``bias_delivery_check``) the
+bias counts only on the joints that deliver what they are commanded. A joint resting against a contact or on its hard
+stop, or whose actuator saturates, does not move as told; a bias in the nullspace of all n columns of J, some of them
+not moving, moves the tip (robosuite's Sawyer: its joint 0 touches the base and delivers 0.3% of its commanded
+velocity). After each step the wrapper compares, per joint i, the velocity it commanded, ``c_i = u_i (clip(a_i) +
+s b_i)`` (rad/s), with the joint velocity p_i measured before the step and v_i after it. Joint i is stuck when
+``|c_i| > DELIVERY_FLOOR`` and it neither reached ``DELIVERY_SHARE`` (h) of its command nor closed that share of the
+gap from p_i:
+
+    v_i c_i < h c_i^2    and    (c_i - v_i)^2 > (1 - h)^2 (c_i - p_i)^2;
+
+a joint commanded slower than the floor gives no evidence and keeps its state (so a stuck joint whose bias entry is
+now 0 stays stuck until the policy commands it and it follows, or the episode restarts; a batch's ``reset_mask``
+clears only the envs it restarts). The second condition spares a servo that lags behind a changed command (it closes
+most of the gap though it is still short of c); the floor spares the tracking error of small commands. The next
+step's bias is then the bias of the arm without the stuck joints: their columns of the task rows (and of the
+constraint rows) are 0 and their entries of grad L are 0, so ``b_i = 0`` for a stuck i and ``J_(-i) b_(-i) = 0``
+over the others. Then ``J b = 0`` over all n joints still holds, and the tip stays put whether or not the stuck joint
+moves. Where the moving joints are no more than the rows (``n - stuck <= k + c``) no nullspace is left and b = 0.
+The check acts on the velocity levels (a torque bias sets no velocity); ``info["stuck_joints"]`` (*batch, n) holds
+the joints the next step leaves out.
 """
 
 from __future__ import annotations
@@ -76,6 +98,10 @@ from psrab.robot.description import Robot, check_actions
 
 LIMIT_MARGIN = 0.1
 """The joint-limit guard's default margin m (rad): the bias takes no joint closer than this to a limit."""
+DELIVERY_SHARE = 0.5
+"""The delivery check's threshold: a joint that delivers less than this share of its commanded velocity is stuck."""
+DELIVERY_FLOOR = 0.05
+"""The delivery check's floor (rad/s): a joint commanded slower than this gives no evidence and keeps its state."""
 LIMIT_RATE = 10.0
 """The guard's rate k (1/s): the bias may close at most k times a joint's distance to its margin per second, a half
 per control step of 0.05 s; the guarantee holds for control steps up to 1 / k = 0.1 s."""
@@ -337,9 +363,12 @@ class _Bias:
         task_space: str,
         reference_pose: np.ndarray | None,
         limit_margin: float | None,
+        delivery_check: bool = False,
         **projector: float,
     ):
         arm = readout.arm
+        if not isinstance(delivery_check, bool | np.bool_):
+            raise TypeError(f"delivery_check must be True or False, got {delivery_check!r}")
         self.step_size = check_step_size(step_size)
         margin = check_limit_margin(limit_margin)
         if not _number(max_speed, "max_speed") > 0:
@@ -362,6 +391,11 @@ class _Bias:
         )
         """The joint-limit guard's q_min, q_max (n rad each), u (n rad/s) and m (rad); None: no guard (off, or a
         torque-controlled arm)."""
+        self.delivery_check = bool(delivery_check) and self.speed is not None
+        """Whether the bias leaves out the joints that did not deliver their last commanded velocity (velocity levels
+        only; see the module docstring)."""
+        self.stuck: np.ndarray | None = None
+        """The joints (*batch, n) the next step's bias leaves out (they did not deliver); None: none checked yet."""
         q_ref = {} if reference_pose is None else {"q_ref": reference_pose}
 
         def named(name: str) -> SecondaryObjective:
@@ -413,8 +447,17 @@ class _Bias:
             info["l1"] = loss if self.l1 is self.objective else self.readout.loss(self.l1)[0]
         return info
 
-    def reset(self, env: Any, result: tuple[Any, dict[str, Any]]) -> tuple[Any, dict[str, Any]]:
+    def reset(
+        self, env: Any, result: tuple[Any, dict[str, Any]], options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        """After ``env``'s reset (``options`` as handed to it: a batch's ``reset_mask`` restarts only some envs): no
+        joint of a restarted env is known to be stuck; the loss and gradient at the new q into ``info``."""
         obs, info = result
+        mask = None if not options or "reset_mask" not in options else np.asarray(options["reset_mask"], dtype=bool)
+        if self.stuck is not None and mask is not None:
+            self.stuck = np.where(mask[:, None], False, self.stuck)
+        else:
+            self.stuck = None
         self.readout.refresh(env.unwrapped)  # robosuite builds a new model and data on reset
         return obs, self.report(info)
 
@@ -422,12 +465,20 @@ class _Bias:
         actions = check_actions(actions, self.action_shape, self.action_holds)
         readout, arm, entries = self.readout, self.readout.arm, self.entries
         extra, self.constraint_rows = self.constraint_rows, None
+        rows, gradient = readout.task_rows(self.task_space), self.gradient
+        extra = None if extra is None else extra[..., entries]
+        if (stuck := self.stuck) is not None:  # a joint that does not deliver moves no tip and gets no bias
+            rows = np.where(stuck[..., None, :], 0.0, rows)
+            extra = None if extra is None else np.where(stuck[..., None, :], 0.0, extra)
+            # and where the joints that move are too few for the rows, none gets any bias (no nullspace left)
+            crowded = arm.dof - stuck.sum(axis=-1) <= rows.shape[-2] + (0 if extra is None else extra.shape[-2])
+            gradient = np.where(stuck | crowded[..., None], 0.0, gradient)
         push = bias_entries(
             arm.control,
             readout,
-            readout.task_rows(self.task_space),
-            self.gradient,
-            None if extra is None else extra[..., entries],
+            rows,
+            gradient,
+            extra,
             self.step_size,
             arm.action_scale,
             self.speed,
@@ -440,10 +491,36 @@ class _Bias:
         # limits clip(a) is a, bit for bit (the Panda and the iiwa for every action in the box).
         executed = actions + bias
         executed[..., entries] = entries_to_array(clipped) + bias[..., entries]
+        previous = readout.qd() if self.delivery_check else None
         obs, reward, terminated, truncated, info = env_step(executed)
         info["bias"] = bias
         info["bias_scale"] = scale
+        if previous is not None:
+            assert self.speed is not None
+            self.stuck = undelivered(executed[..., entries] * self.speed, previous, readout.qd(), self.stuck)
+            info["stuck_joints"] = self.stuck.copy()
         return obs, reward, terminated, truncated, self.report(info)
+
+
+def undelivered(
+    commanded: np.ndarray, previous: np.ndarray, delivered: np.ndarray, stuck: np.ndarray | None
+) -> np.ndarray:
+    """The delivery check (see the module docstring): which joints are stuck after a step.
+
+    Args:
+        commanded: the joint velocities c (*batch, n) rad/s the step commanded, ``u (clip(a) + s b)``.
+        previous: the joint velocities p (*batch, n) rad/s measured before the step.
+        delivered: the joint velocities v (*batch, n) rad/s measured after the step.
+        stuck: the joints (*batch, n) stuck before the step, or None (none).
+    Returns:
+        (*batch, n) bool: a joint commanded faster than ``DELIVERY_FLOOR`` is stuck when it reached less than
+        ``DELIVERY_SHARE`` of its command, ``v c < share c^2``, and closed less than that share of the gap from p to
+        c, ``(c - v)^2 > (1 - share)^2 (c - p)^2``; a slower command leaves the joint as it was.
+    """
+    before = np.zeros(commanded.shape, dtype=bool) if stuck is None else stuck
+    gap, miss, kept = commanded - previous, commanded - delivered, 1.0 - DELIVERY_SHARE
+    short = (delivered * commanded < DELIVERY_SHARE * commanded * commanded) & (miss * miss > kept * kept * gap * gap)
+    return np.where(np.abs(commanded) > DELIVERY_FLOOR, short, before)
 
 
 def _reported_l1(readout: ArmReadout, reference_pose: np.ndarray | None) -> tuple[ReferencePose | None, bool]:
@@ -484,7 +561,7 @@ class _BiasedSteps:
         self.bias.step_size = check_step_size(step_size)
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        return self.bias.reset(self.env, self.env.reset(**kwargs))
+        return self.bias.reset(self.env, self.env.reset(**kwargs), kwargs.get("options"))
 
     def step(self, action: np.ndarray) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
         return self.bias.step(self.env.step, action)
@@ -502,7 +579,8 @@ class _BiasedSteps:
 
 class RedundantActionBias(_BiasedSteps, gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Executes ``clip(a) + s b`` in an env holding a redundant arm; ``info`` adds ``bias`` (the action's shape, the
-    executed s b), ``bias_scale`` (s), ``secondary_loss`` (this objective's loss after the step or reset) and ``l1``.
+    executed s b), ``bias_scale`` (s), ``secondary_loss`` (this objective's loss after the step or reset), ``l1`` and,
+    with the delivery check, ``stuck_joints`` ((n,) bool).
 
     ``info["l1"]`` is the L1 (W = I) to ``reference_pose`` when given, else to the env's own reference pose on
     psrab's envs (which report it themselves: their ``reference_pose``, default the robot's upright pose), else to
@@ -524,6 +602,8 @@ class RedundantActionBias(_BiasedSteps, gym.Wrapper, gym.utils.RecordConstructor
         limit_margin: m (rad, >= 0), the joint-limit guard's margin: the bias drives no joint closer than m to its
             limits (see the module docstring; ours); None: no guard (the paper). Not applied to a torque bias.
         threshold, max_damping: of the damped pseudo-inverse (see ``psrab.bias.nullspace``).
+        delivery_check: leave out of the next step's bias the joints that did not deliver their commanded velocity
+            (see the module docstring; ours); False: every joint counts (the paper). Not applied to a torque bias.
         arm: the arm's description (``psrab.robot.arm.ArmDescription``), read from the env's MjData
             (``psrab.bias.arm.MjDataReadout``); None: the env must be psrab's.
         reference_pose: q_ref (rad, (n,)) of the ``"reference"`` objective and of ``info["l1"]``.
@@ -547,6 +627,7 @@ class RedundantActionBias(_BiasedSteps, gym.Wrapper, gym.utils.RecordConstructor
         arm: ArmDescription | None = None,
         reference_pose: np.ndarray | None = None,
         limit_margin: float | None = LIMIT_MARGIN,
+        delivery_check: bool = True,
     ):
         gym.utils.RecordConstructorArgs.__init__(
             self,
@@ -560,6 +641,7 @@ class RedundantActionBias(_BiasedSteps, gym.Wrapper, gym.utils.RecordConstructor
             arm=arm,
             reference_pose=reference_pose,
             limit_margin=limit_margin,
+            delivery_check=delivery_check,
         )
         gym.Wrapper.__init__(self, env)
         self.bias = _Bias(
@@ -572,6 +654,7 @@ class RedundantActionBias(_BiasedSteps, gym.Wrapper, gym.utils.RecordConstructor
             task_space,
             reference_pose,
             limit_margin,
+            delivery_check,
             threshold=threshold,
             max_damping=max_damping,
         )
@@ -598,6 +681,7 @@ class BatchedRedundantActionBias(_BiasedSteps, VectorWrapper):
         *,
         reference_pose: np.ndarray | None = None,
         limit_margin: float | None = LIMIT_MARGIN,
+        delivery_check: bool = True,
     ):
         super().__init__(env)
         self.bias = _Bias(
@@ -610,6 +694,7 @@ class BatchedRedundantActionBias(_BiasedSteps, VectorWrapper):
             task_space,
             reference_pose,
             limit_margin,
+            delivery_check,
             threshold=threshold,
             max_damping=max_damping,
         )

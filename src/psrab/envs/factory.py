@@ -100,6 +100,7 @@ def make_arm_env(
     bias_max_speed: float = np.inf,
     bias_task_space: str = "position",
     bias_limit_margin: float | None = None,
+    bias_delivery_check: bool = False,
     l1_penalty: float = 0.0,
     bias_switch: BiasSwitch | None = None,
     **options: Any,
@@ -128,6 +129,9 @@ def make_arm_env(
             or ``pose`` (see ``psrab.bias.readout``).
         bias_limit_margin: m (rad), the bias's joint-limit guard (``RedundantActionBias``'s ``limit_margin``: the
             bias takes no joint within m of a limit); None (the default here, unlike the wrapper's): no guard, the
+            published envs and runs bit for bit.
+        bias_delivery_check: leave the joints that did not deliver their commanded velocity out of the next step's
+            bias (``RedundantActionBias``'s ``delivery_check``); False (the default here, unlike the wrapper's): the
             published envs and runs bit for bit.
         l1_penalty: the reward-shaping baseline's weight of L1 in the reward (a psrab task's batch only; 0: none).
         bias_switch: turns the bias on and off between steps (a psrab task's; None: always on).
@@ -166,6 +170,7 @@ def make_arm_env(
             "max_speed": bias_max_speed,
             "task_space": bias_task_space,
             "limit_margin": bias_limit_margin,
+            "delivery_check": bias_delivery_check,
         }
 
         def make() -> gym.Env:
@@ -194,6 +199,7 @@ def make_arm_env(
                 max_speed=bias_max_speed,
                 task_space=bias_task_space,
                 limit_margin=bias_limit_margin,
+                delivery_check=bias_delivery_check,
             )
             if bias_switch is not None:
                 bias_switch._attach(env, bias_step_size)

@@ -1,0 +1,110 @@
+"""The bias's delivery check (``RedundantActionBias``'s ``delivery_check``): a joint that does not deliver its
+commanded velocity (here the Panda's joint 4 resting on its hard stop, pulled past it) is left out of the next step's
+nullspace, so the tip stays put under a zero policy action; bit for bit alone and in a batch; off in make_arm_env."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from psrab.bias import RedundantActionBias
+from psrab.bias.wrapper import DELIVERY_FLOOR, DELIVERY_SHARE, BatchedRedundantActionBias, undelivered
+from psrab.envs import BatchedArmEnv
+from psrab.envs.factory import make_arm_env
+from psrab.robot import PANDA, Robot
+
+JOINT = 3
+"""The Panda's joint 4, started on its hard stop (the MJCF's upper limit, -0.07 rad)."""
+STEPS = 40
+
+
+def panda_on_its_stop() -> tuple[Robot, np.ndarray]:
+    """The Panda started with joint 4 on its MJCF stop, described with a wider upper limit (0.6 rad) so that the
+    reference pose may lie beyond the stop: L1 pulls joint 4 into the stop, which delivers nothing, and the other
+    joints away from the start pose."""
+    start = PANDA.start_pose.copy()
+    start[JOINT] = PANDA.q_max[JOINT]
+    q_max = PANDA.q_max.copy()
+    q_max[JOINT] = 0.6
+    q_ref = start + np.array([0.3, -0.3, 0.3, 0.5, 0.3, -0.3, 0.3])
+    return dataclasses.replace(PANDA, name="panda-on-its-stop", start_pose=start, q_max=q_max), q_ref
+
+
+def zero_action_rollout(delivery_check: bool) -> tuple[float, float, float, np.ndarray]:
+    """Zero policy actions with the L1 bias (guard off) for ``STEPS`` steps: the tip's offset from its start (m),
+    L1 at the start and after, and the stuck joints after the last step (all False without the check)."""
+    robot, q_ref = panda_on_its_stop()
+    env = RedundantActionBias(
+        gym.make("psrab/PandaReach-v0", robot=robot),
+        reference_pose=q_ref,
+        limit_margin=None,
+        delivery_check=delivery_check,
+    )
+    _, info = env.reset(seed=0)
+    start_tip, start_l1 = info["tip_position"], info["l1"]
+    for _ in range(STEPS):
+        _, _, _, _, info = env.step(np.append(np.zeros(7), -1.0))
+    env.close()
+    stuck = info.get("stuck_joints", np.zeros(7, dtype=bool))
+    return float(np.linalg.norm(info["tip_position"] - start_tip)), start_l1, info["l1"], stuck
+
+
+def test_a_joint_on_its_stop_is_left_out_and_the_tip_stays_put():
+    bare_offset, _, bare_l1, _ = zero_action_rollout(False)
+    offset, start_l1, l1, stuck = zero_action_rollout(True)
+    print(f"tip offset: without the check {bare_offset * 1e3:.1f} mm, with {offset * 1e3:.2f} mm; L1 {start_l1:.4f}")
+    print(f"-> without {bare_l1:.4f}, with {l1:.4f}; stuck {stuck}")
+    assert bare_offset > 0.1  # joint 4 does not move, the others do as if it did: the tip wanders off
+    assert offset < 0.01  # one step's drift (the step that finds joint 4 stuck) and the stop's rebound
+    assert np.array_equal(stuck, np.arange(7) == JOINT)
+    assert l1 < 0.9 * start_l1 and bare_l1 > start_l1  # the other joints still descend L1
+
+
+def test_the_batched_check_is_the_single_envs_bit_for_bit():
+    robot, q_ref = panda_on_its_stop()
+    options = {"reference_pose": q_ref, "limit_margin": None}
+    single = [RedundantActionBias(gym.make("psrab/PandaReach-v0", robot=robot), **options) for _ in "ab"]
+    batch = BatchedRedundantActionBias(BatchedArmEnv("reach", 2, robot=robot, reference_pose=q_ref), **options)
+    batch.reset(seed=[0, 1])
+    for i, env in enumerate(single):
+        env.reset(seed=i)
+    rng = np.random.default_rng(0)
+    for _ in range(15):
+        actions = np.concatenate([rng.uniform(-0.05, 0.05, (2, 7)), -np.ones((2, 1))], axis=1)
+        _, _, _, _, infos = batch.step(actions)
+        for i, env in enumerate(single):
+            _, _, _, _, info = env.step(actions[i])
+            np.testing.assert_array_equal(info["bias"], infos["bias"][i])
+            np.testing.assert_array_equal(info["stuck_joints"], infos["stuck_joints"][i])
+    assert infos["stuck_joints"][:, JOINT].all()
+    batch.reset(seed=[5, 6], options={"reset_mask": np.array([False, True])})  # only env 1 forgets
+    assert batch.bias.stuck is not None
+    np.testing.assert_array_equal(batch.bias.stuck, [infos["stuck_joints"][0], np.zeros(7, dtype=bool)])
+    for env in [*single, batch]:
+        env.close()
+
+
+def test_undelivered_by_hand():
+    share, floor = DELIVERY_SHARE, DELIVERY_FLOOR
+    commanded = np.array([0.2, -0.2, 0.2, 0.5 * floor, 0.5 * floor, 0.2, 0.2, 0.2])
+    previous = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.2])
+    delivered = np.array([0.2 * share * 1.01, -0.2 * share * 0.99, -0.01, 0.0, 0.0, 0.3, 0.05, 0.05])
+    before = np.array([True, False, False, True, False, True, False, False])
+    # 0: from rest, just over the share; 1: just under; 2: the other way; 3, 4: too slow a command to tell, each keeps
+    # its state; 5: more than commanded, freed; 6: short of c but most of the way from p = -1 (a servo's lag); 7: at
+    # c before the step, a quarter of it after
+    expected = [False, True, True, True, False, False, False, True]
+    np.testing.assert_array_equal(undelivered(commanded, previous, delivered, before), expected)
+    expected[3] = False
+    np.testing.assert_array_equal(undelivered(commanded, previous, delivered, None), expected)
+
+
+def test_make_arm_env_leaves_the_check_off_unless_asked_and_bad_values_are_refused():
+    assert not make_arm_env("reach", None, bias="reference").bias.delivery_check
+    assert make_arm_env("reach", None, bias="reference", bias_delivery_check=True).bias.delivery_check
+    assert RedundantActionBias(gym.make("psrab/PandaReach-v0")).bias.delivery_check
+    with pytest.raises(TypeError, match="delivery_check must be True or False, got 'yes'"):
+        RedundantActionBias(gym.make("psrab/PandaReach-v0"), delivery_check="yes")  # type: ignore[arg-type]
