@@ -20,9 +20,11 @@ from tests.integrations.link_positions import link_positions  # noqa: E402
 from tests.integrations.zero_action_check import zero_action_check  # noqa: E402
 
 gym.register_envs(gym_robotics)
-KITCHEN_TIP_OFFSET = 0.12
-"""Bound (m) on the tip offset after 40 zero-action steps with the bias (measured 9.9 cm: joint 2 rests on its limit
-at the reset and its servo cannot lift it; see psrab.integrations.kitchen)."""
+KITCHEN_TIP_OFFSET = {True: 0.02, False: 0.12}
+"""Bound (m) on the tip offset after 40 zero-action steps with the bias, with the wrapper's delivery check and without
+(measured 1.3 cm and 9.9 cm: joint 2 rests on its limit at the reset and its servo cannot lift it; see
+psrab.integrations.kitchen). The check leaves joint 2 out, so L1 falls less (15% against 26%)."""
+KITCHEN_L1_DROP = {True: 0.1, False: 0.2}
 
 
 def _kitchen() -> gym.Env:
@@ -40,13 +42,15 @@ def test_the_delivered_fractions_are_those_measured_on_the_env():
     assert measured[1] < 0.05
 
 
-def test_zero_action_with_the_bias_against_the_servos_bound():
+@pytest.mark.parametrize("delivery_check", [True, False], ids=["checked", "unchecked"])
+def test_zero_action_with_the_bias_against_the_servos_bound(delivery_check):
     env = _kitchen()
     env.reset(seed=0)
     q_ref = MjDataReadout(KITCHEN_PANDA, env.unwrapped).q() + np.array([0.3, 0.3, -0.3, 0.3, -0.3, 0.3, -0.3])
-    check = zero_action_check(_kitchen, KITCHEN_PANDA, q_ref)
-    assert check.tip_offset < KITCHEN_TIP_OFFSET
-    assert check.l1_drop >= 0.2
+    check = zero_action_check(_kitchen, KITCHEN_PANDA, q_ref, delivery_check=delivery_check)
+    print(f"Kitchen, delivery check {delivery_check}: {check}")
+    assert check.tip_offset < KITCHEN_TIP_OFFSET[delivery_check]
+    assert check.l1_drop >= KITCHEN_L1_DROP[delivery_check]
     assert check.unprojected_tip_offset >= 3 * check.tip_offset
 
 
