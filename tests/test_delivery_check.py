@@ -108,3 +108,42 @@ def test_make_arm_env_leaves_the_check_off_unless_asked_and_bad_values_are_refus
     assert RedundantActionBias(gym.make("psrab/PandaReach-v0")).bias.delivery_check
     with pytest.raises(TypeError, match="delivery_check must be True or False, got 'yes'"):
         RedundantActionBias(gym.make("psrab/PandaReach-v0"), delivery_check="yes")  # type: ignore[arg-type]
+
+
+def _stuck_after_one_step(task_space: str) -> RedundantActionBias:
+    """The Panda on its stop, biased in ``task_space`` (guard off), after one zero-action step: joint 4 found stuck."""
+    robot, q_ref = panda_on_its_stop()
+    env = RedundantActionBias(
+        gym.make("psrab/PandaReach-v0", robot=robot),
+        task_space=task_space,
+        reference_pose=q_ref,
+        limit_margin=None,
+    )
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.append(np.zeros(7), -1.0))
+    assert np.array_equal(info["stuck_joints"], np.arange(7) == JOINT)
+    return env
+
+
+def test_with_a_joint_stuck_the_bias_is_orthogonal_to_the_task_and_the_constraint_rows():
+    env = _stuck_after_one_step("position")
+    row = np.random.default_rng(0).normal(size=(1, 8))
+    env.constrain_next_step(row)
+    jacobian = env.unwrapped.sim.jacobian[0].copy()
+    _, _, _, _, info = env.step(np.append(np.zeros(7), -1.0))
+    bias = info["bias"][:7]
+    assert bias[JOINT] == 0.0 and np.abs(bias).max() > 0.01
+    np.testing.assert_allclose(jacobian @ bias, 0.0, atol=1e-12)  # over all 7 columns, the stuck one's included
+    assert abs(row[0, :7] @ bias) < 1e-12
+    env.close()
+
+
+def test_with_a_joint_stuck_too_few_joints_for_the_rows_get_no_bias():
+    env = _stuck_after_one_step("position-yaw")
+    env.constrain_next_step(np.random.default_rng(1).normal(size=(1, 2, 8)).reshape(2, 8))
+    _, _, _, _, info = env.step(np.append(np.zeros(7), -1.0))  # 4 task rows and 2 constraint rows, 6 joints that move
+    np.testing.assert_array_equal(info["bias"], np.zeros(8))
+    env.constrain_next_step(np.random.default_rng(1).normal(size=(1, 8)))  # 5 rows: a 1-D nullspace again
+    _, _, _, _, info = env.step(np.append(np.zeros(7), -1.0))
+    assert info["bias"][JOINT] == 0.0 and np.abs(info["bias"]).max() > 0
+    env.close()

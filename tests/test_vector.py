@@ -35,7 +35,8 @@ def test_make_vec_follows_the_batched_env_step_for_step(bias):
     made = gym.make_vec(ENV_IDS["reach"], num_envs=4, nthread=2, bias=bias, bias_step_size=0.5)
     direct = BatchedArmEnv("reach", 4, nthread=2)
     if bias is not None:
-        direct = BatchedRedundantActionBias(direct, ReferencePose(), step_size=0.5)
+        # make_vec builds through make_arm_env, whose delivery check is off (the wrapper's default is on)
+        direct = BatchedRedundantActionBias(direct, ReferencePose(), step_size=0.5, delivery_check=False)
     assert type(made) is type(direct)
     rng = np.random.default_rng(0)
     first, _ = made.reset(seed=7)

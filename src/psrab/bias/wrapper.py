@@ -467,7 +467,8 @@ class _Bias:
         extra, self.constraint_rows = self.constraint_rows, None
         rows, gradient = readout.task_rows(self.task_space), self.gradient
         extra = None if extra is None else extra[..., entries]
-        if (stuck := self.stuck) is not None:  # a joint that does not deliver moves no tip and gets no bias
+        stuck = self.stuck
+        if stuck is not None and stuck.any():  # a joint that does not deliver moves no tip and gets no bias
             rows = np.where(stuck[..., None, :], 0.0, rows)
             extra = None if extra is None else np.where(stuck[..., None, :], 0.0, extra)
             # and where the joints that move are too few for the rows, none gets any bias (no nullspace left)
