@@ -91,7 +91,8 @@ def wrap(
             required for ``"reference"`` on any other arm.
         arm: the arm's description, for an env psrab does not know (or to override what it knows).
         options: passed on to ``RedundantActionBias``: ``log_loss``, ``max_speed``, ``task_space``, ``limit_margin``
-            (the joint-limit guard, on by default: None turns it off), ``threshold``, ``max_damping``.
+            (the joint-limit guard, on by default: None turns it off), ``delivery_check`` (joints that do not deliver
+            left out of the bias, on by default), ``threshold``, ``max_damping``.
     Raises:
         TypeError: a non-MuJoCo env; ValueError: an unknown env without ``arm``, an arm of fewer than 4 joints, an
             unknown tip or joint name, a missing reference pose, or an option the arm cannot take (``max_speed`` on
