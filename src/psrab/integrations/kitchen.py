@@ -8,9 +8,10 @@ Kitchen's action is 9 velocities in +-1 (+-2 rad/s; 7 arm joints, then the two f
 What remains, measured: the servo's error is only ``v dt`` from the observed q at each step, so a joint under
 gravity load delivers less, and at Kitchen's reset joint 2 rests on its lower limit (-1.768 < -1.7628 rad) where its
 servo cannot lift it at these speeds (it delivers 0.005 of a small command; :data:`DELIVERED_FRACTION` takes 0.5 for
-it, as joints 1, 3 and 4). The bias then moves the tip: 9.9 cm in 40 zero-action steps (unprojected: 46 cm), far
-from psrab's and robosuite's 0.1 cm. At a zero action the arm sags under gravity, the same with and without the
-bias.
+it, as joints 1, 3 and 4). The wrapper's delivery check (``psrab.bias.wrapper``) leaves joint 2 out of the nullspace
+once it fails to follow: the tip then ends 1.3 cm from the unbiased run in 40 zero-action steps (L1 -15%), against
+9.9 cm without the check (docs/integrations.md), still far from psrab's and robosuite's 0.1 cm. At a zero action the
+arm sags under gravity, the same with and without the bias.
 """
 
 from __future__ import annotations
