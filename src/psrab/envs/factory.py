@@ -149,6 +149,14 @@ def make_arm_env(
     unbiased = bias is None or bias == "none"
     if bias_switch is not None and unbiased:
         raise ValueError(f"a bias switch needs a bias to switch; got bias={bias!r}")
+    bias_options = {
+        "step_size": bias_step_size,
+        "log_loss": bias_log_loss,
+        "max_speed": bias_max_speed,
+        "task_space": bias_task_space,
+        "limit_margin": bias_limit_margin,
+        "delivery_check": bias_delivery_check,
+    }
     if is_gymnasium_task(task):
         gymnasium_spec(task)
         psrab_only = {
@@ -164,14 +172,6 @@ def make_arm_env(
                 "pose, weights)"
             )
         objective = None if unbiased else _bias_objective(bias, reference_pose, bias_weights)
-        bias_options = {
-            "step_size": bias_step_size,
-            "log_loss": bias_log_loss,
-            "max_speed": bias_max_speed,
-            "task_space": bias_task_space,
-            "limit_margin": bias_limit_margin,
-            "delivery_check": bias_delivery_check,
-        }
 
         def make() -> gym.Env:
             return gymnasium_env(task, objective, reference_pose, bias_options, options)
@@ -191,16 +191,7 @@ def make_arm_env(
         if not unbiased:
             objective = _bias_objective(bias, reference_pose, bias_weights, env.unwrapped.sim.model, robot)
             wrapper = RedundantActionBias if num_envs is None else BatchedRedundantActionBias
-            env = wrapper(
-                env,
-                objective,
-                step_size=bias_step_size,
-                log_loss=bias_log_loss,
-                max_speed=bias_max_speed,
-                task_space=bias_task_space,
-                limit_margin=bias_limit_margin,
-                delivery_check=bias_delivery_check,
-            )
+            env = wrapper(env, objective, **bias_options)
             if bias_switch is not None:
                 bias_switch._attach(env, bias_step_size)
         if l1_penalty > 0:
