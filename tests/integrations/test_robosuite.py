@@ -11,9 +11,9 @@ import psrab  # noqa: E402
 from psrab.bias.arm import MjDataReadout  # noqa: E402
 from psrab.bias.wrapper import RedundantActionBias  # noqa: E402
 from psrab.integrations import describe  # noqa: E402
-from psrab.integrations.robosuite import joint_velocity_config  # noqa: E402
 from psrab.robot import PANDA  # noqa: E402
 from tests.integrations.link_positions import link_positions  # noqa: E402
+from tests.integrations.robosuite_envs import robosuite_env  # noqa: E402
 from tests.integrations.zero_action_check import zero_action_check  # noqa: E402
 
 RESET_POSE = np.array([0.0, np.pi / 16, 0.0, -np.pi / 2 - np.pi / 3, 0.0, np.pi - 0.2, np.pi / 4])
@@ -21,17 +21,7 @@ RESET_POSE = np.array([0.0, np.pi / 16, 0.0, -np.pi / 2 - np.pi / 3, 0.0, np.pi 
 
 
 def _lift():
-    env = suite.make(
-        "Lift",
-        robots="Panda",
-        controller_configs=joint_velocity_config(),
-        has_renderer=False,
-        has_offscreen_renderer=False,
-        use_camera_obs=False,
-        initialization_noise=None,
-        control_freq=20,
-    )
-    return psrab.integrations.robosuite.gym_env(env)
+    return robosuite_env("Panda")
 
 
 def test_lift_is_recognised_with_the_frankas_upright_pose():

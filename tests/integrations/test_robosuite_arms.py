@@ -16,7 +16,8 @@ suite = pytest.importorskip("robosuite", reason="robosuite is tested in its own 
 import psrab  # noqa: E402
 from psrab.bias.arm import MjDataReadout  # noqa: E402
 from psrab.integrations import describe  # noqa: E402
-from psrab.integrations.robosuite import SINGLE_ARM_ROBOTS, joint_velocity_config  # noqa: E402
+from psrab.integrations.robosuite import SINGLE_ARM_ROBOTS  # noqa: E402
+from tests.integrations.robosuite_envs import robosuite_env  # noqa: E402
 from tests.integrations.zero_action_check import zero_action_check  # noqa: E402
 
 KINOVA3_RESET = np.array([0.0, 0.65, 0.0, 1.89, 0.0, 0.6, -np.pi / 2])
@@ -28,23 +29,8 @@ OFFSET = np.array([0.3, -0.3, 0.3, 0.3, 0.3, -0.3, 0.3])
 Q_REF = KINOVA3_RESET + OFFSET
 
 
-def _make(robots: str | list[str], task: str = "Lift"):
-    config = joint_velocity_config(robots if isinstance(robots, str) else robots[0])
-    env = suite.make(
-        task,
-        robots=robots,
-        controller_configs=config,
-        has_renderer=False,
-        has_offscreen_renderer=False,
-        use_camera_obs=False,
-        initialization_noise=None,
-        control_freq=20,
-    )
-    return psrab.integrations.robosuite.gym_env(env)
-
-
 def _kinova3():
-    return _make("Kinova3")
+    return robosuite_env("Kinova3")
 
 
 def test_the_kinova3s_continuous_joints_have_no_limits_and_its_others_the_models():
@@ -64,7 +50,7 @@ def test_kinova3_zero_action_with_the_bias_keeps_the_tip_and_lowers_l1():
 
 
 def _sawyer():
-    return _make("Sawyer")
+    return robosuite_env("Sawyer")
 
 
 @pytest.mark.parametrize("delivery_check", [True, False], ids=["checked", "unchecked"])
@@ -107,7 +93,7 @@ def test_joint_limit_avoidance_on_the_kinova3_pushes_only_its_limited_joints():
 
 @pytest.mark.parametrize(("robot", "arms"), [("Baxter", "right, left"), ("GR1ArmsOnly", "right, left")])
 def test_a_two_arm_robot_is_refused_naming_the_single_arm_robots(robot, arms):
-    env = _make(robot, "TwoArmLift")
+    env = robosuite_env(robot, "TwoArmLift")
     message = f"robosuite robot {robot!r} has 2 arms ({arms}); psrab.wrap biases one arm: a single-arm robot, one of"
     with pytest.raises(ValueError, match=re.escape(f"{message} Panda, Sawyer, IIWA, Jaco, Kinova3, UR5e (")):
         psrab.wrap(env)
@@ -115,12 +101,12 @@ def test_a_two_arm_robot_is_refused_naming_the_single_arm_robots(robot, arms):
 
 def test_two_robots_in_one_env_are_refused():
     with pytest.raises(ValueError, match=r"the env has 2 robots \(Panda, Panda\); psrab.wrap biases one"):
-        psrab.wrap(_make(["Panda", "Panda"], "TwoArmLift"))
+        psrab.wrap(robosuite_env(["Panda", "Panda"], "TwoArmLift"))
 
 
 @pytest.mark.parametrize("robot", SINGLE_ARM_ROBOTS)
 def test_every_single_arm_robot_is_described_and_stepped(robot):
-    env = _make(robot)
+    env = robosuite_env(robot)
     arm = describe(env)
     env = psrab.wrap(env, reference_pose=MjDataReadout(arm, env.unwrapped).q())
     env.reset(seed=0)
@@ -139,13 +125,13 @@ def test_every_single_arm_robot_is_described_and_stepped(robot):
     ],
 )
 def test_an_arm_that_does_not_fit_the_env_is_refused_naming_what_to_pass(change, message):
-    env = _make("Panda")
+    env = robosuite_env("Panda")
     with pytest.raises(ValueError, match=message):
         psrab.wrap(env, arm=dataclasses.replace(describe(env), **change))
 
 
 def test_an_arm_with_more_joints_than_its_action_entries_is_refused():
-    env = _make("Panda")
+    env = robosuite_env("Panda")
     arm = describe(env)
     joints = (*arm.arm_joints, "gripper0_right_finger_joint1")
     with pytest.raises(ValueError, match="action_slice must select 8 consecutive entries"):
