@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -73,9 +74,10 @@ def test_interrupted_and_resumed_run_ends_bit_identical(tmp_path, algorithm):
     assert without_time(rows(reference)) == without_time(rows(resumed))
 
 
-def resumes_bit_identical(config_of, tmp_path) -> dict[str, np.ndarray]:
+def resumes_bit_identical(config_of, tmp_path) -> tuple[Path, dict[str, np.ndarray]]:
     """Train ``config_of(runs_dir)`` whole, and again killed after its first round and resumed; assert that every
-    checkpoint array (networks, optimisers, buffer, RNG keys) of the two is equal, and return the whole run's."""
+    checkpoint array (networks, optimisers, buffer, RNG keys), the last policy and the metrics (but their wall times)
+    of the two are equal, and return the whole run's folder and checkpoint arrays."""
     reference = train(config_of(tmp_path / "whole"), show_progress=False)
     interrupted = config_of(tmp_path / "cut")
     train(interrupted, show_progress=False, stop_after=1)
@@ -84,7 +86,11 @@ def resumes_bit_identical(config_of, tmp_path) -> dict[str, np.ndarray]:
     resumed_arrays, _ = load_checkpoint(resumed / "checkpoint.npz")
     for name, value in reference_arrays.items():
         np.testing.assert_array_equal(value, resumed_arrays[name], err_msg=name)
-    return reference_arrays
+    np.testing.assert_array_equal(
+        Policy.load(reference / "policy.npz")[0].flat, Policy.load(resumed / "policy.npz")[0].flat
+    )
+    assert without_time(rows(reference)) == without_time(rows(resumed))
+    return reference, reference_arrays
 
 
 def test_an_n_step_run_resumes_bit_identical_and_stores_n_step_transitions(tmp_path):
@@ -92,7 +98,7 @@ def test_an_n_step_run_resumes_bit_identical_and_stores_n_step_transitions(tmp_p
         base = tiny("td3", runs_dir)
         return replace(base, td3=dataclasses.replace(base.td3, n_step=3))
 
-    horizon = resumes_bit_identical(config, tmp_path)["buffer.horizon"]
+    horizon = resumes_bit_identical(config, tmp_path)[1]["buffer.horizon"]
     # 40-step episodes run full length: 38 transitions of 3 steps in each, then one of 2 and one of 1
     assert len(horizon) == 24 * 40 and np.mean(horizon == 3) == 38 / 40 and np.sum(horizon == 1) == 24
 
@@ -106,7 +112,7 @@ def test_a_run_with_hindsight_goals_resumes_bit_identical_and_stores_the_copies(
                                   hindsight_goals=2, buffer_capacity=4000)  # fmt: skip
         return replace(base, td3=td3)
 
-    assert int(resumes_bit_identical(config, tmp_path)["buffer.size"]) == 8 * 100 * (1 + 2)
+    assert int(resumes_bit_identical(config, tmp_path)[1]["buffer.size"]) == 8 * 100 * (1 + 2)
 
 
 def tiny_pick_and_lift(runs_dir) -> TrainConfig:

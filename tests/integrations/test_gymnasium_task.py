@@ -11,12 +11,12 @@ import pytest
 
 from psrab.bias.wrapper import ArmLosses, bias_wrapper_of
 from psrab.envs.factory import make_arm_env
-from psrab.run.checkpoint import load_checkpoint
 from psrab.run.config import TrainConfig, ValidationConfig, preset, replace
 from psrab.run.env_from_config import make_env
 from psrab.run.policy import Policy
 from psrab.run.train import train
-from tests.test_train import rows, without_time
+from tests.test_train import resumes_bit_identical, without_time
+from tests.test_train import rows as metrics_rows
 
 Q_REF = (0.3, 0.3, 0.3, -0.5, 0.3, -0.5, 0.3)
 """A reference a few tenths of a rad from Pusher's reset pose (all zeros), as tests/integrations/test_pusher.py."""
@@ -58,29 +58,17 @@ def tiny_pusher(runs_dir, **changes) -> TrainConfig:
 
 
 def _rows(run_dir) -> list[dict[str, str]]:
-    return without_time(rows(run_dir))
+    return without_time(metrics_rows(run_dir))
 
 
 def test_a_pusher_run_trains_reports_l1_and_resumes_bit_identical(tmp_path):
-    whole = train(tiny_pusher(tmp_path / "whole"), show_progress=False)
+    whole, _ = resumes_bit_identical(tiny_pusher, tmp_path)
     rows = _rows(whole)
     assert [int(float(row["env_steps"])) for row in rows] == [0, 400, 800, 1200]
     last = {key: float(value) for key, value in rows[-1].items()}
     assert np.isnan(last["val_success_rate"])  # Pusher has no success
     assert -200 < last["val_episode_return"] < 0 and 0 < last["val_l1"] < 10
     assert (whole / "policy_best.npz").is_file()  # ranked by return when there is no success
-
-    cut = tiny_pusher(tmp_path / "cut")
-    train(cut, show_progress=False, stop_after=1)
-    resumed = train(cut, resume=True, show_progress=False)
-    np.testing.assert_array_equal(
-        Policy.load(whole / "policy.npz")[0].flat, Policy.load(resumed / "policy.npz")[0].flat
-    )
-    whole_arrays, _ = load_checkpoint(whole / "checkpoint.npz")
-    resumed_arrays, _ = load_checkpoint(resumed / "checkpoint.npz")
-    for name, value in whole_arrays.items():
-        np.testing.assert_array_equal(value, resumed_arrays[name], err_msg=name)
-    assert rows == _rows(resumed)
 
 
 @pytest.mark.parametrize(

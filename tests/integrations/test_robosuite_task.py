@@ -17,13 +17,12 @@ from psrab.integrations import robosuite_task  # noqa: E402
 from psrab.integrations.robosuite import gym_env, joint_velocity_config  # noqa: E402
 from psrab.report.report import write_report  # noqa: E402
 from psrab.robot import PANDA  # noqa: E402
-from psrab.run.checkpoint import load_checkpoint  # noqa: E402
 from psrab.run.config import TrainConfig, ValidationConfig, preset, replace  # noqa: E402
 from psrab.run.evaluate import record_episode  # noqa: E402
 from psrab.run.experiment import finish_run  # noqa: E402
 from psrab.run.policy import Policy  # noqa: E402
-from psrab.run.train import train  # noqa: E402
-from tests.test_train import rows, without_time  # noqa: E402
+from tests.test_train import resumes_bit_identical, without_time  # noqa: E402
+from tests.test_train import rows as metrics_rows  # noqa: E402
 
 LIFT = "robosuite:Lift/Panda/horizon=50"
 """Lift with the Panda under JOINT_VELOCITY, 50-step episodes (robosuite steps at about 90 env steps/s)."""
@@ -116,27 +115,15 @@ def tiny_lift(runs_dir, **changes) -> TrainConfig:
 
 
 def _rows(run_dir) -> list[dict[str, str]]:
-    return without_time(rows(run_dir))
+    return without_time(metrics_rows(run_dir))
 
 
 def test_td3_on_lift_trains_resumes_bit_identical_and_records_an_episode(tmp_path):
-    whole = train(tiny_lift(tmp_path / "whole"), show_progress=False)
+    whole, _ = resumes_bit_identical(tiny_lift, tmp_path)
     rows = _rows(whole)
     assert [int(float(row["env_steps"])) for row in rows] == [0, 100, 200]
     last = {key: float(value) for key, value in rows[-1].items()}
     assert last["val_success_rate"] == 0.0 and 0 < last["val_l1"] < 10 and last["val_episode_return"] > 0
-
-    cut = tiny_lift(tmp_path / "cut")
-    train(cut, show_progress=False, stop_after=1)
-    resumed = train(cut, resume=True, show_progress=False)
-    np.testing.assert_array_equal(
-        Policy.load(whole / "policy.npz")[0].flat, Policy.load(resumed / "policy.npz")[0].flat
-    )
-    whole_arrays, _ = load_checkpoint(whole / "checkpoint.npz")
-    resumed_arrays, _ = load_checkpoint(resumed / "checkpoint.npz")
-    for name, value in whole_arrays.items():
-        np.testing.assert_array_equal(value, resumed_arrays[name], err_msg=name)
-    assert rows == _rows(resumed)
 
     policy, _ = Policy.load(whole / "policy.npz")
     frames, infos = record_episode(tiny_lift(tmp_path / "whole"), policy, width=64, height=48)
