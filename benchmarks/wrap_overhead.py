@@ -1,6 +1,9 @@
-"""What ``psrab.wrap`` costs on someone else's env: control steps per second of Gymnasium's Pusher-v5 as it is,
-measured only (``ArmLosses``: L1 in ``info``) and with the torque bias (``psrab.wrap``), side by side in one run,
-interleaved rounds, the best of each. Ratios matter, not the absolute numbers: machines are noisy.
+"""What ``psrab.wrap`` costs on someone else's env: control steps per second of each env as it is, measured only
+(``ArmLosses``: L1 in ``info``) and biased (``psrab.wrap``), side by side in one run, interleaved rounds, the best of
+each. Gymnasium's Pusher-v5 (the torque bias) everywhere; robosuite's Lift (the Panda under JOINT_VELOCITY, the
+velocity bias) where robosuite is installed. The wrapper's own work per step (its step less the wrapped env's step,
+timed apart, medians) is given as a share of the env's own step (the median step of the env as it is): issue 34 asks
+for at most 25%. Ratios matter, not the absolute numbers: machines are noisy.
 
     python benchmarks/wrap_overhead.py [--seconds 2] [--rounds 3]
 """
@@ -8,14 +11,17 @@ interleaved rounds, the best of each. Ratios matter, not the absolute numbers: m
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import time
 from collections.abc import Callable
+from typing import NamedTuple
 
 import gymnasium as gym
 import numpy as np
 
 import psrab
-from psrab.bias.wrapper import ArmLosses
+from psrab.bias.wrapper import ArmLosses, RedundantActionBias
+from psrab.integrations import describe
 from psrab.integrations.gymnasium_mujoco import PUSHER
 
 Q_REF = np.array([0.3, 0.3, 0.3, -0.5, 0.3, -0.5, 0.3])
@@ -27,17 +33,74 @@ ENVS: dict[str, Callable[[], gym.Env]] = {
 }
 
 
-def steps_per_second(env: gym.Env, seconds: float) -> float:
-    """Control steps per second over about ``seconds``, with small random torques, resetting at the time limit."""
-    actions = np.random.default_rng(0).uniform(-0.5, 0.5, (1000, 7)).astype(np.float32)
+def robosuite_lift() -> gym.Env:
+    """robosuite's Lift, the Panda under JOINT_VELOCITY (``joint_velocity_config``) at 20 Hz, no cameras, in
+    robosuite's ``GymWrapper``: 25 physics steps and robosuite's Python controller per control step."""
+    import robosuite
+
+    from psrab.integrations.robosuite import gym_env, joint_velocity_config
+
+    lift = robosuite.make(
+        "Lift",
+        robots="Panda",
+        controller_configs=joint_velocity_config("Panda"),
+        has_renderer=False,
+        has_offscreen_renderer=False,
+        use_camera_obs=False,
+        control_freq=20,
+    )
+    return gym_env(lift)
+
+
+ROBOSUITE_ENVS: dict[str, Callable[[], gym.Env]] = {
+    "robosuite Lift (Panda, JOINT_VELOCITY) as it is": robosuite_lift,
+    "Lift + ArmLosses (L1 measured)": lambda: ArmLosses(lift := robosuite_lift(), describe(lift)),
+    "Lift + psrab.wrap (velocity bias)": lambda: psrab.wrap(robosuite_lift()),
+}
+"""The robosuite rows (robosuite's upright Panda pose is psrab.wrap's reference), run where robosuite is installed."""
+
+
+class Measured(NamedTuple):
+    """One round of one env."""
+
+    steps_per_second: float
+    step_us: float
+    """The median time of a control step (us)."""
+    own_us: float
+    """The median of the wrapper's own work per step (us): the step less the wrapped env's step; 0 for the env as
+    it is."""
+
+
+def measure(env: gym.Env, seconds: float) -> Measured:
+    """Control steps for about ``seconds``, with small random actions (torques on Pusher, joint speeds on Lift),
+    resetting at the time limit; a psrab wrapper's inner step is timed apart, so that its own work is a median too,
+    which a preempted step barely moves."""
+    actions = np.random.default_rng(0).uniform(-0.5, 0.5, (1000, *env.action_space.shape)).astype(np.float32)
+    inner = env.env if isinstance(env, RedundantActionBias) else None
+    inner_seconds = [0.0]
+    if inner is not None:
+        inner_step = inner.step
+
+        def timed_step(action: np.ndarray) -> tuple:
+            begin = time.perf_counter()
+            result = inner_step(action)
+            inner_seconds[0] = time.perf_counter() - begin
+            return result
+
+        inner.step = timed_step
     env.reset(seed=0)
-    steps, start = 0, time.perf_counter()
+    step_times, own_times = [], []
+    start = time.perf_counter()
     while (elapsed := time.perf_counter() - start) < seconds:
-        _, _, terminated, truncated, _ = env.step(actions[steps % len(actions)])
-        steps += 1
+        begin = time.perf_counter()
+        _, _, terminated, truncated, _ = env.step(actions[len(step_times) % len(actions)])
+        step_times.append(time.perf_counter() - begin)
+        own_times.append(0.0 if inner is None else step_times[-1] - inner_seconds[0])
         if terminated or truncated:
-            env.reset(seed=steps)
-    return steps / elapsed
+            env.reset(seed=len(step_times))
+    if inner is not None:
+        del inner.step  # the wrapped env's own step again
+    return Measured(len(step_times) / elapsed, 1e6 * float(np.median(step_times)), 1e6 * float(np.median(own_times)))
 
 
 def main() -> None:
@@ -45,16 +108,22 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=2.0)
     parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args()
-    envs = {name: make() for name, make in ENVS.items()}
-    best = dict.fromkeys(envs, 0.0)
+    groups = [ENVS] + ([ROBOSUITE_ENVS] if importlib.util.find_spec("robosuite") is not None else [])
+    envs = {name: make() for group in groups for name, make in group.items()}
+    rounds: dict[str, list[Measured]] = {name: [] for name in envs}
     for _ in range(args.rounds):
         for name, env in envs.items():
-            best[name] = max(best[name], steps_per_second(env, args.seconds))
-    plain = best["Pusher-v5 as it is"]
-    print("| env | steps/s | relative | us per step over the plain env |")
-    print("|---|---:|---:|---:|")
-    for name, rate in best.items():
-        print(f"| {name} | {rate:.0f} | {rate / plain:.2f} | {1e6 / rate - 1e6 / plain:.0f} |")
+            rounds[name].append(measure(env, args.seconds))
+    print(
+        "| env | steps/s (best) | relative | wrapper's own work per step (us, median) | share of the env's own step |"
+    )
+    print("|---|---:|---:|---:|---:|")
+    for group in groups:
+        plain = rounds[next(iter(group))]
+        plain_rate, plain_step = max(m.steps_per_second for m in plain), min(m.step_us for m in plain)
+        for name in group:
+            rate, own = max(m.steps_per_second for m in rounds[name]), min(m.own_us for m in rounds[name])
+            print(f"| {name} | {rate:.0f} | {rate / plain_rate:.2f} | {own:.0f} | {own / plain_step:.0%} |")
 
 
 if __name__ == "__main__":
