@@ -20,6 +20,10 @@ task needs of a Gymnasium env:
 - episodes end by the spec's time limit only (truncated), not by robosuite's ``done`` at the horizon, which the
   ``GymWrapper`` reports as ``terminated``;
 - ``info["is_success"]``: robosuite's ``_check_success()`` (Lift: the cube above the table by 4 cm);
+- ``info["table_contact"]``: a geom of the robot (arm, hand or fingers) touches one of the table's after the step,
+  ``info["arm_table_contact"]``: one of the arm's or the hand's does (the fingers, which may brush the table when they
+  grasp near it, not counted), as psrab's own tasks report them (:class:`TableContacts`; robosuite steps its physics
+  inside ``step``, so the contacts are read at the end of the control step only, not at every physics step);
 - ``render_mode="rgb_array"``: frames of the ``frontview`` camera by MuJoCo's offscreen renderer.
 
 robosuite is imported only when such an id is used (the ``[robosuite]`` extra; not a dependency of psrab).
@@ -98,6 +102,47 @@ def robosuite_spec(env_id: str) -> gym.envs.registration.EnvSpec:
     )
 
 
+class TableContacts:
+    """Which contacts of a robosuite model are the robot's with the table: the robot's geoms are those of the bodies
+    under its root body (``robot_model.root_body``, the gripper included), the fingers' those the gripper lists as
+    its fingers (``important_geoms["left_finger"]`` and ``["right_finger"]``), the table's those of bodies named
+    ``table*``.
+
+    Args:
+        suite_env: a robosuite env of one robot (built or reset: its model is read once, here).
+    """
+
+    def __init__(self, suite_env: Any):
+        model = suite_env.sim.model._model
+        robot = suite_env.robots[0]
+        root = model.body(robot.robot_model.root_body).id
+        fingers = {
+            model.geom(name).id
+            for side in ("left_finger", "right_finger")
+            for gripper in robot.gripper.values()
+            for name in gripper.important_geoms[side]
+        }
+        robot_geoms = np.zeros(model.ngeom, bool)
+        table_geoms = np.zeros(model.ngeom, bool)
+        for geom in range(model.ngeom):
+            body = model.geom_bodyid[geom]
+            table_geoms[geom] = model.body(body).name.startswith("table")
+            while body not in (root, 0):
+                body = model.body_parentid[body]
+            robot_geoms[geom] = body == root
+        self.model = model
+        """The model whose geoms these are (a hard reset builds a new one)."""
+        self.robot_geoms, self.table_geoms = robot_geoms, table_geoms
+        self.arm_geoms = robot_geoms.copy()
+        self.arm_geoms[list(fingers)] = False
+
+    def __call__(self, data: mujoco.MjData) -> tuple[bool, bool]:
+        """``(table_contact, arm_table_contact)`` of the contacts in ``data`` now."""
+        pairs = np.stack([data.contact.geom1[: data.ncon], data.contact.geom2[: data.ncon]])
+        with_table = self.table_geoms[pairs[::-1]]  # each geom's partner is a table geom
+        return bool(np.any(self.robot_geoms[pairs] & with_table)), bool(np.any(self.arm_geoms[pairs] & with_table))
+
+
 class RobosuiteTask(gym.Wrapper):
     """robosuite's ``GymWrapper`` of ``robosuite.make(env_name, robots=robot, ...)`` under JOINT_VELOCITY, seeded,
     truncated and rendered as a Gymnasium env (see the module docstring). Observations: robosuite's proprioception
@@ -147,6 +192,7 @@ class RobosuiteTask(gym.Wrapper):
         self._render_mode = render_mode
         self.width, self.height, self.camera = width, height, camera
         self._renderer: mujoco.Renderer | None = None
+        self._contacts = TableContacts(suite_env)
 
     @property
     def spec(self) -> gym.envs.registration.EnvSpec | None:
@@ -164,11 +210,14 @@ class RobosuiteTask(gym.Wrapper):
         if seed is not None:
             self.unwrapped.rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
         obs, info = self.env.reset()
+        if self._contacts.model is not self.unwrapped.sim.model._model:  # a hard reset built a new model
+            self._contacts = TableContacts(self.unwrapped)
         return obs.astype(np.float64), info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         obs, reward, _, _, info = self.env.step(action)  # robosuite's done is its horizon: the time limit's
         info["is_success"] = bool(self.unwrapped._check_success())
+        info["table_contact"], info["arm_table_contact"] = self._contacts(self.unwrapped.sim.data._data)
         return obs.astype(np.float64), float(reward), False, False, info
 
     def render(self) -> np.ndarray | None:

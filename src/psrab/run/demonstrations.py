@@ -32,21 +32,36 @@ against the bias (measured on 32 episodes with the upright-reference bias at alp
 with the default gain; 0.97 either way without the bias)."""
 MAX_ATTEMPTS_PER_DEMO = 8
 """Scripted episodes tried per demonstration wanted before the collection gives up."""
+ROBOSUITE_LIFT = "robosuite:Lift/"
+"""How the ids of robosuite's Lift start (``robosuite:Lift/ROBOT...``): its scripted controller is
+``psrab.integrations.robosuite_lift_demonstrator``'s, through the run's ``SyncVectorEnv``."""
 
 
 def check_demonstration_task(task: str) -> None:
     """Refuse demonstrations for a task without a scripted controller (``ValueError`` naming the task)."""
-    if task not in CONTROLLERS:
+    if task not in CONTROLLERS and not task.startswith(ROBOSUITE_LIFT):
         raise ValueError(
             f"td3.demo_episodes needs a scripted controller, and task {task!r} has none; "
-            f"tasks with one: {sorted(CONTROLLERS)}"
+            f"tasks with one: {', '.join(sorted(CONTROLLERS))}, {ROBOSUITE_LIFT}ROBOT"
         )
 
 
 def make_controller(task: str, tilt_gain: float | None = None) -> Callable[[Any], np.ndarray]:
-    """The scripted controller of ``task``; pick-and-lift's with ``tilt_gain`` (``td3.demo_tilt_gain``) if given."""
+    """The scripted controller of ``task`` (a function of the run's batched env, ``env.unwrapped``, to actions
+    (B, action_size)); pick-and-lift's with ``tilt_gain`` (``td3.demo_tilt_gain``) if given."""
     check_demonstration_task(task)
+    if task.startswith(ROBOSUITE_LIFT):
+        from psrab.integrations.robosuite_lift_demonstrator import ScriptedLift, batched
+
+        return batched(ScriptedLift())
     return CONTROLLERS[task]() if tilt_gain is None else CONTROLLERS[task](tilt_gain=tilt_gain)
+
+
+def joint_entries(env: VectorEnv) -> int:
+    """How many of the batched env's action entries are joints, the first ones (the rest is the gripper's): psrab's
+    arm's ``dof``, or a robosuite task's arm (its actions end with one gripper entry)."""
+    sim = getattr(env.unwrapped, "sim", None)
+    return sim.robot.dof if sim is not None else env.single_action_space.shape[0] - 1
 
 
 def perturb_joint_actions(actions: np.ndarray, noise: float, rng: np.random.Generator, joints: int) -> np.ndarray:
@@ -69,7 +84,8 @@ def add_demonstrations(
     """Add the transitions of ``config.demo_episodes`` successful scripted episodes of ``task`` to ``buffer``.
 
     Args:
-        env: the run's batched env (a ``VectorEnv`` over a ``BatchedArmEnv``, autoreset disabled).
+        env: the run's batched env (a ``VectorEnv`` over a ``BatchedArmEnv``, or a robosuite task's
+            ``SyncVectorEnv``; autoreset disabled).
         buffer: the replay buffer; gets ``demo_episodes * episode_steps`` transitions, episode after episode (one
             per env step, also with ``n_step`` > 1: an episode's last ones then span fewer steps).
         task: the task name (a key of ``CONTROLLERS``).
@@ -91,7 +107,7 @@ def add_demonstrations(
     controller = make_controller(task, config.demo_tilt_gain)
     writer = n_step_writer(buffer, 1, config)
     rng = np.random.default_rng(first_seed)
-    joints = env.unwrapped.sim.robot.dof
+    joints = joint_entries(env)
     num_envs, added, attempts = int(env.num_envs), 0, 0
     while added < episodes:
         if attempts >= MAX_ATTEMPTS_PER_DEMO * episodes:
@@ -106,7 +122,7 @@ def add_demonstrations(
             next_obs = np.asarray(next_obs, np.float32)
             steps.append((obs, action, np.asarray(reward), next_obs, np.asarray(terminated, bool)))
             success |= np.asarray(info["is_success"], bool)
-            unstable |= np.asarray(info["sim_unstable"], bool)
+            unstable |= np.asarray(info.get("sim_unstable", False), bool)  # psrab's envs report it
             obs = next_obs
         attempts += num_envs
         for i in np.flatnonzero(success & ~unstable)[: episodes - added]:
