@@ -68,13 +68,17 @@ class MjDataReadout:
 
     def __init__(self, arm: ArmDescription, env: Any):
         self.arm = arm
-        self.refresh(env)
+        self.model, self.data = _model_data(arm, env)
+        self.kinematics = ArmKinematics(self.model, arm)
         self.robot = with_model_limits(arm, self.model, self.kinematics.joint_ids)
 
     def refresh(self, env: Any) -> None:
-        """Find the arm in ``env``'s current model and data (checked: joints, tip)."""
+        """Find the arm in ``env``'s current model and data (checked: joints, tip). The arm's kinematics are built
+        again only on a new model (robosuite's hard reset); on the model already read (every reset of Pusher's and
+        psrab's envs) they stay, which spares a new private ``MjData`` and the name look-ups (~0.4 ms a reset)."""
         model, data = _model_data(self.arm, env)
-        self.kinematics = ArmKinematics(model, self.arm)
+        if model is not self.model:
+            self.kinematics = ArmKinematics(model, self.arm)
         self.model, self.data = model, data
 
     def q(self) -> np.ndarray:
