@@ -534,7 +534,11 @@ def spec_cases(only: str) -> Iterator[tuple[str, Outcome]]:
     from psrab.run.experiment import load_spec
 
     for path in sorted((Path(psrab.__file__).resolve().parents[2] / "configs").glob("*.toml")):
-        spec = load_spec(path)
+        try:
+            spec = load_spec(path)
+        except ValueError as error:  # a spec of an extra's env (robosuite) where the extra is not installed
+            yield f"spec/{path.stem}", Outcome(refusal(error), "refused", f"{type(error).__name__}: {error}")
+            continue
         for budget in sorted(spec.budgets):
             name = f"spec/{path.stem}/{budget}"
             if _selected(name, only):

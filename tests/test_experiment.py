@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import importlib.util
 import json
 import textwrap
 from pathlib import Path
@@ -106,6 +107,10 @@ def test_every_shipped_spec_parses_for_both_budgets():
     specs = sorted((Path(__file__).parents[1] / "configs").glob("*.toml"))
     assert len(specs) >= 6
     for path in specs:
+        if "robosuite:" in path.read_text() and importlib.util.find_spec("robosuite") is None:
+            with pytest.raises(ValueError, match="needs robosuite: pip install 'psrab\\[robosuite\\]'"):
+                load_spec(path)  # parsed in the robosuite venv (tests/integrations/test_robosuite_task.py)
+            continue
         spec = load_spec(path)
         for budget in ("quick", "paper"):
             assert spec.runs(budget, "experiments")

@@ -138,3 +138,19 @@ def test_td3_on_lift_trains_resumes_bit_identical_and_records_an_episode(tmp_pat
         "curves-td3-robosuite-Lift-Panda-horizon=50.png",
         "episodes-td3-robosuite-Lift-Panda-horizon=50.png",
     ]
+
+
+def test_the_robosuite_lift_spec_expands_to_three_seeds_with_and_without_the_bias():  # the main suite has no robosuite
+    from pathlib import Path
+
+    from psrab.run.experiment import load_spec
+
+    spec = load_spec(Path(__file__).parents[2] / "configs" / "robosuite_lift.toml")
+    for budget in ("quick", "paper"):
+        runs = spec.runs(budget, "experiments")
+        assert sorted((run.bias.objective, run.seed) for run in runs) == [
+            (objective, seed) for objective in ("none", "reference") for seed in range(3)
+        ]
+        assert {(run.task, run.td3.demo_episodes, run.td3.bc_weight) for run in runs} == {
+            ("robosuite:Lift/Panda/horizon=100", 100, 2.5)
+        }
