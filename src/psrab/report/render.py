@@ -99,9 +99,11 @@ def _section(section: dict[str, Any], out_dir: Path, filmstrip_episodes: bool, n
 
 
 GYMNASIUM_TASK_NOTE = (
-    "A Gymnasium env (someone else's, biased by psrab.wrap): success, grasp and contacts are psrab's tasks' measures "
-    "(n/a here), and the L1 optimality gap and the hand's angles need psrab's simulation of the arm, so they are not "
-    "measured; the return is the env's own reward and L1 is to the spec's reference pose."
+    "A Gymnasium env (someone else's, biased by psrab.wrap): success and table contacts are shown where the env "
+    "reports them in its info (a robosuite task: robosuite's own success check and the robot's contacts with the "
+    "table at the end of each control step), the grasp is psrab's tasks' measure (n/a here), and the L1 optimality "
+    "gap and the hand's angles need psrab's simulation of the arm, so they are not measured; the return is the env's "
+    "own reward and L1 is to the spec's reference pose."
 )
 """What a report says in place of the L1 gap and the hand's measures for a section on a Gymnasium task."""
 
