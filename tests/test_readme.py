@@ -1,5 +1,6 @@
-"""The README: its two newcomer commands first, short, its quick path runs to its report, its library example runs,
-its commands exist, and its preset tables are the ones rendered from the presets' data."""
+"""The README: its two newcomer commands first, short, its quick path runs to its report, its library example runs
+(every statement of the library section: test_readme_lines.py), its commands exist, and its preset tables are the ones
+rendered from the presets' data."""
 
 from __future__ import annotations
 
@@ -62,27 +63,6 @@ def test_the_library_example_runs_on_the_iiwa() -> None:
     assert env.unwrapped.task.robot.name == "iiwa14"
     assert info["secondary_loss"] == info["l1"]  # the objective took the iiwa's reference pose
     namespace["envs"].close()
-
-
-def test_the_own_env_lines_name_what_psrab_has_and_the_pusher_line_runs() -> None:
-    import gymnasium as gym
-    import numpy as np
-
-    import psrab
-    from psrab.integrations.published_arms import published_arm
-    from psrab.robot.arm import ArmDescription
-
-    _, own_env = _code_blocks("python")
-    compile(own_env, "README.md", "exec")  # robosuite and Kitchen lines need their venvs: compiled, not run
-    robosuite_adapter = (ROOT / "src" / "psrab" / "integrations" / "robosuite.py").read_text()
-    assert "\ndef joint_velocity_config(" in robosuite_adapter
-    (pusher,) = [line for line in own_env.splitlines() if "Pusher-v5" in line]
-    namespace = {"gym": gym, "np": np, "psrab": psrab, "ArmDescription": ArmDescription, "published_arm": published_arm}
-    exec(pusher, namespace)
-    env = namespace["env"]
-    env.reset(seed=0)
-    info = env.step(np.zeros(7, np.float32))[4]
-    assert {"bias", "l1", "secondary_loss"} <= set(info)
 
 
 def test_every_command_the_readme_uses_is_listed_by_psrab_help(capsys) -> None:
