@@ -153,13 +153,15 @@ class ReferencePose(RobotObjective):
         self.q_ref = robot.check_joint_positions(q_ref, "reference pose")
         self.weights = _check_weights(weights, robot.dof, "reference-pose weights")
         self._continuous = ~limited_joints(robot.q_min, robot.q_max)
+        self._wraps = bool(self._continuous.any())
+        """Whether any joint is continuous (known when bound, not asked on every evaluation)."""
 
     def _evaluate(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         error = q - self.q_ref
-        if np.any(self._continuous):
+        if self._wraps:
             error = np.where(self._continuous, wrapped_difference(q, self.q_ref), error)
         gradient = self.weights * error
-        return 0.5 * np.sum(error * gradient, axis=-1), gradient
+        return 0.5 * (error * gradient).sum(axis=-1), gradient
 
 
 class JointLimitAvoidance(RobotObjective):
@@ -188,7 +190,7 @@ class JointLimitAvoidance(RobotObjective):
     def _evaluate(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         dof = len(self._span)
         scaled = (q - self._middle) / self._span
-        loss = np.sum(self.weights * scaled**2, axis=-1) / (2 * dof)
+        loss = (self.weights * scaled**2).sum(axis=-1) / (2 * dof)
         return loss, self.weights * scaled / (dof * self._span)
 
 
@@ -271,6 +273,8 @@ class ObstacleClearance(RobotObjective):
         self.distance_floor = distance_floor
         self.max_distance = max_distance
         self._data = mujoco.MjData(model)
+        self._fromto, self._jacp = np.zeros(6), np.zeros((3, model.nv))
+        """What mj_geomDistance (the nearest points) and mj_jac (a point's J_v) write into, on every evaluation."""
         joint_ids = [model.joint(n).id for n in robot.arm_joints]
         self._qpos_adr = model.jnt_qposadr[joint_ids]
         self._dof_adr = model.jnt_dofadr[joint_ids]
@@ -288,7 +292,7 @@ class ObstacleClearance(RobotObjective):
         flat = q.reshape(-1, dof)
         distances = np.empty((len(flat), len(self.link_ids), len(self.obstacle_ids)))
         losses, gradients = np.zeros(len(flat)), np.zeros((len(flat), dof))
-        fromto, jacp = np.zeros(6), np.zeros((3, model.nv))
+        fromto, jacp = self._fromto, self._jacp
         for b, qb in enumerate(flat):
             data.qpos[self._qpos_adr] = qb
             mujoco.mj_kinematics(model, data)
