@@ -8,11 +8,12 @@ successes. Each row runs the same episodes (env i of the batch seeded with i, ``
 with the unguarded bias (``limit_margin=None``) and with the guarded one (``LIMIT_MARGIN``). Columns: the reach
 success of each, and the closest joint j came to a limit over the episodes (rad).
 
-    python benchmarks/reach_near_limits.py [--episodes 100] [--arms panda iiwa14] [--inside 0.05] [--steps 200]
+    python benchmarks/reach_near_limits.py [--episodes 100] [--arms panda iiwa14 | all] [--inside 0.05] [--steps 200]
 
-The robosuite arms (``psrab.integrations.published_arms``: sawyer, kinova3, ur5e; and robosuite's own MJCFs of the
-iiwa and the Panda, :data:`ROBOSUITE_TWINS`) need robosuite's package files: run with robosuite's venv's python and
-``--arms sawyer kinova3 ur5e robosuite-iiwa robosuite-panda``.
+The robosuite arms (``psrab.integrations.published_arms``: jaco, kinova3, sawyer, ur5e, xarm7; and robosuite's own
+MJCFs of the iiwa and the Panda, :data:`ROBOSUITE_TWINS`) need robosuite's package files: run with robosuite's venv's
+python. ``--arms all``: psrab's arms and every single-arm MJCF robosuite ships (``single_arm_mjcfs``, listed from the
+package) that psrab describes; the ones it does not (``NOT_ON_THE_TABLE``) are printed with the reason.
 """
 
 from __future__ import annotations
@@ -89,12 +90,13 @@ def main() -> None:
     parser.add_argument("--inside", type=float, default=0.05, help="rad inside the limit of the reference pose")
     parser.add_argument("--steps", type=int, default=None, help="control steps per episode (default the task's 40)")
     args = parser.parse_args()
+    names = all_arms() if args.arms == ["all"] else args.arms
     print(
         f"| arm | joint j | q_ref[j] (its limit) | no bias | bias | bias, guard m = {LIMIT_MARGIN} | closest to a "
         "limit: no bias / bias / guarded (rad) |"
     )
     print("|---|---|---|---|---|---|---|")
-    for name in args.arms:
+    for name in names:
         robot = arm(name)
         unbiased = scripted_reach(robot, None, None, args.episodes, args.steps)
         for joint in range(robot.dof):
@@ -108,6 +110,11 @@ def main() -> None:
                 f"{bare.closest[joint]:.3f} / {guarded.closest[joint]:.3f} |",
                 flush=True,
             )
+    if args.arms == ["all"]:
+        from psrab.integrations.published_arms import NOT_ON_THE_TABLE
+
+        for folder, reason in NOT_ON_THE_TABLE.items():
+            print(f"| {folder} | not run: {reason} |||||")
 
 
 ROBOSUITE_TWINS = {"robosuite-iiwa": ("iiwa", IIWA14, "joint_{}"), "robosuite-panda": ("panda", PANDA, "joint{}")}
@@ -144,6 +151,25 @@ def arm(name: str) -> Robot:
     if name in ROBOSUITE_TWINS:
         return robosuite_twin(name)
     return published_arm(name) if name in PUBLISHED_ARMS else get_robot(name)
+
+
+def all_arms() -> list[str]:
+    """psrab's arms, then every single-arm MJCF robosuite ships that psrab describes: its folder's published arm
+    (``PUBLISHED_ARMS``) or twin (``ROBOSUITE_TWINS``); reads robosuite's files.
+
+    Raises:
+        ValueError: robosuite ships a single-arm MJCF that neither describes nor ``NOT_ON_THE_TABLE`` gives a reason
+            for (a new robosuite: describe it).
+    """
+    from psrab.integrations.published_arms import NOT_ON_THE_TABLE, PUBLISHED_ARMS, single_arm_mjcfs
+
+    by_folder = {arm.folder: name for name, arm in PUBLISHED_ARMS.items()}
+    by_folder |= {folder: name for name, (folder, _, _) in ROBOSUITE_TWINS.items()}
+    shipped = [folder for folder in single_arm_mjcfs() if folder not in NOT_ON_THE_TABLE]
+    unknown = sorted(set(shipped) - set(by_folder))
+    if unknown:
+        raise ValueError(f"robosuite ships single-arm MJCFs psrab does not describe: {unknown}")
+    return [robot.name for robot in (PANDA, IIWA14)] + [by_folder[folder] for folder in shipped]
 
 
 if __name__ == "__main__":

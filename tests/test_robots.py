@@ -407,7 +407,7 @@ def test_from_mjcf_refuses_actuators_that_do_not_deliver_the_commanded_speed(fiv
 
 
 def test_a_published_arm_is_refused_by_an_unknown_name_or_a_missing_file(tmp_path):
-    with pytest.raises(ValueError, match=r"unknown published arm 'jaco'; choose one of \['kinova3', 'sawyer', 'ur5e"):
-        published_arm("jaco")
+    with pytest.raises(ValueError, match=r"unknown published arm 'baxter'; choose one of \['jaco', 'kinova3', 'saw"):
+        published_arm("baxter")
     with pytest.raises(FileNotFoundError, match=r"no MJCF file at .*ur5e/robot\.xml"):
         published_arm("ur5e", assets=tmp_path)

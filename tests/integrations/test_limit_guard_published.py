@@ -1,8 +1,9 @@
-"""The bias's joint-limit guard on arm models no one here wrote: robosuite's Sawyer, Kinova Gen3 and UR5e
-(``psrab.integrations.published_arms``) and robosuite's own iiwa and Panda MJCFs, each loaded through
-``Robot.from_mjcf``. With the reference pose 0.05 rad inside a limit, the scripted reacher succeeds as often with the
-guarded bias as without it, and the guarded bias leaves the joint off its stop. Run in a venv with robosuite
-installed (.ci/run); ``benchmarks/reach_near_limits.py`` measures the same over 100 episodes."""
+"""The bias's joint-limit guard on arm models no one here wrote: every single-arm MJCF robosuite ships (listed from the
+package: ``psrab.integrations.published_arms.single_arm_mjcfs``), each loaded through ``Robot.from_mjcf``: the
+Sawyer, Kinova Gen3, Jaco, xArm7 and UR5e (``published_arm``) and robosuite's own iiwa and Panda MJCFs (twins of
+psrab's). With the reference pose 0.05 rad inside a limit, the scripted reacher succeeds as often with the guarded
+bias as without it (20 episodes per joint here, where ``benchmarks/reach_near_limits.py --arms all`` runs 100), and the
+guarded bias leaves the joint off its stop. Run in a venv with robosuite installed (.ci/run)."""
 
 from __future__ import annotations
 
@@ -10,12 +11,53 @@ import pytest
 
 pytest.importorskip("robosuite", reason="robosuite is tested in its own venv: pip install -e '.[robosuite]'")
 
-from benchmarks.reach_near_limits import ROBOSUITE_TWINS, arm, reference_near_limit, scripted_reach
+import mujoco
+
+from benchmarks.reach_near_limits import ROBOSUITE_TWINS, all_arms, arm, reference_near_limit, scripted_reach
 from psrab.bias.wrapper import LIMIT_MARGIN
-from psrab.integrations.published_arms import PUBLISHED_ARMS
+from psrab.integrations.published_arms import (
+    NOT_ON_THE_TABLE,
+    PUBLISHED_ARMS,
+    robosuite_assets,
+    single_arm_mjcfs,
+)
+from psrab.robot import IIWA14, PANDA
 
 ARMS = sorted(PUBLISHED_ARMS) + sorted(ROBOSUITE_TWINS)
 EPISODES = 20
+
+
+def test_every_single_arm_mjcf_robosuite_ships_is_described_or_refused_with_its_reason():
+    shipped = single_arm_mjcfs()
+    print(f"robosuite's single-arm MJCFs: {shipped}")
+    assert {"panda", "iiwa", "jaco", "xarm7"} <= set(shipped) and "baxter" not in shipped  # two arms: not one arm
+    described = {PUBLISHED_ARMS[name].folder for name in PUBLISHED_ARMS} | {
+        ROBOSUITE_TWINS[name][0] for name in ARMS[-2:]
+    }
+    assert set(shipped) == described | set(NOT_ON_THE_TABLE)
+    assert all_arms() == [PANDA.name, IIWA14.name, *sorted(set(ARMS), key=lambda name: arm_folder(name, shipped))]
+
+
+def arm_folder(name: str, shipped: list[str]) -> int:
+    """The place of arm ``name``'s MJCF folder in ``shipped``."""
+    folder = PUBLISHED_ARMS[name].folder if name in PUBLISHED_ARMS else ROBOSUITE_TWINS[name][0]
+    return shipped.index(folder)
+
+
+def test_the_spot_arm_starts_inside_the_table_top():
+    spec = mujoco.MjSpec.from_file(str(robosuite_assets() / "spot_arm" / "robot.xml"))
+    spec.worldbody.add_geom(name="table_top", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1.0, 1.0, 0.1])  # at z = 0
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    table, shoulder = model.geom("table_top").id, model.body("arm_link_sh0").id
+    depths = [
+        -contact.dist
+        for contact in data.contact[: data.ncon]
+        if table in contact.geom and shoulder in model.geom_bodyid[contact.geom]
+    ]
+    print(f"spot_arm: its shoulder link {max(depths) * 100:.1f} cm deep in a table top at its base frame")
+    assert max(depths) > 0.05
 
 
 @pytest.mark.parametrize("name", ARMS)

@@ -1,5 +1,6 @@
-"""Arm models that psrab did not write, on psrab's table: robosuite's Rethink Sawyer, Kinova Gen3 (``kinova3``) and
-Universal Robots UR5e, read from the MJCFs a robosuite install ships (``robosuite/models/assets/robots/<arm>/``).
+"""Arm models that psrab did not write, on psrab's table: robosuite's Rethink Sawyer, Kinova Gen3 (``kinova3``), Kinova
+Jaco 2 (``jaco``), UFACTORY xArm 7 (``xarm7``) and Universal Robots UR5e, read from the MJCFs a robosuite install ships
+(``robosuite/models/assets/robots/<arm>/``); ``single_arm_mjcfs`` lists the single-arm MJCFs there.
 
 Those files hold the robot alone, with a torque ``<motor>`` per joint and no tool. ``published_arm`` describes one as
 a ``psrab.robot.Robot`` with psrab's edits (``psrab.robot.mjcf_edits``): velocity servos in place of the motors (gains
@@ -13,6 +14,9 @@ limits are the makers' (sources at each arm); torques only scale the observation
 ours: the pointer straight down, its tip 0.45 m in front of the base and 0.3 m above the table at the start, and
 pulled back to 0.3 m in front and 0.6 m up in the upright (reference) pose. Angles in rad, speeds in rad/s, torques in
 N m, lengths in m.
+
+robosuite's iiwa and Panda MJCFs are the arms psrab ships itself (``benchmarks/reach_near_limits.py`` loads them as
+twins); its Spot arm is not on the table (``NOT_ON_THE_TABLE``).
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import importlib.util
 from dataclasses import dataclass
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from psrab.robot import Robot
@@ -66,6 +71,29 @@ PUBLISHED_ARMS: dict[str, PublishedArm] = {
         upright_pose=(-0.06, 0.07, -0.02, 0.95, 0.0, 2.12, -1.66),
         # The MJCF's ranges of joints 2, 4 and 6; joints 1, 3, 5 and 7 turn without end (no range): +-2 pi.
         q_max=(2 * np.pi, 2.41, 2 * np.pi, 2.66, 2 * np.pi, 2.23, 2 * np.pi),
+    ),
+    "jaco": PublishedArm(
+        folder="jaco",
+        arm_joints=tuple(f"j2s7s300_joint_{i}" for i in range(1, 8)),
+        # Kinova's Jaco 2 (j2s7s300): its KA-75+ actuators 36 deg/s and 30.5 N m peak, its KA-58 ones 48 deg/s and
+        # 6.8 N m peak; which joint has which as robosuite's MJCF gives it (its motors' ranges: 30.5 N m for joints
+        # 1-5, 6.8 N m for 6-7).
+        qd_max=(0.628,) * 5 + (0.838,) * 2,
+        tau_max=(30.5,) * 5 + (6.8,) * 2,
+        start_pose=(3.18, 3.58, -0.03, 1.53, 0.01, 4.23, 3.14),
+        # The Jaco's reach: its tip 0.32 m in front and 0.6 m up, the pointer 6 deg off vertical, joint 6 0.15 rad
+        # inside its limit.
+        upright_pose=(3.2, 3.17, -0.02, 2.0, 0.0, 5.0, 3.14),
+    ),
+    "xarm7": PublishedArm(
+        folder="xarm7",
+        arm_joints=tuple(f"joint{i}" for i in range(1, 8)),
+        # UFACTORY's xArm 7 specification: every joint 180 deg/s; UFACTORY gives no joint torques: robosuite's MJCF
+        # motor ranges (80 N m each).
+        qd_max=(np.pi,) * 7,
+        tau_max=(80.0,) * 7,
+        start_pose=(0.0, -0.06, 0.0, 1.02, 0.0, 1.08, 0.0),
+        upright_pose=(0.0, -0.37, 0.0, 1.62, 0.0, 1.99, 0.0),
     ),
     "ur5e": PublishedArm(
         folder="ur5e",
@@ -132,3 +160,38 @@ def published_arm(name: str, assets: str | Path | None = None, **changes: object
     }
     folder = robosuite_assets() if assets is None else Path(assets)
     return Robot.from_mjcf(folder / arm.folder / "robot.xml", arm.arm_joints, "tip", **options)
+
+
+NOT_ON_THE_TABLE = {
+    "spot_arm": "its shoulder link reaches below its base frame, into Spot's body where robosuite mounts it (10.7 cm "
+    "into a table top at the base frame): on psrab's table it starts in the table, and its first joint cannot turn",
+}
+"""Single-arm MJCFs robosuite ships that ``published_arm`` does not describe, by folder, with the reason."""
+
+ARM_BODY = "right_hand"
+"""The body at the end of every arm robosuite ships (``TIP_BODY``): an MJCF with one such body has one arm."""
+
+
+def single_arm_mjcfs(assets: str | Path | None = None) -> list[str]:
+    """The folders under ``assets`` (default robosuite's, ``robosuite_assets``) whose ``robot.xml`` is one fixed-base
+    arm: a ``right_hand`` body and no ``left_hand``, every joint a hinge between the world and ``right_hand`` (no free
+    base, no torso, legs or head). Sorted by name.
+
+    Raises:
+        ModuleNotFoundError: no ``assets`` and robosuite is not installed.
+    """
+    folder = robosuite_assets() if assets is None else Path(assets)
+    arms = []
+    for path in sorted(folder.glob("*/robot.xml")):
+        model = mujoco.MjModel.from_xml_path(str(path))
+        names = {model.body(body).name for body in range(model.nbody)}
+        if ARM_BODY not in names or "left_hand" in names:
+            continue
+        chain, body = set(), model.body(ARM_BODY).id
+        while body != 0:
+            chain.add(body)
+            body = int(model.body_parentid[body])
+        hinges = model.jnt_type == int(mujoco.mjtJoint.mjJNT_HINGE)
+        if np.all(hinges) and all(int(model.jnt_bodyid[joint]) in chain for joint in range(model.njnt)):
+            arms.append(path.parent.name)
+    return arms
