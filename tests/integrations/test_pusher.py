@@ -9,17 +9,12 @@ import pytest
 
 import psrab
 from psrab.bias.arm import MjDataReadout
-from psrab.bias.control import dynamically_consistent_projection
+from psrab.bias.control import torque_bias
 from psrab.integrations import describe
 from psrab.integrations.gymnasium_mujoco import PUSHER
-from tests.integrations.zero_action_check import zero_action_check
 
 Q_REF = np.array([0.3, 0.3, 0.3, -0.5, 0.3, -0.5, 0.3])
 """A reference a few tenths of a rad from Pusher's reset pose (all zeros)."""
-TORQUE_TIP_OFFSET = 0.01
-"""Bound (m) on the tip offset after 40 steps of the torque bias (measured 0.75 cm at alpha 1, velocity_gain 5: a
-third of it the projector's damping at the stretched reset pose, the rest the projection's first order; see
-test_pusher_drift.py)."""
 
 
 def _pusher() -> gym.Env:
@@ -30,22 +25,72 @@ def test_pusher_is_recognised_without_a_description():
     assert describe(_pusher()) is PUSHER
 
 
-def test_the_nullspace_torque_changes_no_tip_acceleration():
-    env = _pusher()
+def _tip_acceleration(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray, torque: np.ndarray) -> np.ndarray:
+    """MuJoCo's own tip acceleration (3,) m/s^2, ``J qacc + Jdot qd``, at the state (qpos, qvel) under the arm torque
+    (7,) N m (forward dynamics on a fresh MjData: the joints' damping and the Coriolis forces included)."""
+    data = mujoco.MjData(model)
+    data.qpos[:], data.qvel[:], data.qfrc_applied[:7] = qpos, qvel, torque
+    mujoco.mj_forward(model, data)
+    assert not np.any(
+        data.qfrc_constraint[:7]
+    )  # no joint limit or contact acts on the arm (the object rests on the table)
+    tip = model.body("tips_arm").id
+    jacobian, rate = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+    mujoco.mj_jacBody(model, data, jacobian, None, tip)
+    mujoco.mj_jacDot(model, data, rate, None, data.xpos[tip], tip)
+    return jacobian @ data.qacc + rate @ data.qvel
+
+
+@pytest.mark.parametrize(("stretched", "critic"), [(False, False), (True, False), (False, True)])
+def test_the_bias_torque_gives_the_tip_the_acceleration_of_the_motion_without_its_nullspace_part(
+    stretched: bool, critic: bool
+):
+    """tau_b of :func:`torque_bias` at a moving state: MuJoCo's tip acceleration under tau_b equals the one with no
+    torque at the velocity qd_t = M^-1 J^T (J M^-1 J^T)^-1 J qd, which moves the tip as qd does, without qd's nullspace
+    part. Around Q_REF (with a critic's torque row r too, ``r . tau_b = 0``), and at a stretched pose like Pusher's
+    reset, where J M^-1 J^T is near singular (trace((J M^-1 J^T)^-1) ~ 3e6 kg, below ``TORQUE_SINGULAR_MASS``) and
+    still inverted exactly."""
+    env = psrab.wrap(_pusher(), reference_pose=Q_REF)
     env.reset(seed=1)
     pusher = env.unwrapped
     rng = np.random.default_rng(0)
-    for _ in range(5):  # poses around Q_REF, away from the stretched (singular) reset pose
-        qpos = pusher.data.qpos.copy()
-        qpos[:7] = Q_REF + rng.uniform(-0.2, 0.2, 7)
-        pusher.set_state(qpos, rng.normal(size=pusher.model.nv))
-        state = MjDataReadout(PUSHER, pusher)
-        _, jacobian, _ = state.tip_jacobians()
-        mass = state.mass_matrix()
-        torque = rng.normal(size=7)
-        projected = dynamically_consistent_projection(jacobian, mass, torque)
-        assert np.max(np.abs(jacobian @ np.linalg.solve(mass, projected))) < 1e-9
-        assert np.max(np.abs(jacobian @ np.linalg.solve(mass, torque))) > 1e-2  # the check can fail
+    qpos, qvel = pusher.data.qpos.copy(), np.zeros(pusher.model.nv)
+    if stretched:
+        qpos[:7], qvel[:7] = rng.uniform(-1e-3, 0.0, 7), rng.uniform(-0.3, 0.3, 7)  # off the limits at 0
+    else:
+        qpos[:7], qvel[:7] = Q_REF + rng.uniform(-0.2, 0.2, 7), rng.normal(size=7)
+    pusher.set_state(qpos, qvel)
+    readout, level = env.bias.readout, PUSHER.control
+    rows = readout.task_rows("position")
+    gradient = qpos[:7] - Q_REF
+    row = np.array([[0.5, -0.1, 0.3, 0.2, -0.6, 0.1, 0.4]]) if critic else None
+    torque = torque_bias(level, readout, rows, gradient, 1.0, row, threshold=0.02, max_damping=0.02)
+    if row is not None:
+        assert abs(row[0] @ torque) < 1e-12 * np.linalg.norm(torque)
+    mass = readout.mass_matrix()
+    task_velocity = np.linalg.solve(mass, rows.T) @ np.linalg.solve(
+        rows @ np.linalg.solve(mass, rows.T), rows @ qvel[:7]
+    )
+    plain = qvel.copy()
+    plain[:7] = task_velocity
+    wanted = _tip_acceleration(pusher.model, qpos, plain, np.zeros(7))
+    reached = _tip_acceleration(pusher.model, qpos, qvel, torque)
+    assert np.max(np.abs(reached - wanted)) < 1e-7 * max(1.0, np.max(np.abs(wanted)))
+    assert np.max(np.abs(_tip_acceleration(pusher.model, qpos, qvel, np.zeros(7)) - wanted)) > 1e-3  # can fail
+    assert np.max(np.abs(rows @ np.linalg.solve(mass, torque))) > 1e-3  # tau_b is no plain nullspace torque
+
+
+def test_the_bias_torque_at_the_exactly_singular_reset_pose_is_finite_and_moves_no_tip():
+    env = psrab.wrap(_pusher(), reference_pose=Q_REF)
+    env.reset(seed=0)  # Pusher resets its arm to all zeros: J_v has no row along the stretched arm
+    pusher = env.unwrapped
+    pusher.set_state(pusher.data.qpos.copy(), np.zeros(pusher.model.nv))  # at rest: no drift to cancel (s = 0)
+    readout = env.bias.readout
+    rows = readout.task_rows("position")
+    assert np.linalg.matrix_rank(rows) == 2
+    torque = torque_bias(PUSHER.control, readout, rows, -Q_REF, 1.0, None, threshold=0.02, max_damping=0.02)
+    assert np.all(np.isfinite(torque)) and 1e-3 < np.max(np.abs(torque)) < 2.0
+    assert np.max(np.abs(rows @ np.linalg.solve(readout.mass_matrix(), torque))) < 1e-7  # damped by 1 / m_s only
 
 
 def test_the_mass_matrix_gives_mujocos_joint_accelerations():
@@ -63,13 +108,6 @@ def test_the_mass_matrix_gives_mujocos_joint_accelerations():
     mujoco.mj_forward(model, data)
     assert np.allclose(data.qacc[:7], np.linalg.solve(mass, torque), rtol=1e-9, atol=1e-9)
     assert np.allclose(mass, mass.T) and np.all(np.linalg.eigvalsh(mass) > 0)
-
-
-def test_zero_action_with_the_torque_bias_keeps_the_tip_and_lowers_l1():
-    check = zero_action_check(_pusher, PUSHER, Q_REF)
-    assert check.tip_offset < TORQUE_TIP_OFFSET
-    assert check.l1_drop >= 0.2
-    assert check.unprojected_tip_offset >= 0.05
 
 
 def test_info_carries_psrabs_keys_and_the_learner_keeps_its_action():

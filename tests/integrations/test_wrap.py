@@ -208,6 +208,7 @@ def test_a_critic_row_and_a_task_space_on_a_torque_arm():
     qpos[:7] = q_ref
     pusher.set_state(qpos, np.zeros(pusher.model.nv))
     env.step(np.zeros(7))
+    pusher.set_state(pusher.data.qpos.copy(), np.zeros(pusher.model.nv))  # at rest: no nullspace motion to cancel
     row = np.array([[0.5, -0.1, 0.3, 0.2, -0.6, 0.1, 0.4]])
     env.constrain_next_step(row)
     readout = env.bias.readout

@@ -22,8 +22,8 @@ import numpy as np
 
 from psrab.bias.objectives import SecondaryObjective
 from psrab.bias.readout import task_jacobian
-from psrab.robot.arm import ArmDescription
-from psrab.robot.kinematics import ArmKinematics
+from psrab.robot.arm import ArmDescription, JointTorque
+from psrab.robot.kinematics import ArmKinematics, _tip
 
 
 def with_model_limits(arm: ArmDescription, model: mujoco.MjModel, ids: list[int]) -> ArmDescription:
@@ -52,6 +52,97 @@ def _model_data(arm: ArmDescription, env: Any) -> tuple[mujoco.MjModel, mujoco.M
     return model, data
 
 
+class ArmDynamics:
+    """What the torque bias (``psrab.bias.control.torque_bias``) reads of an arm under joint torques at the env's
+    current state, computed by MuJoCo on a private ``MjData`` (the env's is only read) into arrays allocated once:
+
+    - the task rows J (k, n) of a task space (``psrab.bias.readout.task_jacobian``), and the map from the arm's
+      torques to the task's acceleration, ``Y = (J M^-1)[:, arm]`` (k, n; M the whole model's inertia, so that arm
+      torques that also move other joints count exactly): the task acceleration changes by ``Y tau`` under a torque
+      tau (n,) N m on the arm;
+    - ``M v`` for an arm vector v (n,) (the arm's block of M, armature included), kg m^2 times v's unit;
+    - the drift ``d(v) = J M^-1 (f_passive(v) - c(q, v)) + Jdot(q, v) v`` (k,), the task acceleration (m/s^2 for J_v's
+      rows) at zero torque with the arm's joints at velocity v (n,) rad/s (the other joints at the env's): f_passive
+      MuJoCo's passive forces (the joints' damping ``-dof_damping v``, springs, fluid), c its gravity and
+      velocity-product forces (``mj_rne``, Coriolis and centrifugal), Jdot the task rows' time derivative
+      (``mj_jacDot``).
+
+    MuJoCo's joint limits and contacts are not in d(v): they act on both runs alike only while the bias does not
+    change them. One step's MuJoCo work: ``mj_kinematics``, ``mj_comPos``, ``mj_makeM``, ``mj_factorM``, the tip's
+    Jacobian, one ``mj_solveM``; and per drift ``mj_comVel``, ``mj_passive``, ``mj_rne``, ``mj_jacDot``, ``mj_solveM``.
+
+    Args:
+        model: the env's model.
+        arm: the arm's description (its tip: a site, else a body's frame origin).
+        kinematics: the arm's kinematics in ``model`` (for the joints' qpos and qvel addresses).
+    """
+
+    def __init__(self, model: mujoco.MjModel, arm: ArmDescription, kinematics: ArmKinematics):
+        self.model, self._data = model, mujoco.MjData(model)
+        self.dofs = kinematics.dof_index
+        """Where the arm's joint velocities lie in ``qvel``."""
+        kind, tip = _tip(model, arm.name, arm.tip)
+        self._jacobian = mujoco.mj_jacSite if kind == "site" else mujoco.mj_jacBody
+        self._tip = tip
+        self._body = int(model.site_bodyid[tip]) if kind == "site" else tip
+        self._point = (self._data.site_xpos if kind == "site" else self._data.xpos)[tip]  # a view: always current
+        nv = model.nv
+        self._linear, self._angular = np.zeros((3, nv)), np.zeros((3, nv))
+        self._linear_dot, self._angular_dot = np.zeros((3, nv)), np.zeros((3, nv))
+        self._bias, self._acceleration, self._vector = np.zeros(nv), np.zeros((1, nv)), np.zeros(nv)
+        self._mass_vector = np.zeros(nv)
+        self.task_space = "position"
+        self.rows = np.zeros((3, nv))
+        """The task rows J (k, nv) over all of the model's joints (zero where a joint does not move the tip)."""
+        self.torque_map = np.zeros((3, nv))
+        """``J M^-1`` (k, nv)."""
+        self.qd = np.zeros(kinematics.dof)
+        """The arm's joint velocities (n,) rad/s at the state read."""
+
+    def read(self, data: mujoco.MjData, task_space: str) -> np.ndarray:
+        """Read the env's state (``data``'s qpos and qvel) and compute what depends on q alone; returns the task rows
+        J (k, n) of ``task_space`` over the arm's joints."""
+        model, own = self.model, self._data
+        own.qpos[:] = data.qpos
+        own.qvel[:] = data.qvel
+        mujoco.mj_kinematics(model, own)
+        mujoco.mj_comPos(model, own)
+        mujoco.mj_makeM(model, own)
+        mujoco.mj_factorM(model, own)
+        self._jacobian(model, own, self._linear, self._angular, self._tip)
+        if task_space != self.task_space:
+            self.torque_map = np.zeros((task_jacobian(self._linear, self._angular, task_space).shape[0], model.nv))
+            self.task_space = task_space
+        self.rows = np.ascontiguousarray(task_jacobian(self._linear, self._angular, task_space))
+        mujoco.mj_solveM(model, own, self.torque_map, self.rows)
+        self.qd = own.qvel[self.dofs].copy()
+        return self.rows[:, self.dofs]
+
+    def torque_rows(self) -> np.ndarray:
+        """Y = (J M^-1)[:, arm] (k, n): the task acceleration per N m of each arm joint's torque."""
+        return self.torque_map[:, self.dofs]
+
+    def mass_times(self, vector: np.ndarray) -> np.ndarray:
+        """``M v`` (n,) over the arm's joints for an arm vector v (n,) (the other joints' entries of v taken as 0)."""
+        self._vector[:] = 0.0
+        self._vector[self.dofs] = vector
+        mujoco.mj_mulM(self.model, self._data, self._mass_vector, self._vector)
+        return self._mass_vector[self.dofs].copy()
+
+    def drift(self, velocity: np.ndarray) -> np.ndarray:
+        """d(v) (k,) for the arm's joint velocities v (n,) rad/s (see the class docstring)."""
+        model, own = self.model, self._data
+        own.qvel[self.dofs] = velocity
+        mujoco.mj_comVel(model, own)
+        mujoco.mj_passive(model, own)
+        mujoco.mj_rne(model, own, 0, self._bias)
+        np.subtract(own.qfrc_passive, self._bias, out=self._acceleration[0])
+        mujoco.mj_solveM(model, own, self._acceleration, self._acceleration)
+        mujoco.mj_jacDot(model, own, self._linear_dot, self._angular_dot, self._point, self._body)
+        rates = task_jacobian(self._linear_dot, self._angular_dot, self.task_space)
+        return self.rows @ self._acceleration[0] + rates @ own.qvel
+
+
 class MjDataReadout:
     """The readout (``psrab.bias.readout``) of one env's arm: joint positions and velocities, the tip's J_v and J_w,
     and the arm's block of the joint-space mass matrix, each read or recomputed (``psrab.robot.kinematics``) from the
@@ -71,6 +162,7 @@ class MjDataReadout:
         self.model, self.data = _model_data(arm, env)
         self.kinematics = ArmKinematics(self.model, arm)
         self.robot = with_model_limits(arm, self.model, self.kinematics.joint_ids)
+        self.dynamics = self._dynamics()
 
     def refresh(self, env: Any) -> None:
         """Find the arm in ``env``'s current model and data (checked: joints, tip). The arm's kinematics are built
@@ -79,7 +171,15 @@ class MjDataReadout:
         model, data = _model_data(self.arm, env)
         if model is not self.model:
             self.kinematics = ArmKinematics(model, self.arm)
+            self.model = model
+            self.dynamics = self._dynamics()
         self.model, self.data = model, data
+
+    def _dynamics(self) -> ArmDynamics | None:
+        """The arm's dynamics for the torque bias (None for an arm not under ``JointTorque``)."""
+        if not isinstance(self.arm.control, JointTorque):
+            return None
+        return ArmDynamics(self.model, self.arm, self.kinematics)
 
     def q(self) -> np.ndarray:
         """Arm joint positions (rad), shape (n,), a copy."""
@@ -99,7 +199,10 @@ class MjDataReadout:
         return self.kinematics.state_jacobians(self.data.qpos)
 
     def task_rows(self, task_space: str) -> np.ndarray:
-        """The task Jacobian (k, n) of ``task_space`` at the current q."""
+        """The task Jacobian (k, n) of ``task_space`` at the current q. For an arm under joint torques this reads the
+        state into :attr:`dynamics` (``ArmDynamics.read``), which the torque bias then uses at that state."""
+        if self.dynamics is not None:
+            return self.dynamics.read(self.data, task_space)
         _, linear, angular = self.tip_jacobians()
         return task_jacobian(linear, angular, task_space)
 

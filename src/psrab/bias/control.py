@@ -7,8 +7,9 @@ the task rows (``psrab.bias.nullspace``; the tip's J_v in the paper), and gives 
   (``control.joint_speed(action_scale)``: ``action_scale``, or ``f action_scale`` for servos that deliver the
   fraction f): ``b_i = qd_0,i / u_i``. Computed on entries (Python floats for one env, arrays over a batch; see
   ``psrab.bias.nullspace``), so env i of a batch gets bit for bit what a single env gets;
-- ``JointTorque``: a dynamically consistent nullspace torque that drives the joints towards qd_0 and leaves the tip's
-  acceleration unchanged (:func:`torque_bias`), ``b = tau_0 / action_scale``.
+- ``JointTorque``: a nullspace torque that drives the joints towards qd_0 and leaves the tip's acceleration as it
+  would be without the nullspace motion (dynamically consistent, with the joints' damping and the velocity-product
+  terms the nullspace motion brings cancelled; :func:`torque_bias`), ``b = tau_b / action_scale``.
 
 Constraint rows c (e.g. a critic's grad_a Q, over the arm's action entries) are made orthogonal to b in action units,
 ``c . b = 0``: for velocity levels they enter the projector as the joint-velocity rows ``c_i / u_i`` (at unit length;
@@ -22,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from psrab.bias.nullspace import (
+    _damping_of,
     checked_entries,
     matrix_entries,
     project_onto_nullspace,
@@ -32,43 +34,29 @@ from psrab.bias.nullspace import (
 from psrab.bias.readout import ArmReadout
 from psrab.robot.arm import ControlLevel, JointTorque
 
+TORQUE_SINGULAR_MASS = 1e8
+"""m_s (kg): the torque bias's projection is damped only where the tip's operational-space inertia, the sum of the
+effective masses ``trace(Lambda)``, ``Lambda = (J M^-1 J^T)^-1``, exceeds m_s (see :func:`torque_bias`). Pusher-v5's
+stretched reset pose has ``trace(Lambda)`` up to 2.5e5 kg a step after its reset (its tip barely moves along the
+arm) and is exactly singular at the reset itself (infinite): a threshold of psrab's kinematic 0.02 on the weighted
+rows (2.5e3 kg) damped it for 39 of 40 steps and let the bias bend the elbow, which pulls the tip in."""
 
-def _unit(rows: np.ndarray) -> np.ndarray:
-    """Each row (c, n) over its length (a zero row stays zero)."""
-    length = np.linalg.norm(rows, axis=-1, keepdims=True)
-    return rows / np.where(length > 0, length, 1.0)
 
-
-def dynamically_consistent_projection(
-    jacobian: np.ndarray,
-    mass: np.ndarray,
-    torque: np.ndarray,
-    torque_rows: np.ndarray | None = None,
-    **projector: float,
-) -> np.ndarray:
-    """The nullspace torque tau_0 = (I - J^T Jbar^T) tau with Jbar = M^-1 J^T (J M^-1 J^T)^-1, the dynamically
-    consistent generalised inverse of J (Khatib 1987, "A unified approach for motion and force control of robot
-    manipulators: the operational space formulation", eq. 31-33), so that J M^-1 tau_0 = 0: the torque changes no
-    tip acceleration (x_dd = J M^-1 tau + ...).
-
-    Computed with the kinematic projector of ``psrab.bias.nullspace``: with M = C C^T (Cholesky) and J_w = J C^-T,
-    ``tau_0 = C N(J_w) C^-1 tau``, since J M^-1 J^T = J_w J_w^T and J^T = C J_w^T; N's damping then acts near the
-    singular poses of J_w (its threshold in m/(rad sqrt(kg) m)). A torque row r (``r . tau_0 = 0`` wanted) is the
-    row ``C^T r`` of the projected coordinates (``r . C y = (C^T r) . y``), stacked below J_w at unit length.
-
-    Args:
-        jacobian: the task rows J (k, n), J_v in m/rad for the paper's task.
-        mass: the arm's joint-space inertia M (n, n) in kg m^2, symmetric positive definite.
-        torque: tau (n,) in N m.
-        torque_rows: rows r (c, n) that tau_0 must also be orthogonal to, or None.
-    Returns:
-        tau_0 (n,) in N m.
-    """
-    cholesky = np.linalg.cholesky(mass)
-    weighted = np.linalg.solve(cholesky, jacobian.T).T  # J C^-T
-    if torque_rows is not None:
-        weighted = np.concatenate([weighted, _unit(torque_rows @ cholesky)])
-    return cholesky @ project_onto_nullspace(weighted, np.linalg.solve(cholesky, torque), **projector)
+def _damped_inverse(gram: np.ndarray) -> np.ndarray:
+    """``(G + lambda^2 I)^-1`` for a square G (m, m) of the torque bias's conditions and directions
+    (``Y J^T``, kg^-1 for J_v's rows): ``lambda^2 = clip(1 - mu m_s, 0, 1) / m_s`` with ``mu = 1 / trace(G^-1)``
+    (0 where G is singular) and m_s = ``TORQUE_SINGULAR_MASS``, the damped pseudo-inverse's rule of
+    ``psrab.bias.nullspace`` with threshold and maximal damping ``1 / sqrt(m_s)``: no damping while
+    ``trace(G^-1) <= m_s``, ``1 / m_s`` at a singular pose."""
+    try:
+        inverse = np.linalg.inv(gram)
+        trace = float(np.trace(inverse))
+    except np.linalg.LinAlgError:
+        trace = np.inf
+    mu = 1.0 / trace if np.isfinite(trace) and trace > 0 else 0.0
+    scale = TORQUE_SINGULAR_MASS**-0.5
+    damping = _damping_of(mu, scale, scale)
+    return inverse if damping == 0 else np.linalg.inv(gram + damping * np.eye(len(gram)))
 
 
 def torque_bias(
@@ -80,25 +68,60 @@ def torque_bias(
     torque_rows: np.ndarray | None,
     **projector: float,
 ) -> np.ndarray:
-    """The torque that brings the joints' velocity to qd_0 at the rate k = ``level.velocity_gain`` and moves no tip
-    acceleration:
+    """The torque tau_b (n,) N m that drives the arm's nullspace velocity towards the paper's bias velocity
+    qd_0 = -alpha N grad L (kinematic N of the task rows, the wrapper's threshold and damping) at the rate
+    k = ``level.velocity_gain`` and leaves the tip's acceleration as it would be without the nullspace motion.
 
-        tau_p = k M (qd_0 - qd),    tau_0 = (I - J^T Jbar^T) tau_p    (dynamically consistent),
+    MuJoCo's joint accelerations are ``qdd = M^-1 (tau + f_passive(qd) - c(q, qd))`` (f_passive: the joints'
+    damping ``-dof_damping qd``; c: the velocity-product (Coriolis, centrifugal) and gravity forces), and the task
+    rows' acceleration is ``J qdd + Jdot qd``. With the readout's ``ArmDynamics`` (Y = J M^-1 over the arm's
+    torques, and the drift ``d(v) = J M^-1 (f_passive(v) - c(q, v)) + Jdot(q, v) v``, the task acceleration at zero
+    torque):
 
-    with Jbar as in :func:`dynamically_consistent_projection`. First order only: the tip's acceleration is unchanged
-    at this state, and what the joints' passive damping and the changing J do with the nullspace motion this starts
-    is not compensated.
+        qd_t = Y^T (J Y^T)^-1 J qd                        the arm's velocity without its nullspace part (J qd_t = J qd)
+        s    = d(qd_t) - d(qd)                            what the nullspace motion adds to the task acceleration
+        tau_p = k M (qd_0 - qd)                           the posture torque
+        tau_b = tau_p + J^T (Y J^T)^-1 (s - Y tau_p)      so that  Y tau_b = s
+
+    So ``J qdd + Jdot qd`` under the policy's torque plus tau_b is the task acceleration the policy's torque gives
+    at the velocity qd_t: the damping the nullspace motion meets and its velocity products (Coriolis forces and
+    Jdot qd) are cancelled, not carried into the tip. For a symmetric ``Y J^T = J M^-1 J^T`` (the arm's joints alone
+    move the tip) the correction ``J^T (J M^-1 J^T)^-1`` is Khatib's dynamically consistent one (1987, "A unified
+    approach for motion and force control of robot manipulators", eq. 31-33): with s = 0, tau_b is
+    ``(I - J^T Jbar^T) tau_p``, ``Jbar = M^-1 J^T (J M^-1 J^T)^-1``. ``(Y J^T)^-1`` is damped only where
+    ``trace((Y J^T)^-1)`` exceeds ``TORQUE_SINGULAR_MASS`` kg (:func:`_damped_inverse`), so that a stretched arm,
+    whose tip is heavy along the arm but not immovable, keeps its exact projection.
+
+    A torque row r (``r . tau_b = 0`` wanted; a critic's row) joins Y as a condition and ``M r`` as a direction
+    (r scaled to ``r M r = 1``): with ``T = [Y; r]`` and ``D = [J^T, M r^T]``,
+    ``tau_b = tau_p + D (T D)^-1 ([s; 0] - T tau_p)``.
 
     Args:
-        readout: the arm's readout (one env), for qd (n,) rad/s and M (n, n) kg m^2.
-        task_rows: J (k, n); gradient: grad L (n,); torque_rows: as in :func:`dynamically_consistent_projection`.
+        readout: the arm's readout (one env) holding its ``dynamics`` (``psrab.bias.arm.ArmDynamics``) read at
+            this state by ``task_rows``.
+        task_rows: J (k, n); gradient: grad L (n,); torque_rows: rows r (c, n) tau_b must be orthogonal to, or None.
     Returns:
-        tau_0 (n,) in N m.
+        tau_b (n,) in N m.
     """
-    mass = readout.mass_matrix()  # type: ignore[attr-defined]
+    dynamics = getattr(readout, "dynamics", None)
+    if dynamics is None:
+        raise TypeError(f"a joint-torque bias reads the arm's dynamics (psrab.bias.arm.MjDataReadout), got {readout!r}")
+    qd = dynamics.qd
     velocity = -step_size * project_onto_nullspace(task_rows, gradient, **projector)
-    posture = level.velocity_gain * mass @ (velocity - readout.qd())
-    return dynamically_consistent_projection(task_rows, mass, posture, torque_rows, **projector)
+    posture = level.velocity_gain * dynamics.mass_times(velocity - qd)
+    conditions, directions = dynamics.torque_rows(), task_rows.T
+    inverse = _damped_inverse(conditions @ directions)
+    task_velocity = conditions.T @ (inverse.T @ (task_rows @ qd))
+    target = dynamics.drift(task_velocity) - dynamics.drift(qd)
+    if torque_rows is not None:
+        mass_rows = np.array([dynamics.mass_times(row) for row in torque_rows])
+        length = np.sqrt(np.maximum(np.sum(torque_rows * mass_rows, axis=1), 0.0))
+        scale = 1.0 / np.where(length > 0, length, 1.0)
+        conditions = np.concatenate([conditions, torque_rows * scale[:, None]])
+        directions = np.concatenate([directions, (mass_rows * scale[:, None]).T], axis=1)
+        inverse = _damped_inverse(conditions @ directions)
+        target = np.concatenate([target, np.zeros(len(torque_rows))])
+    return posture + directions @ (inverse @ (target - conditions @ posture))
 
 
 def velocity_bias_entries(
