@@ -3,7 +3,8 @@
 each. Gymnasium's Pusher-v5 (the torque bias) everywhere; robosuite's Lift (the Panda under JOINT_VELOCITY, the
 velocity bias) where robosuite is installed. The wrapper's own work per step (its step less the wrapped env's step,
 timed apart, medians) is given as a share of the env's own step (the median step of the env as it is): issue 34 asks
-for at most 25%. Ratios matter, not the absolute numbers: machines are noisy.
+for at most 25%. Steps are timed in the process's CPU time (``time.process_time``), which a machine shared with other
+jobs does not stretch by preempting the process; steps/s are wall-clock. Ratios matter, not the absolute numbers.
 
     python benchmarks/wrap_overhead.py [--seconds 2] [--rounds 3]
 """
@@ -82,9 +83,9 @@ def measure(env: gym.Env, seconds: float) -> Measured:
         inner_step = inner.step
 
         def timed_step(action: np.ndarray) -> tuple:
-            begin = time.perf_counter()
+            begin = time.process_time()
             result = inner_step(action)
-            inner_seconds[0] = time.perf_counter() - begin
+            inner_seconds[0] = time.process_time() - begin
             return result
 
         inner.step = timed_step
@@ -92,9 +93,9 @@ def measure(env: gym.Env, seconds: float) -> Measured:
     step_times, own_times = [], []
     start = time.perf_counter()
     while (elapsed := time.perf_counter() - start) < seconds:
-        begin = time.perf_counter()
+        begin = time.process_time()
         _, _, terminated, truncated, _ = env.step(actions[len(step_times) % len(actions)])
-        step_times.append(time.perf_counter() - begin)
+        step_times.append(time.process_time() - begin)
         own_times.append(0.0 if inner is None else step_times[-1] - inner_seconds[0])
         if terminated or truncated:
             env.reset(seed=len(step_times))

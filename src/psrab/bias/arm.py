@@ -65,11 +65,12 @@ class ArmDynamics:
       rows) at zero torque with the arm's joints at velocity v (n,) rad/s (the other joints at the env's): f_passive
       MuJoCo's passive forces (the joints' damping ``-dof_damping v``, springs, fluid), c its gravity and
       velocity-product forces (``mj_rne``, Coriolis and centrifugal), Jdot the task rows' time derivative
-      (``mj_jacDot``).
+      (``mj_jacDot``); given as its change from the velocity read, ``d(v) - d(qd)``.
 
     MuJoCo's joint limits and contacts are not in d(v): they act on both runs alike only while the bias does not
     change them. One step's MuJoCo work: ``mj_kinematics``, ``mj_comPos``, ``mj_makeM``, ``mj_factorM``, the tip's
-    Jacobian, one ``mj_solveM``; and per drift ``mj_comVel``, ``mj_passive``, ``mj_rne``, ``mj_jacDot``, ``mj_solveM``.
+    Jacobian, one ``mj_solveM``; for the drift's change ``mj_comVel``, ``mj_passive``, ``mj_rne`` and ``mj_jacDot``
+    at each of the two velocities and one ``mj_solveM``.
 
     Args:
         model: the env's model.
@@ -89,7 +90,7 @@ class ArmDynamics:
         nv = model.nv
         self._linear, self._angular = np.zeros((3, nv)), np.zeros((3, nv))
         self._linear_dot, self._angular_dot = np.zeros((3, nv)), np.zeros((3, nv))
-        self._bias, self._acceleration, self._vector = np.zeros(nv), np.zeros((1, nv)), np.zeros(nv)
+        self._bias, self._forces, self._vector = np.zeros(nv), np.zeros((2, nv)), np.zeros(nv)
         self._mass_vector = np.zeros(nv)
         self.task_space = "position"
         self.rows = np.zeros((3, nv))
@@ -116,31 +117,35 @@ class ArmDynamics:
         self.rows = np.ascontiguousarray(task_jacobian(self._linear, self._angular, task_space))
         mujoco.mj_solveM(model, own, self.torque_map, self.rows)
         self.qd = own.qvel[self.dofs].copy()
-        return self.rows[:, self.dofs]
+        return self.rows[:, self.dofs].copy()
 
     def torque_rows(self) -> np.ndarray:
-        """Y = (J M^-1)[:, arm] (k, n): the task acceleration per N m of each arm joint's torque."""
+        """Y = (J M^-1)[:, arm] (k, n): the task acceleration per N m of each arm joint's torque (a view, valid until
+        the next :meth:`read`)."""
         return self.torque_map[:, self.dofs]
 
     def mass_times(self, vector: np.ndarray) -> np.ndarray:
         """``M v`` (n,) over the arm's joints for an arm vector v (n,) (the other joints' entries of v taken as 0)."""
-        self._vector[:] = 0.0
-        self._vector[self.dofs] = vector
+        self._vector[self.dofs] = vector  # the other entries stay 0
         mujoco.mj_mulM(self.model, self._data, self._mass_vector, self._vector)
         return self._mass_vector[self.dofs].copy()
 
-    def drift(self, velocity: np.ndarray) -> np.ndarray:
-        """d(v) (k,) for the arm's joint velocities v (n,) rad/s (see the class docstring)."""
-        model, own = self.model, self._data
-        own.qvel[self.dofs] = velocity
-        mujoco.mj_comVel(model, own)
-        mujoco.mj_passive(model, own)
-        mujoco.mj_rne(model, own, 0, self._bias)
-        np.subtract(own.qfrc_passive, self._bias, out=self._acceleration[0])
-        mujoco.mj_solveM(model, own, self._acceleration, self._acceleration)
-        mujoco.mj_jacDot(model, own, self._linear_dot, self._angular_dot, self._point, self._body)
-        rates = task_jacobian(self._linear_dot, self._angular_dot, self.task_space)
-        return self.rows @ self._acceleration[0] + rates @ own.qvel
+    def drift_change(self, velocity: np.ndarray) -> np.ndarray:
+        """``d(v) - d(qd)`` (k,): how the drift changes when the arm's joints move at v (n,) rad/s instead of the
+        velocity qd read (see the class docstring); the data is left at qd."""
+        model, own, rows = self.model, self._data, self._forces
+        rates = []
+        for i, joints in enumerate((velocity, self.qd)):
+            own.qvel[self.dofs] = joints
+            mujoco.mj_comVel(model, own)
+            mujoco.mj_passive(model, own)
+            mujoco.mj_rne(model, own, 0, self._bias)
+            np.subtract(own.qfrc_passive, self._bias, out=rows[i])
+            mujoco.mj_jacDot(model, own, self._linear_dot, self._angular_dot, self._point, self._body)
+            rates.append(task_jacobian(self._linear_dot, self._angular_dot, self.task_space) @ own.qvel)
+        np.subtract(rows[0], rows[1], out=rows[0])
+        mujoco.mj_solveM(model, own, rows[:1], rows[:1])
+        return self.rows @ rows[0] + (rates[0] - rates[1])
 
 
 class MjDataReadout:

@@ -18,6 +18,7 @@ Constraint rows c (e.g. a critic's grad_a Q, over the arm's action entries) are 
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -26,7 +27,6 @@ from psrab.bias.nullspace import (
     _damping_of,
     checked_entries,
     matrix_entries,
-    project_onto_nullspace,
     projection_entries,
     unit_rows,
     vector_entries,
@@ -42,20 +42,24 @@ arm) and is exactly singular at the reset itself (infinite): a threshold of psra
 rows (2.5e3 kg) damped it for 39 of 40 steps and let the bias bend the elbow, which pulls the tip in."""
 
 
-def _damped_inverse(gram: np.ndarray) -> np.ndarray:
-    """``(G + lambda^2 I)^-1`` for a square G (m, m) of the torque bias's conditions and directions
-    (``Y J^T``, kg^-1 for J_v's rows): ``lambda^2 = clip(1 - mu m_s, 0, 1) / m_s`` with ``mu = 1 / trace(G^-1)``
-    (0 where G is singular) and m_s = ``TORQUE_SINGULAR_MASS``, the damped pseudo-inverse's rule of
-    ``psrab.bias.nullspace`` with threshold and maximal damping ``1 / sqrt(m_s)``: no damping while
-    ``trace(G^-1) <= m_s``, ``1 / m_s`` at a singular pose."""
+_TORQUE_DAMPING = TORQUE_SINGULAR_MASS**-0.5
+"""The torque projection's threshold and maximal damping, ``1 / sqrt(m_s)`` (kg^-1/2)."""
+
+
+def _damped_inverse(gram: np.ndarray, threshold: float, max_damping: float) -> np.ndarray:
+    """``(G + lambda^2 I)^-1`` for a square Gram matrix G (m, m), with the damped pseudo-inverse's rule of
+    ``psrab.bias.nullspace``: ``lambda^2 = clip(1 - mu / threshold^2, 0, 1) max_damping^2``, ``mu = 1 / trace(G^-1)``
+    (0 where G is singular). For one env in numpy (the torque bias; the velocity levels' entries stay in Python floats
+    for bit-identical batches). On the torque bias's ``Y J^T`` (kg^-1 for J_v's rows) with threshold and maximal
+    damping ``1 / sqrt(m_s)``: no damping while ``trace(G^-1) <= m_s`` = ``TORQUE_SINGULAR_MASS``, ``1 / m_s`` at a
+    singular pose."""
     try:
         inverse = np.linalg.inv(gram)
-        trace = float(np.trace(inverse))
+        trace = float(inverse.trace())
     except np.linalg.LinAlgError:
-        trace = np.inf
-    mu = 1.0 / trace if np.isfinite(trace) and trace > 0 else 0.0
-    scale = TORQUE_SINGULAR_MASS**-0.5
-    damping = _damping_of(mu, scale, scale)
+        trace = math.inf
+    mu = 1.0 / trace if 0 < trace < math.inf else 0.0
+    damping = _damping_of(mu, threshold, max_damping)
     return inverse if damping == 0 else np.linalg.inv(gram + damping * np.eye(len(gram)))
 
 
@@ -66,10 +70,13 @@ def torque_bias(
     gradient: np.ndarray,
     step_size: float,
     torque_rows: np.ndarray | None,
-    **projector: float,
+    *,
+    threshold: float,
+    max_damping: float,
 ) -> np.ndarray:
     """The torque tau_b (n,) N m that drives the arm's nullspace velocity towards the paper's bias velocity
-    qd_0 = -alpha N grad L (kinematic N of the task rows, the wrapper's threshold and damping) at the rate
+    qd_0 = -alpha N grad L (N of the task rows with the wrapper's threshold and damping, :func:`_damped_inverse`
+    of ``J J^T``) at the rate
     k = ``level.velocity_gain`` and leaves the tip's acceleration as it would be without the nullspace motion.
 
     MuJoCo's joint accelerations are ``qdd = M^-1 (tau + f_passive(qd) - c(q, qd))`` (f_passive: the joints'
@@ -100,26 +107,27 @@ def torque_bias(
         readout: the arm's readout (one env) holding its ``dynamics`` (``psrab.bias.arm.ArmDynamics``) read at
             this state by ``task_rows``.
         task_rows: J (k, n); gradient: grad L (n,); torque_rows: rows r (c, n) tau_b must be orthogonal to, or None.
+        threshold, max_damping: of the damped pseudo-inverse of qd_0's projector (``psrab.bias.nullspace``).
     Returns:
         tau_b (n,) in N m.
     """
     dynamics = getattr(readout, "dynamics", None)
     if dynamics is None:
         raise TypeError(f"a joint-torque bias reads the arm's dynamics (psrab.bias.arm.MjDataReadout), got {readout!r}")
-    qd = dynamics.qd
-    velocity = -step_size * project_onto_nullspace(task_rows, gradient, **projector)
+    qd, directions = dynamics.qd, task_rows.T
+    kinematic = _damped_inverse(task_rows @ directions, threshold, max_damping)
+    velocity = (step_size * directions) @ (kinematic @ (task_rows @ gradient)) - step_size * gradient  # qd_0
     posture = level.velocity_gain * dynamics.mass_times(velocity - qd)
-    conditions, directions = dynamics.torque_rows(), task_rows.T
-    inverse = _damped_inverse(conditions @ directions)
-    task_velocity = conditions.T @ (inverse.T @ (task_rows @ qd))
-    target = dynamics.drift(task_velocity) - dynamics.drift(qd)
+    conditions = dynamics.torque_rows()
+    inverse = _damped_inverse(conditions @ directions, _TORQUE_DAMPING, _TORQUE_DAMPING)
+    target = dynamics.drift_change(conditions.T @ (inverse.T @ (task_rows @ qd)))
     if torque_rows is not None:
         mass_rows = np.array([dynamics.mass_times(row) for row in torque_rows])
         length = np.sqrt(np.maximum(np.sum(torque_rows * mass_rows, axis=1), 0.0))
         scale = 1.0 / np.where(length > 0, length, 1.0)
         conditions = np.concatenate([conditions, torque_rows * scale[:, None]])
         directions = np.concatenate([directions, (mass_rows * scale[:, None]).T], axis=1)
-        inverse = _damped_inverse(conditions @ directions)
+        inverse = _damped_inverse(conditions @ directions, _TORQUE_DAMPING, _TORQUE_DAMPING)
         target = np.concatenate([target, np.zeros(len(torque_rows))])
     return posture + directions @ (inverse @ (target - conditions @ posture))
 
