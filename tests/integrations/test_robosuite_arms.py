@@ -95,7 +95,7 @@ def test_joint_limit_avoidance_on_the_kinova3_pushes_only_its_limited_joints():
 def test_a_two_arm_robot_is_refused_naming_the_single_arm_robots(robot, arms):
     env = robosuite_env(robot, "TwoArmLift")
     message = f"robosuite robot {robot!r} has 2 arms ({arms}); psrab.wrap biases one arm: a single-arm robot, one of"
-    with pytest.raises(ValueError, match=re.escape(f"{message} Panda, Sawyer, IIWA, Jaco, Kinova3, UR5e (")):
+    with pytest.raises(ValueError, match=re.escape(f"{message} {', '.join(SINGLE_ARM_ROBOTS)} (")):
         psrab.wrap(env)
 
 

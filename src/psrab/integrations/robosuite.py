@@ -5,6 +5,10 @@ two robots, or a robot of two arms such as Baxter or GR1ArmsOnly, is refused).
 ``GymWrapper``; the arm is ``env.robots[0]``'s right arm, the tip its grip site (``eef_site_id``), the model and
 data ``env.sim``'s, asked again after each reset (robosuite builds new ones on a hard reset).
 
+robosuite draws a reset's state (the robot's initialization noise, the objects' placement) from its own generator,
+``env.rng``, which robosuite's ``GymWrapper.reset(seed=)`` leaves alone (it seeds NumPy's global generator, which
+robosuite 1.5.2 does not draw from): :func:`reseed` seeds it, so that one seed gives one reset state.
+
 robosuite 1.5.2's ``JointVelocityController`` cannot be built: its ``__init__`` assigns the flag
 ``use_torque_compensation`` to ``torque_compensation``, a read-only property (the gravity torques) of its base
 class. :func:`joint_velocity_config` installs :class:`FixedJointVelocityController` in its place, which keeps the
@@ -21,14 +25,19 @@ import mujoco
 import numpy as np
 from robosuite.controllers import load_composite_controller_config
 from robosuite.controllers.parts import generic
+from robosuite.models.robots.robot_model import REGISTERED_ROBOTS
+from robosuite.robots import ROBOT_CLASS_MAPPING
 from robosuite.wrappers import GymWrapper
 
 from psrab.robot.arm import ArmDescription, JointVelocity
 from psrab.robot.panda import PANDA
 
-SINGLE_ARM_ROBOTS = ("Panda", "Sawyer", "IIWA", "Jaco", "Kinova3", "UR5e")
-"""The single-arm robots robosuite 1.5 ships (without robosuite_models), each biased by ``psrab.wrap``; the Kinova3's
-continuous joints 1, 3, 5 and 7 (no range in its MJCF) have no limits (``psrab.robot.limits``)."""
+SINGLE_ARM_ROBOTS = tuple(name for name in ROBOT_CLASS_MAPPING if len(REGISTERED_ROBOTS[name]().arms) == 1)
+"""The single-arm robots of the installed robosuite, read from the package: the robots ``robosuite.make`` builds
+(``robosuite.robots.ROBOT_CLASS_MAPPING``) whose model has one arm. robosuite 1.5.2 without robosuite_models: IIWA,
+Jaco, Kinova3, Panda, Sawyer, UR5e, SpotWithArm, SpotWithArmFloating, PandaOmron, PandaDexRH, PandaDexLH and XArm7,
+each biased by ``psrab.wrap``; the Kinova3's continuous joints 1, 3, 5 and 7 (no range in its MJCF) have no limits
+(``psrab.robot.limits``)."""
 
 UPRIGHT_POSES = {"Panda": PANDA.upright_pose}
 """Upright poses of the robosuite robots psrab knows (robosuite's Panda has the Franka's joint conventions)."""
@@ -84,6 +93,20 @@ def joint_velocity_config(robot: str = "Panda", max_speed: float = 0.5, kp: floa
         "gripper": arm.get("gripper", {"type": "GRIP"}),
     }
     return config
+
+
+def reseed(env: Any, seed: int) -> None:
+    """Seed robosuite's own generator (``env.rng``) with ``seed``, in place (the objects holding it, as a placement
+    sampler, draw from the new stream): call it before ``env.reset()`` for the reset state of ``seed``.
+
+    ``env`` is a robosuite env or a wrapper of one (robosuite's ``GymWrapper``, ``psrab.wrap``'s).
+
+    Raises:
+        TypeError: ``seed`` is not an integer (``numpy.random.default_rng`` would take an array or None silently).
+    """
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
+        raise TypeError(f"seed must be an integer, got {seed!r}")
+    _robosuite_env(env).rng.bit_generator.state = np.random.default_rng(int(seed)).bit_generator.state
 
 
 def gym_env(env: Any) -> GymWrapper:
