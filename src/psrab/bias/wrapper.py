@@ -217,16 +217,17 @@ def _scale_entries(
     """:func:`bias_scale` on entries: the policy's n arm ``actions`` and the bias's n, the n limits and caps (action
     units), and the joint-limit guard's bounds (:func:`_guard_bounds`, or None: no guard). Returns s and the n policy
     entries clipped to the limits, ``clip(a)``."""
-    ops = entry_ops(bias[0])
+    minimum, maximum, select, fraction, _ = entry_ops(bias[0])
+    uppers, lowers = guard if guard is not None else ([None] * len(bias), [None] * len(bias))
     scale: Any = 1.0
     clipped = []
-    for i, (action, push, limit, cap) in enumerate(zip(actions, bias, limits, caps, strict=True)):
-        policy = ops.minimum(ops.maximum(action, -limit), limit)
-        room = ops.minimum(ops.select(push > 0, limit - policy, limit + policy), cap)  # to the limit the bias heads for
-        if guard is not None:  # and to the joint limit's margin, at the guard's rate
-            upper, lower = guard[0][i], guard[1][i]
-            room = ops.minimum(room, ops.maximum(ops.select(push > 0, upper - policy, lower + policy), 0.0))
-        scale = ops.minimum(scale, ops.fraction(room, abs(push)))  # the share of the push that fits
+    for action, push, limit, cap, upper, lower in zip(actions, bias, limits, caps, uppers, lowers, strict=True):
+        policy = minimum(maximum(action, -limit), limit)
+        up = push > 0  # the bias heads for the upper limit
+        room = minimum(select(up, limit - policy, limit + policy), cap)  # to the limit the bias heads for
+        if upper is not None:  # and to the joint limit's margin, at the guard's rate
+            room = minimum(room, maximum(select(up, upper - policy, lower + policy), 0.0))
+        scale = minimum(scale, fraction(room, abs(push)))  # the share of the push that fits
         clipped.append(policy)
     return scale, clipped
 
