@@ -8,6 +8,8 @@ and the report's table. Old ``metrics.csv`` columns are read through :data:`RENA
 Aggregations over one episode:
 - ``any``: 1.0 where the info key was truthy at any step (a share of episodes once averaged);
 - ``final``: the key's value at the episode's last step;
+- ``sum``: the sum of the key's values over the episode's steps (the keys of :data:`SUM_INFO_KEYS`, kept apart from
+  :data:`METRICS`: they add no metrics.csv column);
 - ``return``: the undiscounted sum of rewards; ``per_step``: that sum over the episode's length.
 """
 
@@ -87,6 +89,12 @@ FINAL_INFO_KEYS = tuple(dict.fromkeys(m.info_key for m in METRICS if m.aggregati
 """Info keys whose value at an episode's last step the learners and validations record (when the env has them)."""
 ANY_INFO_KEYS = tuple(dict.fromkeys(m.info_key for m in METRICS if m.aggregation == "any"))
 """Info keys recorded as "truthy at any step of the episode" (when the env has them)."""
+
+SUM_INFO_KEYS = ("reward_ctrl",)
+"""Info keys summed over each episode (when the env has them), stored as ``sum_<key>`` in ``final_episodes.npz``:
+Gymnasium's MuJoCo envs report their control cost as the reward term ``reward_ctrl`` (Pusher-v5:
+``-0.1 |tau|^2`` per step, of the torque the env executed, so of the policy's torque plus a bias's), so that the
+report can show the return with and without it (:mod:`psrab.report.summary`). psrab's own envs have no such key."""
 
 RENAMED_COLUMNS = {"val_secondary_loss": {"obstacle": "val_l2", "joint-limits": "val_joint_limits_loss"}}
 """Columns of older metrics.csv files: old name -> {bias objective: new name}; for other objectives the old

@@ -18,7 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 import numpy.typing as npt
 
-from psrab.learn.metrics import ANY_INFO_KEYS, FINAL_INFO_KEYS
+from psrab.learn.metrics import ANY_INFO_KEYS, FINAL_INFO_KEYS, SUM_INFO_KEYS
 from psrab.learn.networks import Activation, MLPParams, actor_apply, unflatten_mlp
 from psrab.learn.observation_norm import ObservationMoments, episode_moments
 from psrab.learn.vector_env import EpisodeInfoTracker, LockstepVectorEnv, reset_ended
@@ -99,6 +99,8 @@ class PopulationEvaluation:
     """``(P, N)`` per present key: value at the episode's last step (NaN where unset)."""
     any_info: dict[str, npt.NDArray[np.float64]]
     """``(P, N)`` per present key: 1.0 where it was truthy at any step of the episode."""
+    sum_info: dict[str, npt.NDArray[np.float64]]
+    """``(P, N)`` per present key: its sum over the episode's steps (e.g. a Gymnasium env's ``reward_ctrl``)."""
     observation_sums: npt.NDArray[np.float64]
     """``(P, N, obs_dim)`` sum of the observations each episode acted on (``lengths`` of them)."""
     observation_square_sums: npt.NDArray[np.float64]
@@ -119,6 +121,7 @@ def evaluate_population(
     max_steps: int = 100_000,
     final_info_keys: Sequence[str] = FINAL_INFO_KEYS,
     any_info_keys: Sequence[str] = ANY_INFO_KEYS,
+    sum_info_keys: Sequence[str] = SUM_INFO_KEYS,
 ) -> PopulationEvaluation:
     """Run every offspring on the same N task seeds over a batched lockstep env.
 
@@ -135,7 +138,7 @@ def evaluate_population(
         layer_sizes: policy layout, ``(obs_dim, *hidden, act_dim)``.
         hidden_activation: policy hidden activation.
         max_steps: guard against an env that never ends (ValueError beyond it).
-        final_info_keys, any_info_keys: info keys to aggregate when the env provides them.
+        final_info_keys, any_info_keys, sum_info_keys: info keys to aggregate when the env provides them.
 
     Returns:
         :class:`PopulationEvaluation`; ``fitness`` is what :func:`psrab.learn.openai_es.tell` wants.
@@ -156,6 +159,7 @@ def evaluate_population(
     observation_square_sums = np.zeros((rows, layer_sizes[0]))
     final_info: dict[str, np.ndarray] = {}
     any_info: dict[str, np.ndarray] = {}
+    sum_info: dict[str, np.ndarray] = {}
 
     population = unflatten_population(population_params, layer_sizes)  # once, not per step (population_act)
     # Chunks start at multiples of B and offspring at multiples of N, so each chunk splits into runs of
@@ -174,7 +178,7 @@ def evaluate_population(
         chunk_length = np.zeros(num_envs, np.int64)
         chunk_sums = np.zeros((num_envs, layer_sizes[0]))
         chunk_square_sums = np.zeros((num_envs, layer_sizes[0]))
-        tracker = EpisodeInfoTracker(num_envs, final_info_keys, any_info_keys)
+        tracker = EpisodeInfoTracker(num_envs, final_info_keys, any_info_keys, sum_info_keys)
         for _ in range(max_steps):
             seen = np.where(active[:, None], np.asarray(obs, np.float64), 0.0)
             chunk_sums += seen
@@ -198,11 +202,11 @@ def evaluate_population(
         lengths[out] = chunk_length[valid]
         observation_sums[out] = chunk_sums[valid]
         observation_square_sums[out] = chunk_square_sums[valid]
-        chunk_final, chunk_any = tracker.take(valid)
-        for key, values in chunk_final.items():
-            final_info.setdefault(key, np.full(rows, np.nan))[out] = values
-        for key, values in chunk_any.items():
-            any_info.setdefault(key, np.zeros(rows))[out] = values
+        for table, chunk, fill in zip(
+            (final_info, any_info, sum_info), tracker.take(valid), (np.nan, 0.0, np.nan), strict=True
+        ):
+            for key, values in chunk.items():
+                table.setdefault(key, np.full(rows, fill))[out] = values
 
     shape = (num_pop, num_episodes)
     return PopulationEvaluation(
@@ -211,6 +215,7 @@ def evaluate_population(
         lengths=lengths.reshape(shape),
         final_info={key: v.reshape(shape) for key, v in final_info.items()},
         any_info={key: v.reshape(shape) for key, v in any_info.items()},
+        sum_info={key: v.reshape(shape) for key, v in sum_info.items()},
         observation_sums=observation_sums.reshape(*shape, -1),
         observation_square_sums=observation_square_sums.reshape(*shape, -1),
     )

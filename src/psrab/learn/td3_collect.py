@@ -25,7 +25,7 @@ import jax
 import numpy as np
 import numpy.typing as npt
 
-from psrab.learn.metrics import ANY_INFO_KEYS, FINAL_INFO_KEYS
+from psrab.learn.metrics import ANY_INFO_KEYS, FINAL_INFO_KEYS, SUM_INFO_KEYS
 from psrab.learn.networks import MLPParams
 from psrab.learn.replay import GoalRelabel, HindsightWriter, ReplayBuffer
 from psrab.learn.td3 import TD3Config, exploration_action, hold_start_probability, n_step_writer, random_action
@@ -54,6 +54,8 @@ class CompletedEpisodes:
     """Last-step value of each present info key (e.g. ``is_success``, ``secondary_loss``); NaN if unset."""
     any_info: dict[str, npt.NDArray[np.float64]]
     """1.0 where the key (e.g. ``is_success``) was truthy at any step of the episode."""
+    sum_info: dict[str, npt.NDArray[np.float64]]
+    """Sum over the episode's steps of each present key (e.g. a Gymnasium env's ``reward_ctrl``)."""
 
 
 class ExperienceCollector(Protocol):
@@ -95,6 +97,7 @@ class TD3Collector:
             reset order) uses ``first_episode_seed + k``.
         final_info_keys: info keys recorded at each episode's last step (when present).
         any_info_keys: info keys recorded as "truthy at any step" (when present).
+        sum_info_keys: info keys summed over each episode (when present).
         action_hook: called with the observations (B, obs_dim) and the actions (B, act_dim) of each step after the
             warm-up, just before the env steps them; None: nothing.
         goal_relabel: the task's goal relabelling (``Task.goal_relabel``); needed when ``config.hindsight_goals``
@@ -112,6 +115,7 @@ class TD3Collector:
         first_episode_seed: int = 0,
         final_info_keys: Sequence[str] = FINAL_INFO_KEYS,
         any_info_keys: Sequence[str] = ANY_INFO_KEYS,
+        sum_info_keys: Sequence[str] = SUM_INFO_KEYS,
         action_hook: Callable[[npt.NDArray[np.float32], npt.NDArray[np.float32]], None] | None = None,
         goal_relabel: GoalRelabel | None = None,
     ) -> None:
@@ -128,7 +132,7 @@ class TD3Collector:
             if goal_relabel is None:
                 raise ValueError(f"hindsight_goals ({config.hindsight_goals}) needs a goal_relabel, got None")
             self._hindsight = HindsightWriter(buffer, goal_relabel, self.num_envs, config.hindsight_goals, seed)
-        self._info = EpisodeInfoTracker(self.num_envs, final_info_keys, any_info_keys)
+        self._info = EpisodeInfoTracker(self.num_envs, final_info_keys, any_info_keys, sum_info_keys)
         self._key = jax.random.PRNGKey(seed)
         self._next_episode_seed = int(first_episode_seed)
         self.env_steps = 0
@@ -193,13 +197,14 @@ class TD3Collector:
         self._info.update(info, np.ones(self.num_envs, bool), ended)
 
         done = np.flatnonzero(ended)
-        final_info, any_info = self._info.take(done)
+        final_info, any_info, sum_info = self._info.take(done)
         completed = CompletedEpisodes(
             returns=self._returns[done].copy(),
             lengths=self._lengths[done].copy(),
             seeds=self._episode_seeds[done].copy(),
             final_info=final_info,
             any_info=any_info,
+            sum_info=sum_info,
         )
         self._obs = next_obs
         if done.size:

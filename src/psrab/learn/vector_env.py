@@ -19,8 +19,8 @@ import numpy as np
 import numpy.typing as npt
 
 EpisodeResults = list[dict[str, np.ndarray]]
-"""Training episodes that ended, as tables of ``(E,)`` arrays: ``returns``, ``final_<key>``, ``any_<key>``
-(:func:`episode_table`)."""
+"""Training episodes that ended, as tables of ``(E,)`` arrays: ``returns``, ``final_<key>``, ``any_<key>``,
+``sum_<key>`` (:func:`episode_table`)."""
 
 
 class LockstepVectorEnv(Protocol):
@@ -85,22 +85,30 @@ class EpisodeInfoTracker:
     """Per-env aggregates of ``info`` keys over the episodes in progress of a batched env.
 
     For each key of ``final_keys`` present in ``info``: its value at each episode's last step (NaN until
-    set); for each key of ``any_keys`` present: 1.0 where it was truthy at any counted step.
+    set); for each key of ``any_keys`` present: 1.0 where it was truthy at any counted step; for each key of
+    ``sum_keys`` present: the sum of its values over the counted steps (an entry Gymnasium's ``"_key"`` mask leaves
+    unset adds nothing). A key the env never reports gets no aggregate.
 
     Args:
         num_envs: B.
         final_keys: e.g. :data:`psrab.learn.metrics.FINAL_INFO_KEYS`.
         any_keys: e.g. :data:`psrab.learn.metrics.ANY_INFO_KEYS`.
+        sum_keys: e.g. :data:`psrab.learn.metrics.SUM_INFO_KEYS`.
     """
 
-    def __init__(self, num_envs: int, final_keys: Sequence[str], any_keys: Sequence[str]) -> None:
+    def __init__(
+        self, num_envs: int, final_keys: Sequence[str], any_keys: Sequence[str], sum_keys: Sequence[str] = ()
+    ) -> None:
         self.num_envs = int(num_envs)
         self.final_keys = tuple(final_keys)
         self.any_keys = tuple(any_keys)
+        self.sum_keys = tuple(sum_keys)
         self.final: dict[str, npt.NDArray[np.float64]] = {}
         """``(B,)`` per key seen: value at the step an episode ended."""
         self.any: dict[str, npt.NDArray[np.float64]] = {}
         """``(B,)`` per key seen: 1.0 where truthy at any counted step of the episode."""
+        self.sum: dict[str, npt.NDArray[np.float64]] = {}
+        """``(B,)`` per key seen: sum over the counted steps of the episode so far."""
 
     def update(self, info: Mapping[str, Any], counted: npt.NDArray[np.bool_], ending: npt.NDArray[np.bool_]) -> None:
         """Fold in one step's ``info``.
@@ -119,33 +127,45 @@ class EpisodeInfoTracker:
             column = info_column(info, key, self.num_envs)
             if column is not None:
                 self.final.setdefault(key, np.full(self.num_envs, np.nan))[ending] = column[ending]
+        for key in self.sum_keys:
+            column = info_column(info, key, self.num_envs)
+            if column is not None:
+                self.sum.setdefault(key, np.zeros(self.num_envs))[counted] += np.nan_to_num(column[counted])
 
     def take(
         self, envs: npt.ArrayLike
-    ) -> tuple[dict[str, npt.NDArray[np.float64]], dict[str, npt.NDArray[np.float64]]]:
-        """``(final, any)`` aggregates of the episodes of ``envs`` (indices or mask), as copies."""
-        return (
-            {key: values[envs].copy() for key, values in self.final.items()},
-            {key: values[envs].copy() for key, values in self.any.items()},
-        )
+    ) -> tuple[
+        dict[str, npt.NDArray[np.float64]], dict[str, npt.NDArray[np.float64]], dict[str, npt.NDArray[np.float64]]
+    ]:
+        """``(final, any, sum)`` aggregates of the episodes of ``envs`` (indices or mask), as copies."""
+
+        def copies(table: dict[str, npt.NDArray[np.float64]]) -> dict[str, npt.NDArray[np.float64]]:
+            return {key: values[envs].copy() for key, values in table.items()}
+
+        return copies(self.final), copies(self.any), copies(self.sum)
 
     def clear(self, envs: npt.ArrayLike) -> None:
         """Forget the aggregates of ``envs`` (their new episodes start)."""
         for values in self.final.values():
             values[envs] = np.nan
-        for values in self.any.values():
-            values[envs] = 0.0
+        for table in (self.any, self.sum):
+            for values in table.values():
+                values[envs] = 0.0
 
 
 def episode_table(
-    returns: npt.ArrayLike, final_info: Mapping[str, npt.ArrayLike], any_info: Mapping[str, npt.ArrayLike]
+    returns: npt.ArrayLike,
+    final_info: Mapping[str, npt.ArrayLike],
+    any_info: Mapping[str, npt.ArrayLike],
+    sum_info: Mapping[str, npt.ArrayLike],
 ) -> EpisodeResults:
     """Ended episodes as :data:`EpisodeResults`: their ``returns`` and the aggregates of an
-    :class:`EpisodeInfoTracker` (``final`` and ``any``, by key), each flattened to ``(E,)``."""
+    :class:`EpisodeInfoTracker` (``final``, ``any`` and ``sum``, by key), each flattened to ``(E,)``."""
     return [
         {
             "returns": np.ravel(returns),
             **{f"final_{key}": np.ravel(value) for key, value in final_info.items()},
             **{f"any_{key}": np.ravel(value) for key, value in any_info.items()},
+            **{f"sum_{key}": np.ravel(value) for key, value in sum_info.items()},
         }
     ]

@@ -314,35 +314,70 @@ def run_status(config: TrainConfig) -> str:
 
 
 def finish_run(config: TrainConfig, episodes: int) -> Path:
-    """Write ``final_episodes.npz``, per-episode results of the final policy over the validation seeds, and
-    ``final_measures.npz``, what the report shows of the same episodes (:mod:`psrab.run.final_measures`)."""
+    """Write ``final_episodes.npz``, per-episode results of the final policy over the validation seeds
+    (:func:`final_episode_arrays`), and ``final_measures.npz``, what the report shows of the same episodes
+    (:mod:`psrab.run.final_measures`)."""
     run_dir = Path(config.runs_dir) / config.name
     policy, _ = Policy.load(run_dir / "policy.npz")
-    env = make_env(config, min(config.num_envs, max(episodes, 1)), shaped=False)
-    evaluation = validation_episodes(env, policy, episodes)
-    env.close()
-    arrays = {"returns": evaluation.returns[0], "lengths": evaluation.lengths[0]}
-    arrays.update({f"final_{k}": v[0] for k, v in evaluation.final_info.items()})
-    arrays.update({f"any_{k}": v[0] for k, v in evaluation.any_info.items()})
-    np.savez(run_dir / FINAL_EPISODES_FILE, **arrays)
+    np.savez(run_dir / FINAL_EPISODES_FILE, **final_episode_arrays(config, policy, episodes))
     np.savez(run_dir / FINAL_MEASURES_FILE, **measure_final_episodes(config, policy, episodes))
     return run_dir
 
 
+def final_episode_arrays(config: TrainConfig, policy: Policy, episodes: int) -> dict[str, np.ndarray]:
+    """The arrays of ``final_episodes.npz``: ``episodes`` greedy episodes of ``policy`` on the run's unshaped env,
+    episode i on the validation seed ``VALIDATION_SEED + i``, each array ``(episodes,)``: ``returns`` (the task
+    reward), ``lengths`` (steps) and the info aggregates the env reports, ``final_<key>``, ``any_<key>`` and
+    ``sum_<key>`` (:mod:`psrab.learn.metrics`; e.g. a Gymnasium env's ``sum_reward_ctrl``, its control cost summed
+    over the episode)."""
+    env = make_env(config, min(config.num_envs, max(episodes, 1)), shaped=False)
+    evaluation = validation_episodes(env, policy, episodes)
+    env.close()
+    arrays = {"returns": evaluation.returns[0], "lengths": evaluation.lengths[0]}
+    for prefix, table in (("final", evaluation.final_info), ("any", evaluation.any_info), ("sum", evaluation.sum_info)):
+        arrays.update({f"{prefix}_{key}": values[0] for key, values in table.items()})
+    return arrays
+
+
 def measure_finished_run(run_dir: str | Path) -> Path:
-    """(Re)write a finished run's ``final_measures.npz`` over as many episodes as its ``final_episodes.npz`` holds,
-    with its last policy (``policy.npz``), or the layouts' measures only where the policy is missing (published runs
-    that kept only a few policies); return its path."""
+    """(Re)measure a finished run's final episodes (``psrab evaluate RUN --final``) over as many episodes as its
+    ``final_episodes.npz`` holds, with its last policy (``policy.npz``); return the path of ``final_measures.npz``.
+
+    With the policy, both files are written: ``final_measures.npz`` anew, and ``final_episodes.npz`` from the
+    episodes run again (:func:`final_episode_arrays`), which adds the aggregates a run written by an older psrab
+    lacks (``sum_reward_ctrl``). Every array the file already holds must come out equal, bit for bit: a run whose
+    episodes no longer reproduce (its env or its bias changed since it was trained) is refused with a ``ValueError``
+    naming the arrays that differ, and neither file is written. Without the policy (published runs that kept only a
+    few policies) only the layouts' measures are written."""
     run_dir = Path(run_dir)
     final = run_dir / FINAL_EPISODES_FILE
     if not final.is_file():
         raise FileNotFoundError(f"{run_dir} has no {FINAL_EPISODES_FILE}: it is not a finished run")
     with np.load(final) as archive:
-        episodes = len(archive["returns"])
+        stored = {key: archive[key] for key in archive.files}
+    episodes = len(stored["returns"])
+    config = read_run_config(run_dir)
     policy_path = run_dir / "policy.npz"
     policy = Policy.load(policy_path)[0] if policy_path.is_file() else None
+    measures = measure_final_episodes(config, policy, episodes)
+    if policy is not None:
+        arrays = final_episode_arrays(config, policy, episodes)
+        differing = [
+            f"{key} differs from the stored one by up to {np.nanmax(np.abs(arrays[key] - value)):g}"
+            if key in arrays
+            else f"{key} is no longer reported"
+            for key, value in stored.items()
+            if key not in arrays or not np.array_equal(arrays[key], value, equal_nan=True)
+        ]
+        if differing:
+            raise ValueError(
+                f"{run_dir}: its final episodes no longer reproduce with its policy ({'; '.join(differing)}): its env "
+                f"or its bias changed since it was trained; {FINAL_EPISODES_FILE} and {FINAL_MEASURES_FILE} left as "
+                "they were"
+            )
+        np.savez(final, **arrays)
     path = run_dir / FINAL_MEASURES_FILE
-    np.savez(path, **measure_final_episodes(read_run_config(run_dir), policy, episodes))
+    np.savez(path, **measures)
     return path
 
 

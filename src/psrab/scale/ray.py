@@ -43,7 +43,7 @@ import numpy.typing as npt
 import ray
 from ray.exceptions import RayActorError
 
-from psrab.learn.metrics import ANY_INFO_KEYS, FINAL_INFO_KEYS
+from psrab.learn.metrics import ANY_INFO_KEYS, FINAL_INFO_KEYS, SUM_INFO_KEYS
 from psrab.learn.networks import MLPParams
 from psrab.learn.observation_norm import ObservationMoments
 from psrab.learn.openai_es import (
@@ -186,10 +186,10 @@ def concatenate_results(parts: Sequence[ResultT]) -> ResultT:
     """Join results of consecutive workers (a :class:`PopulationEvaluation` or :class:`CompletedEpisodes`
     each, in the given order) along their first axis.
 
-    An info key missing from a part (its env never reported it) is NaN there (final) or 0.0 (any).
+    An info key missing from a part (its env never reported it) is NaN there (final, sum) or 0.0 (any).
     """
     shapes = [p.returns.shape for p in parts]
-    fills = {"final_info": np.nan, "any_info": 0.0}
+    fills = {"final_info": np.nan, "any_info": 0.0, "sum_info": np.nan}
     joined = {
         field.name: _stack_info([getattr(p, field.name) for p in parts], shapes, fills[field.name])
         if field.name in fills
@@ -410,7 +410,7 @@ class RayTD3Collector:
             ``config``).
         buffer: the learner's replay buffer; each :meth:`step` adds the transitions of ``num_envs`` env steps to it
             (``num_envs`` one-step ones; with ``td3.n_step`` > 1 the n-step ones the step completed).
-        seed, warmup_steps, first_episode_seed, final_info_keys, any_info_keys:
+        seed, warmup_steps, first_episode_seed, final_info_keys, any_info_keys, sum_info_keys:
             as for :class:`TD3Collector` (worker 0 uses them as they are; see the module docstring for w > 0).
     """
 
@@ -424,6 +424,7 @@ class RayTD3Collector:
         first_episode_seed: int = 0,
         final_info_keys: Sequence[str] = FINAL_INFO_KEYS,
         any_info_keys: Sequence[str] = ANY_INFO_KEYS,
+        sum_info_keys: Sequence[str] = SUM_INFO_KEYS,
     ) -> None:
         self.num_workers = _check_workers(config)
         if self.num_workers > config.num_envs:
@@ -439,6 +440,7 @@ class RayTD3Collector:
                 "first_episode_seed": int(first_episode_seed) + worker_seed_offset(w, self.num_workers),
                 "final_info_keys": tuple(final_info_keys),
                 "any_info_keys": tuple(any_info_keys),
+                "sum_info_keys": tuple(sum_info_keys),
             }
             for w in range(self.num_workers)
         ]

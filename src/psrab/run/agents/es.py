@@ -69,7 +69,7 @@ class ESLearner:
         self.evaluator.sync(self.state)
         self.episodes += evaluation.returns.size
         self.env_steps += int(evaluation.lengths.sum())
-        return episode_table(evaluation.returns, evaluation.final_info, evaluation.any_info)
+        return episode_table(evaluation.returns, evaluation.final_info, evaluation.any_info, evaluation.sum_info)
 
     def policy(self) -> Policy:
         theta = acting_params(self.state, self.state.theta, self.layer_sizes)

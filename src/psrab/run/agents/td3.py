@@ -145,7 +145,7 @@ class TD3Learner:
                 self.acting_actor = _copy_tree(state.actor)  # the state itself is donated to the update
                 self._pending = self._updates.submit(lambda: td3_update_steps(state, batches, td3, demos)[0])
         self.episodes += len(completed.returns)
-        return episode_table(completed.returns, completed.final_info, completed.any_info)
+        return episode_table(completed.returns, completed.final_info, completed.any_info, completed.sum_info)
 
     def _updates_due(self) -> int:
         """Updates for the step just taken: ``floor(r * steps) - floor(r * (steps - B))`` at r updates per transition
