@@ -316,3 +316,67 @@ def test_labels_read_the_critics_row_and_the_task_space_in_words_and_rows_sort_b
     text = render_report(tmp_path / "report.json", tmp_path / "report", filmstrip_episodes=False).read_text()
     rows = [line.split(" | ")[0] for line in text.splitlines() if line.startswith("| bias=reference, alpha")]
     assert rows[: len(entry) - 1] == [f"| {label}" for label in list(entry)[1:]]
+
+
+def test_a_task_with_a_control_cost_shows_the_return_without_it_and_the_cost_against_the_plain_agent(tmp_path):
+    """Pusher-v5 runs whose final episodes carry sum_reward_ctrl (the control cost of the executed torque, as a
+    reward): the final table and the comparison get the return less it and the cost itself; a condition whose runs
+    lack it (written before psrab summed it) shows n/a there; psrab's own tasks get no such columns."""
+    from scipy import stats
+
+    base = preset("quick", "td3", "Pusher-v5")
+    raw = tmp_path / "raw"
+    # (objective, alpha, seed) -> (returns of the 10 episodes, reward_ctrl sums or None)
+    episodes = {
+        ("none", 1.0, 0): (-35.0, -5.0),
+        ("none", 1.0, 1): (-36.0, -7.0),
+        ("reference", 1.0, 0): (-37.0, -8.0),
+        ("reference", 1.0, 1): (-39.0, -9.0),
+        ("reference", 2.0, 0): (-38.0, None),
+        ("reference", 2.0, 1): (-40.0, None),
+    }
+    for (objective, alpha, seed), (episode_return, ctrl) in episodes.items():
+        bias = BiasConfig(objective, step_size=alpha, reference_pose=(0.3, 0.3, 0.3, -0.5, 0.3, -0.5, 0.3))
+        name = f"{objective}-alpha{alpha:g}-seed{seed}"
+        run = finished_run(raw, replace(base, bias=bias, seed=seed, run_name=name), np.nan)
+        arrays = {"returns": np.full(10, episode_return), "lengths": np.full(10, 100), "final_l1": np.full(10, 2.0)}
+        if ctrl is not None:
+            arrays["sum_reward_ctrl"] = np.linspace(ctrl - 0.5, ctrl + 0.5, 10)  # mean ctrl
+        np.savez(run / FINAL_EPISODES_FILE, **arrays)
+    text = write_report([raw], tmp_path / "report", filmstrip_episodes=False).read_text()
+    lines = text.splitlines()
+    header = next(line for line in lines if line.startswith("| condition | L1 penalty |"))
+    assert header.endswith("| return without control cost | control cost | last val. success | last val. L1 |")
+    cells = [line.split(" | ") for line in lines if line.startswith("| bias=")]
+    final_rows = {row[0][2:]: row for row in cells if len(row) == 17}  # the final table's 17 columns
+    # by hand: none: -35 + 5 = -30, -36 + 7 = -29; reference alpha 1: -37 + 8 = -29, -39 + 9 = -30
+    assert final_rows["bias=none"][13:15] == ["-29.500 [-30.000, -29.000]", "6.000 [5.000, 7.000]"]
+    assert final_rows["bias=reference, alpha 1"][13:15] == ["-29.500 [-30.000, -29.000]", "8.500 [8.000, 9.000]"]
+    assert final_rows["bias=reference, alpha 2"][13:15] == ["n/a", "n/a"]
+    assert "Return without control cost: each episode's return less its sum of the env's `reward_ctrl`" in text
+    comparison = next(line for line in lines if line.startswith("| condition | against |"))
+    added = ("return", "return without control cost", "control cost")
+    assert comparison.endswith("".join(f"| {name} ratio | t (df) | p " for name in added) + "|")
+    cost = stats.ttest_ind([8.0, 9.0], [5.0, 7.0], equal_var=False)
+    returns = stats.ttest_ind([-37.0, -39.0], [-35.0, -36.0], equal_var=False)
+    against = next(line for line in lines if line.startswith("| bias=reference, alpha 1 | bias=none |"))
+    assert against.endswith(
+        f"| {38 / 35.5:.3f} | {returns.statistic:.2f} ({returns.df:.1f}) | {returns.pvalue:.2g} "
+        f"| {29.5 / 29.5:.3f} | 0.00 (2.0) | 1 "
+        f"| {8.5 / 6:.3f} | {cost.statistic:.2f} ({cost.df:.1f}) | {cost.pvalue:.2g} |"
+    )
+    lacking = next(line for line in lines if line.startswith("| bias=reference, alpha 2 | bias=none |"))
+    assert lacking.endswith("| n/a | n/a | n/a | n/a | n/a | n/a |")
+    summary = json.loads((tmp_path / "report" / "report.json").read_text())
+    assert summary["sections"]["td3/Pusher-v5"]["control_cost"] is True
+
+
+def test_a_task_without_a_control_cost_gets_no_such_columns(tmp_path):
+    base = preset("quick", "td3", "reach")
+    for objective in ("none", "reference"):
+        for seed in (0, 1):
+            config = replace(base, bias=BiasConfig(objective), seed=seed, run_name=f"{objective}-seed{seed}")
+            finished_run(tmp_path / "raw", config, success=0.5 + 0.1 * seed)
+    text = write_report([tmp_path / "raw"], tmp_path / "report", filmstrip_episodes=False).read_text()
+    assert "control cost" not in text and "| return ratio |" not in text
+    assert "|" + "---|" * 15 in text.splitlines()

@@ -19,6 +19,7 @@ from psrab.report.figures import filmstrip, learning_curves, tilt_histogram, tra
 from psrab.report.grasp import SIDE_TILT
 from psrab.report.hand_flip import FLIPPED_ANGLE
 from psrab.report.stats import INTERVAL_TEXT, Estimate
+from psrab.report.summary import CONTROL_COST_COLUMNS
 from psrab.run.config import task_folder_part
 from psrab.run.video import rendering_error
 
@@ -59,7 +60,7 @@ def _section(section: dict[str, Any], out_dir: Path, filmstrip_episodes: bool, n
     }
     figure = learning_curves(title, curves, section["reward_key"], out_dir / f"curves-{files}.png")
     lines = [f"## {algorithm.upper()} on {task}", "", f"![learning curves]({figure.name})", ""]
-    lines += _final_table(entry)
+    lines += _final_table(entry, section.get("control_cost", False))
     lines += _per_run_table(entry, section["seeds"])
     lines += _comparison_table(entry)
     if section["shaping"]:
@@ -108,23 +109,34 @@ GYMNASIUM_TASK_NOTE = (
 """What a report says in place of the L1 gap and the hand's measures for a section on a Gymnasium task."""
 
 
-def _final_table(entry: dict[str, Any]) -> list[str]:
+CONTROL_COST_NOTE = (
+    "Return without control cost: each episode's return less its sum of the env's `reward_ctrl`, the task's own "
+    "reward terms (Pusher-v5: the distance terms); control cost: minus that sum (Pusher-v5: 0.1 |tau|^2 per step, "
+    "of the torque the env executed, a bias's own torque included), reward per episode; n/a: a run whose "
+    "final_episodes.npz has no `sum_reward_ctrl` (`psrab evaluate RUN --final` adds it)."
+)
+"""What a report says of the control-cost columns of a section whose runs carry them."""
+
+
+def _final_table(entry: dict[str, Any], control_cost: bool) -> list[str]:
+    names = [name for name, _ in FINAL_COLUMNS] + (list(CONTROL_COST_COLUMNS) if control_cost else [])
     lines = [
         "Final greedy evaluation over seeds: each run's mean over its final episodes is one value, the "
         f"table shows the mean of the n seeds' values [{INTERVAL_TEXT}]. "
         "Return is the task reward (a shaped run's L1 penalty is not in it; its weight is its own column). "
-        "Last validation from metrics.csv (mean over seeds).",
+        + (f"{CONTROL_COST_NOTE} " if control_cost else "")
+        + "Last validation from metrics.csv (mean over seeds).",
         "",
         "| condition | L1 penalty | n seeds | episodes | wall time (s) | "
-        + " | ".join(name for name, _ in FINAL_COLUMNS)
+        + " | ".join(names)
         + " | last val. success | last val. L1 |",
-        "|" + "---|" * (5 + len(FINAL_COLUMNS) + 2),
+        "|" + "---|" * (5 + len(names) + 2),
     ]
     for label, row in entry.items():
         lines.append(
             f"| {label} | {row['l1_penalty']:g} | {len(row['seeds'])} | {row['episodes']} | "
             f"{row['wall_time_s']:.0f} | "
-            + " | ".join(_estimate(row[name]) for name, _ in FINAL_COLUMNS)
+            + " | ".join(_estimate(row[name]) for name in names)
             + f" | {row['last_validation_success']:.3f} | {row['last_validation_l1']:.3f} |"
         )
     if all(math.isnan(row["success"]["mean"]) for row in entry.values()):

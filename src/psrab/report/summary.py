@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from psrab.integrations.gymnasium_task import is_gymnasium_task
+from psrab.learn.metrics import SUM_INFO_KEYS
 from psrab.report.conditions import COMPARED, FINAL_COLUMNS, Run, label_order, per_seed, plain_condition
 from psrab.report.cube_distance import DISTANCE_EDGES, means_by_distance
 from psrab.report.grasp import tilt_numbers
@@ -26,6 +27,17 @@ from psrab.report.l1_gap import run_gap
 from psrab.report.stats import seed_estimate, welch_test
 from psrab.run.machine_record import PACKAGES, cpu_model, package_version
 from psrab.run.seeds import VALIDATION_SEED
+
+CONTROL_COST_KEY = f"sum_{SUM_INFO_KEYS[0]}"
+"""The per-episode array of ``final_episodes.npz`` that holds an env's control cost as a reward (its ``reward_ctrl``
+summed over the episode; <= 0), where the env reports one (Gymnasium's MuJoCo envs; not psrab's or robosuite's)."""
+CONTROL_COST_COLUMNS = {
+    "return without control cost": lambda returns, ctrl: returns - ctrl,
+    "control cost": lambda returns, ctrl: -ctrl,
+}
+"""The columns a section gets where its runs' final episodes carry :data:`CONTROL_COST_KEY`: per episode, the return
+less the summed ``reward_ctrl`` (the task's own reward terms: Pusher's distance terms), and the control cost itself
+(minus that sum, >= 0), both in reward per episode; a run without the key has n/a."""
 
 CURVE_COLUMNS = ("episodes", "val_success_rate", "val_l1", "val_reward_per_step", "val_episode_return")
 """The metrics.csv columns the learning curves draw."""
@@ -60,7 +72,11 @@ def summarise(runs: list[Run], experiment_dirs: list[Path]) -> dict[str, Any]:
 
 
 def _section(algorithm: str, task: str, conditions: dict[str, list[Run]]) -> dict[str, Any]:
-    entry = {label: _condition(members) for label, members in conditions.items()}
+    control_cost = any(CONTROL_COST_KEY in run.final for runs in conditions.values() for run in runs)
+    compared = {name: key for name, key in FINAL_COLUMNS if name in COMPARED}
+    if control_cost:
+        compared.update({"return": "returns", **dict.fromkeys(CONTROL_COST_COLUMNS)})
+    entry = {label: _condition(members, control_cost) for label, members in conditions.items()}
     for label, members in conditions.items():
         plain = plain_condition(members, conditions)
         if plain is not None:
@@ -70,10 +86,9 @@ def _section(algorithm: str, task: str, conditions: dict[str, list[Run]]) -> dic
                     "ratio": entry[label][name]["mean"] / entry[plain][name]["mean"]
                     if entry[plain][name]["mean"]
                     else float("nan"),
-                    **vars(welch_test(per_seed(members, key), per_seed(conditions[plain], key))),
+                    **vars(welch_test(_per_seed(members, name, key), _per_seed(conditions[plain], name, key))),
                 }
-                for name, key in FINAL_COLUMNS
-                if name in COMPARED
+                for name, key in compared.items()
             }
             if "hand_flip" in entry[label] and "hand_flip" in entry[plain]:
                 test = welch_test(
@@ -100,11 +115,29 @@ def _section(algorithm: str, task: str, conditions: dict[str, list[Run]]) -> dic
         "compared": compared_runs(conditions),
         "not_stored": _not_stored(task, conditions),
         "psrab_task": not is_gymnasium_task(task),
+        "control_cost": control_cost,
     }
 
 
-def _condition(members: list[Run]) -> dict[str, Any]:
-    """One condition's numbers (``members``: its runs, by seed)."""
+def _per_seed(runs: list[Run], name: str, key: str | None) -> np.ndarray:
+    """One value per run of the column ``name``: the mean over its final episodes of the array ``key``, or for a
+    column of :data:`CONTROL_COST_COLUMNS` (``key`` None) of its per-episode value (NaN where the run lacks it)."""
+    if key is not None:
+        return per_seed(runs, key)
+    value = CONTROL_COST_COLUMNS[name]
+    return np.array(
+        [
+            np.nanmean(value(run.final["returns"], run.final[CONTROL_COST_KEY]))
+            if CONTROL_COST_KEY in run.final
+            else np.nan
+            for run in runs
+        ]
+    )
+
+
+def _condition(members: list[Run], control_cost: bool) -> dict[str, Any]:
+    """One condition's numbers (``members``: its runs, by seed; ``control_cost``: with the estimates of
+    :data:`CONTROL_COST_COLUMNS`)."""
     last = [run.curves for run in members]
     row: dict[str, Any] = {
         "seeds": [run.config.seed for run in members],
@@ -117,6 +150,7 @@ def _condition(members: list[Run]) -> dict[str, Any]:
         if len(members) > 1
         else float("nan"),
         **{name: vars(seed_estimate(per_seed(members, key))) for name, key in FINAL_COLUMNS},
+        **{name: vars(seed_estimate(_per_seed(members, name, None))) for name in CONTROL_COST_COLUMNS if control_cost},
         "runs": [
             {
                 "seed": run.config.seed,
