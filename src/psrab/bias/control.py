@@ -7,13 +7,16 @@ the task rows (``psrab.bias.nullspace``; the tip's J_v in the paper), and gives 
   (``control.joint_speed(action_scale)``: ``action_scale``, or ``f action_scale`` for servos that deliver the
   fraction f): ``b_i = qd_0,i / u_i``. Computed on entries (Python floats for one env, arrays over a batch; see
   ``psrab.bias.nullspace``), so env i of a batch gets bit for bit what a single env gets;
+- ``PositionServo``: servos whose delivered joint velocity is a matrix ``S(q)`` of the action (their gains, the
+  joints' damping, the arm's inertia and gravity): ``b = S^-1 qd_0`` (``psrab.bias.servo``), one env only;
 - ``JointTorque``: a nullspace torque that drives the joints towards qd_0 and leaves the tip's acceleration as it
   would be without the nullspace motion (dynamically consistent, with the joints' damping and the velocity-product
   terms the nullspace motion brings cancelled; :func:`torque_bias`), ``b = tau_b / action_scale``.
 
 Constraint rows c (e.g. a critic's grad_a Q, over the arm's action entries) are made orthogonal to b in action units,
 ``c . b = 0``: for velocity levels they enter the projector as the joint-velocity rows ``c_i / u_i`` (at unit length;
-``c . b = sum_i c_i qd_0,i / u_i``), for torques as the torque rows ``c_i / action_scale_i``.
+``c . b = sum_i c_i qd_0,i / u_i``), for servos as the rows ``c S^-1``, for torques as the torque rows
+``c_i / action_scale_i``.
 """
 
 from __future__ import annotations
@@ -32,7 +35,8 @@ from psrab.bias.nullspace import (
     vector_entries,
 )
 from psrab.bias.readout import ArmReadout
-from psrab.robot.arm import ControlLevel, JointTorque
+from psrab.bias.servo import servo_entries
+from psrab.robot.arm import ControlLevel, JointTorque, PositionServo
 
 TORQUE_SINGULAR_MASS = 1e8
 """m_s (kg): the torque bias's projection is damped only where the tip's operational-space inertia, the sum of the
@@ -168,7 +172,7 @@ def bias_entries(
 
     Args:
         control: the arm's control level.
-        readout: the arm's readout (the torque level reads qd and M from it).
+        readout: the arm's readout (the torque level reads qd and M from it, the servo level M).
         task_rows: the task Jacobian (*batch, k, n) at q.
         gradient: the gradient the bias descends (*batch, n).
         constraint_rows: rows (*batch, c, n) over the arm's action entries that b must be orthogonal to, or None.
@@ -178,6 +182,10 @@ def bias_entries(
             torques), computed once by the caller: it does not change from step to step.
         threshold, max_damping: of the damped pseudo-inverse.
     """
+    if isinstance(control, PositionServo):
+        return servo_entries(
+            control, readout, task_rows, gradient, constraint_rows, step_size, action_scale, threshold, max_damping
+        )
     if speed is None:
         if readout.batch_shape:
             raise ValueError("a joint-torque bias takes one env, not a batch")

@@ -93,7 +93,8 @@ from psrab.bias.control import bias_entries, velocity_bias_entries
 from psrab.bias.nullspace import MAX_DAMPING, SINGULAR_THRESHOLD, entries_to_array, entry_ops, vector_entries
 from psrab.bias.objectives import ReferencePose, SecondaryObjective, make_objective
 from psrab.bias.readout import TASK_ROWS, ArmReadout, SimulationReadout, check_task_space, is_psrab_env
-from psrab.robot.arm import ArmDescription
+from psrab.bias.servo import commanded_velocity
+from psrab.robot.arm import ArmDescription, PositionServo
 from psrab.robot.description import Robot, check_actions
 
 LIMIT_MARGIN = 0.1
@@ -383,6 +384,11 @@ class _Bias:
         self.caps = _speed_caps(arm, float(max_speed))
         self.speed = arm.control.joint_speed(arm.action_scale)
         """The joint speed (n,) rad/s of one action unit (None under torque control)."""
+        self.servo_range = (
+            arm.control.command_range(arm.action_scale).tolist() if isinstance(arm.control, PositionServo) else None
+        )
+        """The executed action's bound (n, action units) within which a ``PositionServo``'s actuators do not saturate:
+        the bias is shortened (as by the joint-limit guard, the policy's action untouched) to stay within it."""
         self.l1, self.reports_l1 = _reported_l1(readout, reference_pose)
         robot = readout.robot
         self.guard = (
@@ -487,6 +493,12 @@ class _Bias:
             **self.projector,
         )
         guard = None if self.guard is None else _guard_bounds(vector_entries(readout.q()), *self.guard)
+        if self.servo_range is not None:  # PositionServo: the executed action stays where no actuator saturates
+            upper, lower = (self.servo_range, self.servo_range) if guard is None else guard
+            guard = (
+                [min(x, r) for x, r in zip(upper, self.servo_range, strict=True)],
+                [min(x, r) for x, r in zip(lower, self.servo_range, strict=True)],
+            )
         scale, clipped = _scale_entries(vector_entries(actions[..., entries]), push, self.limits, self.caps, guard)
         bias = _as_action(scale, push, self.action_size, entries)
         # clip(a) + s b, not a + s b: where a is beyond a limit, the env's own clip would cut into s b. Within the
@@ -494,12 +506,14 @@ class _Bias:
         executed = actions + bias
         executed[..., entries] = entries_to_array(clipped) + bias[..., entries]
         previous = readout.qd() if self.delivery_check else None
+        if previous is not None:
+            assert self.speed is not None
+            commanded = commanded_velocity(arm.control, readout, executed[..., entries], self.speed)
         obs, reward, terminated, truncated, info = env_step(executed)
         info["bias"] = bias
         info["bias_scale"] = scale
         if previous is not None:
-            assert self.speed is not None
-            self.stuck = undelivered(executed[..., entries] * self.speed, previous, readout.qd(), self.stuck)
+            self.stuck = undelivered(commanded, previous, readout.qd(), self.stuck)
             info["stuck_joints"] = self.stuck.copy()
         return obs, reward, terminated, truncated, self.report(info)
 

@@ -12,6 +12,8 @@ The control level says how an action reaches the joints, as data (the bias's ari
   JOINT_VELOCITY);
 - :class:`VelocityServo`: position servos integrate the commanded velocity (``ctrl = q + v dt``, Franka Kitchen) and
   deliver only the fraction f of it, ``qd = f action_scale a``;
+- :class:`PositionServo`: the same servos modelled from their gains, the joints' damping and the arm's inertia
+  (the delivered motion a matrix of the command, ``qd = S(q) a``) and their force range (Franka Kitchen);
 - :class:`JointTorque`: the action is a joint torque, ``tau = action_scale a`` (Gymnasium's Pusher).
 
 Angles in rad, speeds in rad/s, torques in N m.
@@ -24,6 +26,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import scipy.linalg
 
 from psrab.robot.description import MIN_ARM_JOINTS, Robot
 from psrab.robot.limits import check_joint_positions
@@ -93,7 +96,117 @@ class JointTorque:
         return None
 
 
-ControlLevel = JointVelocity | VelocityServo | JointTorque
+def _per_joint(what: str, values: Sequence[float]) -> tuple[float, ...]:
+    """``values`` as a tuple of floats, each finite and > 0; refused naming ``what`` otherwise."""
+    array = np.asarray(values, dtype=float)
+    if array.ndim != 1 or array.size == 0 or not np.all(np.isfinite(array) & (array > 0)):
+        raise ValueError(f"{what} must be one finite value > 0 per arm joint, got {values}")
+    return tuple(float(x) for x in array)
+
+
+@dataclass(frozen=True)
+class PositionServo:
+    """Position servos that are given ``ctrl = q + v dt`` once per control period dt (``v = action_scale a``, Franka
+    Kitchen), modelled from their gains so that the bias reaches the joints as commanded.
+
+    Joint i's actuator pushes with ``kp_i (ctrl_i - q_i)`` (N m, no velocity gain), clipped to +-F_i; the joint has the
+    damping D_i (N m s/rad), the arm the joint-space inertia M(q) (kg m^2, armature included) and the gravity torque
+    g(q) of stiffness ``G = dg/dq`` (N m/rad). A change dc (rad) of the command, held over the period, changes the
+    joints' motion by x(t) (from the period's start), the response of the linear system
+
+        M x'' + D x' + (K + G) x = K dc    (K = diag(kp), D = diag(D_i)),
+
+    with the state (x, x', dc) and ``A = [[0, I, 0], [-M^-1 (K + G), -M^-1 D, M^-1 K], [0, 0, 0]]``:
+    ``exp(A dt)`` gives the period's end from its start, ``x(dt) = Gamma x'(0) + Phi dc`` and
+    ``x'(dt) = Gamma' x'(0) + Psi dc``. The next period's ctrl starts again from the joints' q, so what carries over is
+    the velocity: under a steady command the joints move by ``(Phi + Gamma (I - Gamma')^-1 Psi) dc`` per period. An
+    action a moves ctrl by ``u a dt`` (u = action_scale, rad/s per action unit), so the joints' mean velocity changes
+    by ``S a``, ``S = (Phi + Gamma (I - Gamma')^-1 Psi) diag(u)`` (:meth:`delivered_speed`; ``psrab.bias.control``
+    gives the bias ``b = S^-1 qd_0``). The loads the servos hold (MuJoCo's ``qfrc_bias``: gravity, velocity terms)
+    enter S only through G: the response to dc is linear, and the load itself is what the policy's command holds (or
+    not), with or without the bias.
+
+    Without inertia and load (M, G -> 0) S is diagonal, ``f_i u_i`` with ``f_i = 1 - exp(-kp_i dt / D_i)``, the
+    fraction of a commanded speed a joint delivers (:meth:`joint_speed`; Kitchen: 0.501 for joints 1-4, 0.617 for
+    5-7, where 0.50-0.505 and 0.616-0.625 are measured), and a joint under a load tau_i that its command does not hold
+    sags at ``f_i tau_i / (kp_i dt)`` rad/s (:meth:`load_speed`). The model holds while no actuator saturates: at the
+    period's start ``ctrl - q = u a dt``, so the executed action must keep ``|a_i| <= F_i / (kp_i dt u_i)``
+    (:meth:`command_range`; Kitchen: 0.625 on every joint).
+
+    Attributes:
+        stiffness: kp (N m/rad), one per arm joint.
+        damping: D (N m s/rad), one per arm joint (the joint's passive damping; the servos have none).
+        force_limit: F (N m), one per arm joint (inf: the actuator is not force-limited).
+        period: dt (s), the control period over which ctrl is held.
+    """
+
+    stiffness: tuple[float, ...]
+    damping: tuple[float, ...]
+    force_limit: tuple[float, ...]
+    period: float
+
+    def __post_init__(self) -> None:
+        stiffness = _per_joint("stiffness (kp, N m/rad)", self.stiffness)
+        damping = _per_joint("damping (N m s/rad)", self.damping)
+        limit = np.asarray(self.force_limit, dtype=float)
+        if limit.shape != (len(stiffness),) or not np.all(limit > 0) or np.any(np.isnan(limit)):
+            raise ValueError(
+                f"force_limit must be one value > 0 (N m; inf: none) per arm joint, {len(stiffness)} of them, got "
+                f"{self.force_limit}"
+            )
+        if len(damping) != len(stiffness):
+            raise ValueError(f"damping has {len(damping)} values, stiffness {len(stiffness)}: give one per arm joint")
+        if not (np.isfinite(self.period) and self.period > 0):
+            raise ValueError(f"period must be finite and > 0 (s), got {self.period}")
+        object.__setattr__(self, "stiffness", stiffness)
+        object.__setattr__(self, "damping", damping)
+        object.__setattr__(self, "force_limit", tuple(float(x) for x in limit))
+        object.__setattr__(self, "period", float(self.period))
+
+    def _check(self, action_scale: np.ndarray) -> None:
+        if len(self.stiffness) != len(action_scale):
+            raise ValueError(f"the servos have {len(self.stiffness)} joints, the arm {len(action_scale)}")
+
+    def fraction(self) -> np.ndarray:
+        """f (n,): the share of a commanded speed each joint delivers over a period, without inertia."""
+        return 1.0 - np.exp(-np.asarray(self.stiffness) * self.period / np.asarray(self.damping))
+
+    def joint_speed(self, action_scale: np.ndarray) -> np.ndarray:
+        """The joint speed (rad/s) one action unit delivers, per joint, without inertia: ``f action_scale`` (n,)."""
+        self._check(action_scale)
+        return self.fraction() * action_scale
+
+    def command_range(self, action_scale: np.ndarray) -> np.ndarray:
+        """The largest executed action (action units, (n,)) that saturates no actuator: ``F / (kp dt u)``."""
+        self._check(action_scale)
+        return np.asarray(self.force_limit) / (np.asarray(self.stiffness) * self.period * action_scale)
+
+    def load_speed(self, load: np.ndarray) -> np.ndarray:
+        """The speed (rad/s, (..., n)) at which the load ``load`` (N m, (..., n), e.g. ``qfrc_bias``) drives the joints
+        while the command does not hold it: ``-f load / (kp dt)`` (MuJoCo's sign: the actuator must give +load)."""
+        return -self.fraction() * load / (np.asarray(self.stiffness) * self.period)
+
+    def delivered_speed(self, mass: np.ndarray, action_scale: np.ndarray, load_stiffness: np.ndarray) -> np.ndarray:
+        """S (n, n): the change of the joints' mean velocity over a period (rad/s) per action unit, for the arm's
+        inertia ``mass`` M (n, n) kg m^2 and the load's stiffness ``load_stiffness`` G (n, n) N m/rad at the current
+        state (see the class docstring for Phi, here with K + G as the stiffness and the motion a period carries into
+        the next, ``S = (Phi + Gamma (I - Gamma')^-1 Psi) diag(u)``)."""
+        self._check(action_scale)
+        n = len(self.stiffness)
+        stiffness = np.diag(self.stiffness)
+        system = np.zeros((3 * n, 3 * n))
+        system[:n, n : 2 * n] = np.eye(n)
+        system[n : 2 * n, :n] = -np.linalg.solve(mass, stiffness + load_stiffness)
+        system[n : 2 * n, n : 2 * n] = -np.linalg.solve(mass, np.diag(self.damping))
+        system[n : 2 * n, 2 * n :] = np.linalg.solve(mass, stiffness)
+        step = scipy.linalg.expm(system * self.period)
+        carried = step[:n, n : 2 * n] @ np.linalg.solve(
+            np.eye(n) - step[n : 2 * n, n : 2 * n], step[n : 2 * n, 2 * n :]
+        )
+        return (step[:n, 2 * n :] + carried) * action_scale  # dc = u a dt; per dt
+
+
+ControlLevel = JointVelocity | VelocityServo | PositionServo | JointTorque
 """How an action reaches an arm's joints."""
 
 ModelData = Callable[[Any], tuple[Any, Any]]
@@ -144,7 +257,8 @@ class ArmDescription:
         name: the arm's name (in messages).
         arm_joints: the arm's joint names, base to tip (hinge or slide, at least 4, distinct).
         tip: the tip's site name, or a body name (its frame origin) where the model has no such site.
-        control: how an action reaches the joints: ``JointVelocity()``, ``VelocityServo(...)``, ``JointTorque()``.
+        control: how an action reaches the joints: ``JointVelocity()``, ``VelocityServo(...)``, ``PositionServo(...)``,
+            ``JointTorque()``.
         action_scale: joint units per action unit, a scalar or one per arm joint: rad/s for velocity control,
             N m for torques (psrab's Panda: 1 rad/s; robosuite JOINT_VELOCITY: 0.5 rad/s; Kitchen: 2 rad/s;
             Pusher: gear 1 N m); stored as (n,).

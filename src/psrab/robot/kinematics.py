@@ -135,6 +135,30 @@ class ArmKinematics:
         mujoco.mj_makeM(model, data)
         return joint_inertia(model, data, model.jnt_dofadr[self.joint_ids])
 
+    def gravity_stiffness(self, qpos: np.ndarray, step: float = 1e-6) -> np.ndarray:
+        """G = d g / d q (n, n), N m/rad: how the gravity torque g at the arm's joints (MuJoCo's ``qfrc_bias`` at rest)
+        changes with the arm's joint positions, by central differences of ``step`` rad at the whole state ``qpos``
+        (nq,), the other joints where they are."""
+        model, data = self._model, self._data
+        qpos = self._check_qpos(qpos)
+        joints = np.arange(model.nq)[self.qpos_index]
+        dofs = model.jnt_dofadr[self.joint_ids]
+        torque = np.zeros(model.nv)
+        stiffness = np.empty((self.dof, self.dof))
+        data.qvel[:] = 0.0
+        for column, joint in enumerate(joints):
+            sides = []
+            for offset in (step, -step):
+                data.qpos[:] = qpos
+                data.qpos[joint] += offset
+                mujoco.mj_kinematics(model, data)
+                mujoco.mj_comPos(model, data)
+                mujoco.mj_comVel(model, data)
+                mujoco.mj_rne(model, data, 0, torque)
+                sides.append(torque[dofs].copy())
+            stiffness[:, column] = (sides[0] - sides[1]) / (2 * step)
+        return stiffness
+
     def _check_qpos(self, qpos: np.ndarray) -> np.ndarray:
         qpos = np.asarray(qpos, dtype=float)
         if qpos.shape != (self._model.nq,):
