@@ -80,8 +80,8 @@ def torque_bias(
 ) -> np.ndarray:
     """The torque tau_b (n,) N m that drives the arm's nullspace velocity towards the paper's bias velocity
     qd_0 = -alpha N grad L (N of the task rows with the wrapper's threshold and damping, :func:`_damped_inverse`
-    of ``J J^T``) at the rate
-    k = ``level.velocity_gain`` and leaves the tip's acceleration as it would be without the nullspace motion.
+    of ``J J^T``) at the rate k = ``level.velocity_gain`` and leaves the tip's acceleration as it would be without
+    the nullspace motion.
 
     MuJoCo's joint accelerations are ``qdd = M^-1 (tau + f_passive(qd) - c(q, qd))`` (f_passive: the joints'
     damping ``-dof_damping qd``; c: the velocity-product (Coriolis, centrifugal) and gravity forces), and the task
@@ -172,7 +172,7 @@ def bias_entries(
 
     Args:
         control: the arm's control level.
-        readout: the arm's readout (the torque level reads qd and M from it, the servo level M).
+        readout: the arm's readout (the torque level its ``dynamics``, the servo level M).
         task_rows: the task Jacobian (*batch, k, n) at q.
         gradient: the gradient the bias descends (*batch, n).
         constraint_rows: rows (*batch, c, n) over the arm's action entries that b must be orthogonal to, or None.

@@ -81,8 +81,9 @@ class JointTorque:
 
     Attributes:
         velocity_gain: k (1/s), how fast the joints' velocity follows the bias velocity (a time constant of 1/k s);
-            on Pusher-v5 the tip moved 0.75 cm in 40 zero-action steps at k = 5, 1.05 cm at k = 10, 1.35 cm at
-            k = 20 (alpha 1).
+            on Pusher-v5 the tip moved 0.04-0.11 cm from the unbiased run in 40 zero-action steps from seeds 0-4 at
+            k = 5, 0.12-0.25 cm at k = 10, 0.45-0.58 cm at k = 20 (alpha 1; the torque is held over each control
+            step while the joints' velocity changes the faster, the higher k).
     """
 
     velocity_gain: float = 5.0
