@@ -60,9 +60,9 @@ def check_actions(actions: np.ndarray, shape: tuple[int, ...], holds: str) -> np
     actions = np.asarray(actions, dtype=float)
     if actions.shape != shape:
         raise ValueError(f"action must have shape {shape} ({holds}), got shape {actions.shape}")
-    bad = ~np.isfinite(actions)
-    if np.any(bad):
-        index = tuple(int(i) for i in np.argwhere(bad)[0])
+    finite = np.isfinite(actions)
+    if not finite.all():
+        index = tuple(int(i) for i in np.argwhere(~finite)[0])
         raise ValueError(f"action holds {actions[index]} at index {index}: every entry must be finite")
     return actions
 
