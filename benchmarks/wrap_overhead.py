@@ -124,7 +124,7 @@ def main() -> None:
         plain_rate, plain_step = max(m.steps_per_second for m in plain), min(m.step_us for m in plain)
         for name in group:
             rate, own = max(m.steps_per_second for m in rounds[name]), min(m.own_us for m in rounds[name])
-            print(f"| {name} | {rate:.0f} | {rate / plain_rate:.2f} | {own:.0f} | {own / plain_step:.0%} |")
+            print(f"| {name} | {rate:.0f} | {rate / plain_rate:.2f} | {own:.0f} | {own / plain_step:.1%} |")
 
 
 if __name__ == "__main__":
