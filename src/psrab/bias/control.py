@@ -30,6 +30,7 @@ from psrab.bias.nullspace import (
     _damping_of,
     checked_entries,
     matrix_entries,
+    project_onto_nullspace,
     projection_entries,
     unit_rows,
     vector_entries,
@@ -50,20 +51,18 @@ _TORQUE_DAMPING = TORQUE_SINGULAR_MASS**-0.5
 """The torque projection's threshold and maximal damping, ``1 / sqrt(m_s)`` (kg^-1/2)."""
 
 
-def _damped_inverse(gram: np.ndarray, threshold: float, max_damping: float) -> np.ndarray:
-    """``(G + lambda^2 I)^-1`` for a square Gram matrix G (m, m), with the damped pseudo-inverse's rule of
-    ``psrab.bias.nullspace``: ``lambda^2 = clip(1 - mu / threshold^2, 0, 1) max_damping^2``, ``mu = 1 / trace(G^-1)``
-    (0 where G is singular). For one env in numpy (the torque bias; the velocity levels' entries stay in Python floats
-    for bit-identical batches). On the torque bias's ``Y J^T`` (kg^-1 for J_v's rows) with threshold and maximal
-    damping ``1 / sqrt(m_s)``: no damping while ``trace(G^-1) <= m_s`` = ``TORQUE_SINGULAR_MASS``, ``1 / m_s`` at a
-    singular pose."""
+def _damped_inverse(gram: np.ndarray) -> np.ndarray:
+    """``(G + lambda^2 I)^-1`` for the torque bias's square G (m, m), ``Y J^T`` (kg^-1 for J_v's rows), with the
+    damped pseudo-inverse's rule of ``psrab.bias.nullspace`` at threshold and maximal damping ``1 / sqrt(m_s)``:
+    ``lambda^2 = clip(1 - mu m_s, 0, 1) / m_s``, ``mu = 1 / trace(G^-1)`` (0 where G is singular), so no damping
+    while ``trace(G^-1) <= m_s`` = ``TORQUE_SINGULAR_MASS`` and ``1 / m_s`` at a singular pose."""
     try:
         inverse = np.linalg.inv(gram)
         trace = float(inverse.trace())
     except np.linalg.LinAlgError:
         trace = math.inf
     mu = 1.0 / trace if 0 < trace < math.inf else 0.0
-    damping = _damping_of(mu, threshold, max_damping)
+    damping = _damping_of(mu, _TORQUE_DAMPING, _TORQUE_DAMPING)
     return inverse if damping == 0 else np.linalg.inv(gram + damping * np.eye(len(gram)))
 
 
@@ -79,9 +78,9 @@ def torque_bias(
     max_damping: float,
 ) -> np.ndarray:
     """The torque tau_b (n,) N m that drives the arm's nullspace velocity towards the paper's bias velocity
-    qd_0 = -alpha N grad L (N of the task rows with the wrapper's threshold and damping, :func:`_damped_inverse`
-    of ``J J^T``) at the rate k = ``level.velocity_gain`` and leaves the tip's acceleration as it would be without
-    the nullspace motion.
+    qd_0 = -alpha N grad L (N of the task rows, ``psrab.bias.nullspace``, with the wrapper's threshold and damping) at
+    the rate k = ``level.velocity_gain`` and leaves the tip's acceleration as it would be without the nullspace
+    motion.
 
     MuJoCo's joint accelerations are ``qdd = M^-1 (tau + f_passive(qd) - c(q, qd))`` (f_passive: the joints'
     damping ``-dof_damping qd``; c: the velocity-product (Coriolis, centrifugal) and gravity forces), and the task
@@ -119,11 +118,10 @@ def torque_bias(
     if dynamics is None:
         raise TypeError(f"a joint-torque bias reads the arm's dynamics (psrab.bias.arm.MjDataReadout), got {readout!r}")
     qd, directions = dynamics.qd, task_rows.T
-    kinematic = _damped_inverse(task_rows @ directions, threshold, max_damping)
-    velocity = (step_size * directions) @ (kinematic @ (task_rows @ gradient)) - step_size * gradient  # qd_0
+    velocity = -step_size * project_onto_nullspace(task_rows, gradient, threshold, max_damping)  # qd_0
     posture = level.velocity_gain * dynamics.mass_times(velocity - qd)
     conditions = dynamics.torque_rows()
-    inverse = _damped_inverse(conditions @ directions, _TORQUE_DAMPING, _TORQUE_DAMPING)
+    inverse = _damped_inverse(conditions @ directions)
     target = dynamics.drift_change(conditions.T @ (inverse.T @ (task_rows @ qd)))
     if torque_rows is not None:
         mass_rows = np.array([dynamics.mass_times(row) for row in torque_rows])
@@ -131,7 +129,7 @@ def torque_bias(
         scale = 1.0 / np.where(length > 0, length, 1.0)
         conditions = np.concatenate([conditions, torque_rows * scale[:, None]])
         directions = np.concatenate([directions, (mass_rows * scale[:, None]).T], axis=1)
-        inverse = _damped_inverse(conditions @ directions, _TORQUE_DAMPING, _TORQUE_DAMPING)
+        inverse = _damped_inverse(conditions @ directions)
         target = np.concatenate([target, np.zeros(len(torque_rows))])
     return posture + directions @ (inverse @ (target - conditions @ posture))
 
