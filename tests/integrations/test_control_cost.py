@@ -136,7 +136,8 @@ def written_run(tmp_path, objective: str = "reference"):
 
 def test_final_episodes_store_the_control_cost_and_evaluate_final_adds_it_to_runs_without(tmp_path):
     """finish_run stores sum_reward_ctrl; a run written before (the published ones) gets it from psrab evaluate
-    --final, which re-runs the same episodes: every stored array stays as it was."""
+    --final, which re-runs the same episodes: every stored array stays as it was, even where the re-run's rounding
+    differs."""
     config, run = written_run(tmp_path)
     finish_run(config, 4)
     with np.load(run / FINAL_EPISODES_FILE) as archive:
@@ -145,6 +146,7 @@ def test_final_episodes_store_the_control_cost_and_evaluate_final_adds_it_to_run
     _, ctrl, _ = single_env_episode(config, random_policy(), VALIDATION_SEED + 3)
     # 4 envs batched: the float32 policy rounds differently from one env's, and 100 steps carry that to ~1e-5
     assert written["sum_reward_ctrl"][3] == pytest.approx(ctrl, rel=1e-4)
+    written["returns"] = written["returns"] * (1 + 1e-7)  # another machine's float rounding: within REPRODUCED
     np.savez(run / FINAL_EPISODES_FILE, **{k: v for k, v in written.items() if k != "sum_reward_ctrl"})
     measure_finished_run(run)
     with np.load(run / FINAL_EPISODES_FILE) as archive:

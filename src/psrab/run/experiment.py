@@ -339,16 +339,23 @@ def final_episode_arrays(config: TrainConfig, policy: Policy, episodes: int) -> 
     return arrays
 
 
+REPRODUCED = {"rtol": 1e-5, "atol": 1e-6}
+"""How close a finished run's final episodes, run again, must come to the stored ones (``np.allclose``) for
+:func:`measure_finished_run` to add to them: the published Pusher-v5 runs, run again on this machine with the psrab
+and mujoco they were trained with, give their returns (about -35) within 3e-5; mujoco 4.2 for 4.1 moved them by
+up to 0.06, the exact torque bias for the old one by up to 7."""
+
+
 def measure_finished_run(run_dir: str | Path) -> Path:
     """(Re)measure a finished run's final episodes (``psrab evaluate RUN --final``) over as many episodes as its
     ``final_episodes.npz`` holds, with its last policy (``policy.npz``); return the path of ``final_measures.npz``.
 
-    With the policy, both files are written: ``final_measures.npz`` anew, and ``final_episodes.npz`` from the
-    episodes run again (:func:`final_episode_arrays`), which adds the aggregates a run written by an older psrab
-    lacks (``sum_reward_ctrl``). Every array the file already holds must come out equal, bit for bit: a run whose
-    episodes no longer reproduce (its env or its bias changed since it was trained) is refused with a ``ValueError``
-    naming the arrays that differ, and neither file is written. Without the policy (published runs that kept only a
-    few policies) only the layouts' measures are written."""
+    With the policy, the episodes are run again (:func:`final_episode_arrays`): ``final_measures.npz`` is written
+    anew, and ``final_episodes.npz`` gets the aggregates that a run written by an older psrab lacks
+    (``sum_reward_ctrl``), its stored arrays kept as they are. Every stored array must be reproduced within
+    :data:`REPRODUCED`: a run whose episodes no longer reproduce (its env or its bias changed since it was trained)
+    is refused with a ``ValueError`` naming the arrays that differ, and neither file is written. Without the policy
+    (published runs that kept only a few policies) only the layouts' measures are written."""
     run_dir = Path(run_dir)
     final = run_dir / FINAL_EPISODES_FILE
     if not final.is_file():
@@ -367,7 +374,7 @@ def measure_finished_run(run_dir: str | Path) -> Path:
             if key in arrays
             else f"{key} is no longer reported"
             for key, value in stored.items()
-            if key not in arrays or not np.array_equal(arrays[key], value, equal_nan=True)
+            if key not in arrays or not np.allclose(arrays[key], value, equal_nan=True, **REPRODUCED)
         ]
         if differing:
             raise ValueError(
@@ -375,7 +382,7 @@ def measure_finished_run(run_dir: str | Path) -> Path:
                 f"or its bias changed since it was trained; {FINAL_EPISODES_FILE} and {FINAL_MEASURES_FILE} left as "
                 "they were"
             )
-        np.savez(final, **arrays)
+        np.savez(final, **{**arrays, **stored})
     path = run_dir / FINAL_MEASURES_FILE
     np.savez(path, **measures)
     return path
