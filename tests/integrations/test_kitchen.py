@@ -12,6 +12,7 @@ gym_robotics = pytest.importorskip(
 
 import gymnasium as gym  # noqa: E402
 
+import psrab  # noqa: E402
 from benchmarks.kitchen_hold import OFFSET, SEEDS, TIP_LIMIT, hold, move_reset_pose  # noqa: E402
 from psrab.bias.arm import MjDataReadout  # noqa: E402
 from psrab.integrations import describe  # noqa: E402
@@ -142,3 +143,26 @@ def test_the_default_reference_is_the_frankas_upright_pose_in_kitchens_joint_con
     model = _kitchen().unwrapped.model
     in_kitchen = link_positions(model, _arm().arm_joints, _arm().upright_pose, "panda0_link0", kitchen_links)
     np.testing.assert_allclose(in_kitchen, upright, atol=1e-3)  # every link where the Panda's upright pose puts it
+
+
+def test_a_joint_left_out_by_the_delivery_check_gets_no_bias():
+    """A joint the delivery check found stuck gets b_i = 0 (the servos' S couples the joints: b = S^-1 qd_0 over all
+    of them would still command it), and the others' commanded motion S_mm b_m stays in the nullspace of their
+    columns of J_v (that of the midpoint rows: 1.2% off J_v at q)."""
+    env = psrab.wrap(_kitchen())
+    env.reset(seed=0)
+    arm, readout = env.bias.readout.arm, env.bias.readout
+    stuck = np.zeros(7, dtype=bool)
+    stuck[3] = True
+    env.bias.stuck = stuck
+    qpos = env.unwrapped.data.qpos.copy()
+    speed = arm.control.delivered_speed(
+        readout.mass_matrix(), arm.action_scale, readout.kinematics.gravity_stiffness(qpos)
+    )
+    rows = readout.task_rows("position")
+    _, _, _, _, info = env.step(holding_action(env, arm))
+    bias = info["bias"][:7]
+    assert bias[3] == 0.0 and np.abs(bias).max() > 0.01
+    moving = ~stuck
+    motion = speed[np.ix_(moving, moving)] @ bias[moving]
+    assert np.linalg.norm(rows[:, moving] @ motion) < 0.02 * np.linalg.norm(motion)  # J_mid's nullspace, not J(q)'s

@@ -46,8 +46,11 @@ def servo_bias(
     qd_0 is a midpoint step: ``qd_0 = -alpha N(J_mid) grad L`` with the task rows J_mid taken at
     ``q + qd_1 dt / 2``, halfway along the first guess ``qd_1 = -alpha N(J(q)) grad L``, so that the tip's drift over
     the period is of third order in ``|qd_0 dt|``, not second (J turns as the joints move: on Kitchen's reset, with
-    joints moving ~0.04 rad a period, the second-order drift was 0.2-0.3 mm a period). A joint left out of the task
-    rows (a zero column, the wrapper's delivery check) stays out of J_mid.
+    joints moving ~0.04 rad a period, the second-order drift was 0.2-0.3 mm a period).
+
+    A joint the wrapper's delivery check leaves out (its column of the task rows and its entry of grad L zeroed) stays
+    out of J_mid and gets ``b_i = 0``: the others solve ``S_mm b_m = qd_0,m`` over the moving joints m alone (S couples
+    the joints, so ``S^-1 qd_0`` over all of them would still command it).
 
     Args:
         readout: the arm's readout (one env, a ``MjDataReadout``), for M, G and the task rows at the midpoint.
@@ -69,8 +72,12 @@ def servo_bias(
     midpoint[kinematics.qpos_index] += 0.5 * level.period * velocity(task_rows)
     _, linear, angular = kinematics.state_jacobians(midpoint)
     rows = task_jacobian(linear, angular, _TASK_SPACES[task_rows.shape[-2]])
-    rows = np.where(np.any(task_rows != 0, axis=-2, keepdims=True), rows, 0.0)  # a left-out joint stays out
-    return np.linalg.solve(speed, velocity(rows))
+    columns = np.any(task_rows != 0, axis=-2)
+    wanted = velocity(np.where(columns, rows, 0.0))  # a zero column stays zero
+    kept = columns | (gradient != 0)  # a joint left out has both zeroed
+    bias = np.zeros_like(wanted)
+    bias[kept] = np.linalg.solve(speed[np.ix_(kept, kept)], wanted[kept])
+    return bias
 
 
 def commanded_velocity(
