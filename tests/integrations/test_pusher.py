@@ -1,4 +1,5 @@
-"""The bias on Gymnasium's Pusher-v5 (7 joints under torques): a dynamically consistent nullspace torque."""
+"""The bias on Gymnasium's Pusher-v5 (7 joints under torques): a dynamically consistent nullspace torque that also
+cancels what the nullspace motion adds to the tip's acceleration (the joints' damping, the velocity products)."""
 
 from __future__ import annotations
 
