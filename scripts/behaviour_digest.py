@@ -526,9 +526,31 @@ def greedy_digests(run_dir: Path, episodes: int) -> tuple[str, str]:
     return steps.hexdigest(), Digest().add(lengths, finals).hexdigest()
 
 
+ADDED_FIELDS: dict[str, Any] = {
+    "td3.critic_layer_norm": False,
+    "td3.reward_bound": None,
+    "td3.max_grad_norm": None,
+}
+"""Run configuration fields added since the stored digest's commit, each with the value that keeps the old behaviour
+(issue 33's critic levers). A spec case drops such a field where it holds that value, so a spec expands to the same
+configurations as before exactly when every new field is off; set to anything else, the field stays and the case
+differs, as it should."""
+
+
+def as_before_added_fields(config: dict[str, Any]) -> dict[str, Any]:
+    """``config`` (``to_dict``'s nested form) without the :data:`ADDED_FIELDS` that hold their old-behaviour value."""
+    config = {key: dict(value) if isinstance(value, dict) else value for key, value in config.items()}
+    for dotted, value in ADDED_FIELDS.items():
+        section, name = dotted.split(".")
+        if name in config.get(section, {}) and config[section][name] == value:
+            del config[section][name]
+    return config
+
+
 def spec_cases(only: str) -> Iterator[tuple[str, Outcome]]:
-    """``spec/<spec>/<budget>``: every run configuration (``psrab.run.config.to_dict``, run names included) that each
-    ``configs/*.toml`` beside the imported psrab expands to, per budget."""
+    """``spec/<spec>/<budget>``: every run configuration (``psrab.run.config.to_dict``, run names included; without
+    the :data:`ADDED_FIELDS` at their old values) that each ``configs/*.toml`` beside the imported psrab expands to, per
+    budget."""
     import psrab
     from psrab.run.config import to_dict
     from psrab.run.experiment import load_spec
@@ -542,7 +564,7 @@ def spec_cases(only: str) -> Iterator[tuple[str, Outcome]]:
         for budget in sorted(spec.budgets):
             name = f"spec/{path.stem}/{budget}"
             if _selected(name, only):
-                configs = [to_dict(config) for config in spec.runs(budget, "experiments")]
+                configs = [as_before_added_fields(to_dict(config)) for config in spec.runs(budget, "experiments")]
                 yield name, Outcome(Digest().add(json.dumps(configs, sort_keys=True)).hexdigest())
 
 

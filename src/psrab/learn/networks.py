@@ -52,7 +52,7 @@ def hidden_layer_sizes(hidden_sizes: Sequence[int], what: str = "hidden_sizes") 
     return sizes
 
 
-def mlp_init(key: jax.Array, layer_sizes: Sequence[int]) -> MLPParams:
+def mlp_init(key: jax.Array, layer_sizes: Sequence[int], layer_norm: bool = False) -> MLPParams:
     """Initialise an MLP with fan-in uniform weights (PyTorch ``nn.Linear`` default, as TD3's code).
 
     Every weight and bias of a layer with fan-in ``m`` is drawn from ``U(-1/sqrt(m), 1/sqrt(m))``.
@@ -60,9 +60,12 @@ def mlp_init(key: jax.Array, layer_sizes: Sequence[int]) -> MLPParams:
     Args:
         key: a ``jax.random.PRNGKey``; the same key gives the same parameters.
         layer_sizes: ``(input_dim, hidden_1, ..., output_dim)``, e.g. ``(27, 400, 300, 8)``.
+        layer_norm: give every hidden layer a ``"gain"`` (out,) of ones: :func:`mlp_apply` then normalises the
+            layer's pre-activations (Ba et al. 2016) and scales them by it. Drawn keys are the same either way.
 
     Returns:
-        A list of ``len(layer_sizes) - 1`` dicts ``{"W": (in, out), "b": (out,)}``, float32.
+        A list of ``len(layer_sizes) - 1`` dicts ``{"W": (in, out), "b": (out,)}`` (hidden ones with ``"gain"``
+        where ``layer_norm``), float32.
     """
     sizes = _check_layer_sizes(layer_sizes)
     keys = jax.random.split(key, len(sizes) - 1)
@@ -76,7 +79,20 @@ def mlp_init(key: jax.Array, layer_sizes: Sequence[int]) -> MLPParams:
                 "b": jax.random.uniform(b_key, (fan_out,), jnp.float32, -bound, bound),
             }
         )
+    if layer_norm:
+        for layer in params[:-1]:
+            layer["gain"] = jnp.ones_like(layer["b"])
     return params
+
+
+LAYER_NORM_EPSILON = 1e-5
+"""Added to the variance of a layer's pre-activations before its square root (as PyTorch's ``LayerNorm``)."""
+
+
+def _normalised(x: jax.Array) -> jax.Array:
+    """``(x - mean) / sqrt(var + eps)`` over the last axis (layer normalisation without its gain and shift)."""
+    mean = jnp.mean(x, axis=-1, keepdims=True)
+    return (x - mean) * jax.lax.rsqrt(jnp.var(x, axis=-1, keepdims=True) + LAYER_NORM_EPSILON)
 
 
 def mlp_apply(
@@ -90,7 +106,8 @@ def mlp_apply(
     Args:
         params: as returned by :func:`mlp_init`.
         x: inputs, shape ``(..., input_dim)``; any leading batch axes.
-        hidden_activation: ``"relu"`` (TD3) or ``"tanh"`` (ES), applied after every hidden layer.
+        hidden_activation: ``"relu"`` (TD3) or ``"tanh"`` (ES), applied after every hidden layer (a layer with a
+            ``"gain"`` is layer-normalised first: ``gain * (z - mean z) / sqrt(var z + eps)``, z its pre-activations).
         output_activation: ``None`` (linear output, critics) or ``"tanh"`` (actors: actions in [-1, 1]).
 
     Returns:
@@ -101,7 +118,10 @@ def mlp_apply(
         _check_activation(output_activation, "output_activation")
     hidden = _ACTIVATIONS[hidden_activation]
     for layer in params[:-1]:
-        x = hidden(x @ layer["W"] + layer["b"])
+        x = x @ layer["W"] + layer["b"]
+        if "gain" in layer:
+            x = layer["gain"] * _normalised(x)
+        x = hidden(x)
     x = x @ params[-1]["W"] + params[-1]["b"]
     if output_activation is not None:
         x = _ACTIVATIONS[output_activation](x)

@@ -118,6 +118,17 @@ class TD3Config:
     better; without it, 1 everywhere."""
     bc_q_filter: bool = True
     """Behaviour cloning only where the critic prefers the demonstrated action (see ``bc_weight``)."""
+    critic_layer_norm: bool = False
+    """Layer-normalise the critics' hidden layers (ours; Ba et al. 2016, with a learned gain per unit and no shift;
+    off: the paper's critics). A lever against a diverging critic: each layer's pre-activations stay at unit scale
+    whatever the inputs and weights grow to."""
+    reward_bound: float | None = None
+    """r_max, a bound on the task's reward per step, |r| <= r_max (ours; None: no bound, as the paper). The
+    bootstrap targets are then clipped to what such rewards allow, ``|y| <= r_max / (1 - gamma)`` (needs gamma < 1),
+    so the critic cannot be taught values no policy earns."""
+    max_grad_norm: float | None = None
+    """Clip each gradient (the critics', the actor's) to this global L2 norm before Adam (ours; None: no clipping,
+    as the paper)."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "hidden_sizes", hidden_layer_sizes(self.hidden_sizes, "td3.hidden_sizes"))
@@ -157,6 +168,12 @@ class TD3Config:
                 "batch_size and buffer_capacity must be >= 1 and warmup_steps >= 0, got "
                 f"{self.batch_size}, {self.buffer_capacity}, {self.warmup_steps}"
             )
+        for name in ("reward_bound", "max_grad_norm"):
+            value = getattr(self, name)
+            if value is not None and not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and > 0 (or unset), got {value}")
+        if self.reward_bound is not None and self.gamma >= 1.0:
+            raise ValueError(f"reward_bound bounds values by r_max / (1 - gamma) and needs gamma < 1, got {self.gamma}")
         if self.batch_size > self.buffer_capacity:
             raise ValueError(
                 f"batch_size {self.batch_size} exceeds buffer_capacity {self.buffer_capacity}: the buffer could never "
@@ -181,12 +198,19 @@ class TD3State(NamedTuple):
     """PRNG key (``jax.random.PRNGKey``, uint32 (2,)) for the target smoothing noise."""
 
 
+def _optimizer(learning_rate: float, config: TD3Config) -> optax.GradientTransformation:
+    """Adam at ``learning_rate``, after global-norm clipping where ``config.max_grad_norm`` is set."""
+    if config.max_grad_norm is None:
+        return optax.adam(learning_rate)
+    return optax.chain(optax.clip_by_global_norm(config.max_grad_norm), optax.adam(learning_rate))
+
+
 def _actor_optimizer(config: TD3Config) -> optax.GradientTransformation:
-    return optax.adam(config.actor_learning_rate)
+    return _optimizer(config.actor_learning_rate, config)
 
 
 def _critic_optimizer(config: TD3Config) -> optax.GradientTransformation:
-    return optax.adam(config.critic_learning_rate)
+    return _optimizer(config.critic_learning_rate, config)
 
 
 def td3_init(key: jax.Array, obs_dim: int, act_dim: int, config: TD3Config) -> TD3State:
@@ -201,7 +225,8 @@ def td3_init(key: jax.Array, obs_dim: int, act_dim: int, config: TD3Config) -> T
     actor_key, q1_key, q2_key, state_key = jax.random.split(key, 4)
     actor = mlp_init(actor_key, (obs_dim, *config.hidden_sizes, act_dim))
     critic_sizes = (obs_dim + act_dim, *config.hidden_sizes, 1)
-    critics = (mlp_init(q1_key, critic_sizes), mlp_init(q2_key, critic_sizes))
+    norm = config.critic_layer_norm
+    critics = (mlp_init(q1_key, critic_sizes, norm), mlp_init(q2_key, critic_sizes, norm))
     copy = functools.partial(jax.tree_util.tree_map, jnp.array)
     return TD3State(
         actor=actor,
@@ -308,6 +333,7 @@ def td3_target(
     gamma: float,
     target_noise: float,
     target_noise_clip: float,
+    value_bound: float | None = None,
 ) -> jax.Array:
     """TD3 bootstrap target with clipped double-Q and target-policy smoothing.
 
@@ -323,6 +349,7 @@ def td3_target(
         horizon: ``(B,)``, env steps from the transition's s to s' (>= 1).
         noise: ``(B, act_dim)`` standard-normal draws (scaled by ``target_noise`` here).
         gamma, target_noise, target_noise_clip: as in :class:`TD3Config`.
+        value_bound: clip the targets to [-value_bound, value_bound] (``reward_bound / (1 - gamma)``), or None.
 
     Returns:
         ``(B,)`` targets (no gradient flows through them).
@@ -332,6 +359,8 @@ def td3_target(
     q1 = critic_apply(critics_target[0], next_obs, next_action)
     q2 = critic_apply(critics_target[1], next_obs, next_action)
     target = reward + gamma**horizon * (1.0 - terminated) * jnp.minimum(q1, q2)
+    if value_bound is not None:
+        target = jnp.clip(target, -value_bound, value_bound)
     return jax.lax.stop_gradient(target)
 
 
@@ -375,6 +404,7 @@ def _update(
         gamma=config.gamma,
         target_noise=config.target_noise,
         target_noise_clip=config.target_noise_clip,
+        value_bound=None if config.reward_bound is None else config.reward_bound / (1.0 - config.gamma),
     )
 
     def critic_loss(critics: Critics) -> tuple[jax.Array, jax.Array]:

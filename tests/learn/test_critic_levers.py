@@ -1,0 +1,154 @@
+"""TD3's levers against a diverging critic (issue 33, item 1; all off by default): layer-normalised critic layers,
+bootstrap targets clipped to the reward's bound, gradient-norm clipping."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from psrab.learn.networks import mlp_apply, mlp_init
+from psrab.learn.replay import Batch
+from psrab.learn.td3 import (
+    TD3Config,
+    critic_apply,
+    td3_init,
+    td3_state_from_arrays,
+    td3_state_to_arrays,
+    td3_target,
+    td3_update,
+)
+
+OBS, ACT = 3, 2
+SMALL = TD3Config(hidden_sizes=(16, 16), warmup_steps=0, buffer_capacity=1000, gamma=0.9)
+
+
+def _batch(rng: np.random.Generator, size: int = 32, reward_scale: float = 1.0) -> Batch:
+    return Batch(
+        obs=rng.normal(size=(size, OBS)).astype(np.float32),
+        action=rng.uniform(-1, 1, (size, ACT)).astype(np.float32),
+        reward=(reward_scale * rng.normal(size=size)).astype(np.float32),
+        next_obs=rng.normal(size=(size, OBS)).astype(np.float32),
+        terminated=np.zeros(size, np.float32),
+        horizon=np.ones(size, np.float32),
+    )
+
+
+def test_a_layer_normalised_hidden_layer_is_hand_computed():
+    params = mlp_init(jax.random.PRNGKey(0), (2, 3, 1), layer_norm=True)
+    params[0] = {"W": jnp.eye(2, 3), "b": jnp.array([0.0, 0.0, 3.0]), "gain": jnp.array([1.0, 2.0, 1.0])}
+    params[1] = {"W": jnp.ones((3, 1)), "b": jnp.zeros(1)}
+    z = np.array([1.0, 2.0, 3.0])  # x = (1, 2): pre-activations x W + b
+    normalised = (z - z.mean()) / np.sqrt(z.var() + 1e-5)
+    expected = np.maximum(np.array([1.0, 2.0, 1.0]) * normalised, 0).sum()
+    np.testing.assert_allclose(mlp_apply(params, jnp.array([1.0, 2.0])), [expected], rtol=1e-6)
+
+
+def test_layer_norm_keeps_the_drawn_weights_and_makes_the_critic_blind_to_a_scaled_first_layer():
+    plain = mlp_init(jax.random.PRNGKey(3), (5, 8, 8, 1))
+    normed = mlp_init(jax.random.PRNGKey(3), (5, 8, 8, 1), layer_norm=True)
+    for a, b in zip(plain, normed, strict=True):
+        np.testing.assert_array_equal(a["W"], b["W"])
+    assert [sorted(layer) for layer in normed] == [["W", "b", "gain"]] * 2 + [["W", "b"]]
+    x = jax.random.normal(jax.random.PRNGKey(4), (10, 5))
+    grown = [{**normed[0], "W": 100 * normed[0]["W"], "b": 100 * normed[0]["b"]}, *normed[1:]]
+    np.testing.assert_allclose(mlp_apply(grown, x), mlp_apply(normed, x), rtol=1e-4, atol=1e-5)
+    grown_plain = [{**plain[0], "W": 100 * plain[0]["W"], "b": 100 * plain[0]["b"]}, *plain[1:]]
+    assert np.abs(mlp_apply(grown_plain, x) - mlp_apply(plain, x)).max() > 1.0  # without it, 100x scales through
+
+
+@settings(deadline=None, max_examples=20)
+@given(reward=st.floats(-1e3, 1e3), q_scale=st.floats(0.0, 1e4))
+def test_clipped_targets_never_leave_the_rewards_bound(reward, q_scale):
+    bound = 2.0 / (1 - 0.9)  # r_max 2, gamma 0.9
+    key = jax.random.PRNGKey(0)
+    actor = mlp_init(key, (OBS, 4, ACT))
+    critic = mlp_init(key, (OBS + ACT, 4, 1))
+    critic[-1] = {"W": critic[-1]["W"], "b": jnp.full((1,), q_scale)}  # a critic that says q_scale everywhere-ish
+    common = dict(
+        reward=jnp.full((4,), reward),
+        next_obs=jnp.ones((4, OBS)),
+        terminated=jnp.zeros(4),
+        horizon=jnp.ones(4),
+        noise=jnp.zeros((4, ACT)),
+        gamma=0.9,
+        target_noise=0.1,
+        target_noise_clip=0.5,
+    )
+    free = td3_target(actor, (critic, critic), **common)
+    clipped = td3_target(actor, (critic, critic), **common, value_bound=bound)
+    np.testing.assert_allclose(clipped, np.clip(free, -bound, bound), rtol=1e-6)
+    assert np.all(np.abs(clipped) <= bound * (1 + 1e-6))
+
+
+def test_a_critic_taught_rewards_beyond_its_bound_stays_within_it():
+    rng = np.random.default_rng(0)
+    config = dataclasses.replace(SMALL, critic_learning_rate=3e-2, tau=1.0, policy_delay=1)
+    states = {
+        bound: td3_init(jax.random.PRNGKey(1), OBS, ACT, dataclasses.replace(config, reward_bound=bound))
+        for bound in (None, 1.0)
+    }
+    batch = _batch(rng, reward_scale=0.0)
+    batch = batch._replace(reward=np.full(32, 5.0, np.float32))  # |r| = 5 > r_max = 1
+    for bound, state in states.items():
+        cfg = dataclasses.replace(config, reward_bound=bound)
+        for _ in range(300):
+            state, _ = td3_update(state, batch, cfg)
+        states[bound] = state
+    q = {bound: float(np.max(critic_apply(s.critics[0], batch.obs, batch.action))) for bound, s in states.items()}
+    assert q[1.0] <= 1.0 / (1 - 0.9) * 1.05  # the bound r_max / (1 - gamma) = 10
+    assert q[None] > 15.0  # unbounded, the same updates go towards 5 / (1 - 0.9) = 50
+
+
+def test_gradient_clipping_bounds_each_step_of_the_critics():
+    rng = np.random.default_rng(1)
+    batch = _batch(rng, reward_scale=1e3)  # huge TD errors: huge gradients
+    config = dataclasses.replace(SMALL, critic_learning_rate=1.0)
+
+    def first_adam_input(cfg: TD3Config) -> float:
+        """The global norm of the critics' change in one step of plain SGD-like size: Adam normalises per
+        coordinate, so compare the clipped gradients through optax's state (its first moment, 1 - b1 of them)."""
+        state, _ = td3_update(td3_init(jax.random.PRNGKey(2), OBS, ACT, cfg), batch, cfg)
+        adam = state.critic_opt_state if cfg.max_grad_norm is None else state.critic_opt_state[1]
+        leaves = jax.tree_util.tree_leaves(adam[0].mu)
+        return float(jnp.sqrt(sum(jnp.sum(leaf**2) for leaf in leaves)) / 0.1)  # mu = (1 - 0.9) g after one step
+
+    assert first_adam_input(config) > 100.0
+    assert first_adam_input(dataclasses.replace(config, max_grad_norm=1.0)) == pytest.approx(1.0, rel=1e-4)
+
+
+@pytest.mark.parametrize(
+    "change", [{"critic_layer_norm": True}, {"max_grad_norm": 0.5}, {"reward_bound": 1.0}], ids=lambda c: next(iter(c))
+)
+def test_a_state_with_a_lever_round_trips_through_its_arrays(change):
+    config = dataclasses.replace(SMALL, **change)
+    state, _ = td3_update(td3_init(jax.random.PRNGKey(5), OBS, ACT, config), _batch(np.random.default_rng(2)), config)
+    restored = td3_state_from_arrays(td3_state_to_arrays(state), OBS, ACT, config)
+    for a, b in zip(jax.tree_util.tree_leaves(state), jax.tree_util.tree_leaves(restored), strict=True):
+        np.testing.assert_array_equal(a, b)
+    if change == {"critic_layer_norm": True}:
+        with pytest.raises(ValueError):  # a layer-normed checkpoint does not load into the paper's critics
+            td3_state_from_arrays(td3_state_to_arrays(state), OBS, ACT, SMALL)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"reward_bound": 0.0}, "reward_bound must be finite and > 0 .or unset., got 0.0"),
+        ({"max_grad_norm": float("nan")}, "max_grad_norm must be finite and > 0 .or unset., got nan"),
+        ({"reward_bound": 1.0, "gamma": 1.0}, "reward_bound .* needs gamma < 1, got 1.0"),
+    ],
+)
+def test_bad_lever_values_are_refused_by_name(change, message):
+    with pytest.raises(ValueError, match=message):
+        dataclasses.replace(SMALL, **change)
+
+
+def test_the_levers_are_off_by_default():
+    config = TD3Config()
+    assert (config.critic_layer_norm, config.reward_bound, config.max_grad_norm) == (False, None, None)
