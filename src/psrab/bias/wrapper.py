@@ -54,16 +54,19 @@ infinite limit (a continuous joint) limits nothing. The guard acts on the veloci
 ``VelocityServo``); a torque bias (``JointTorque``) sets no velocity and is not guarded. ``limit_margin=None`` turns it
 off: ``make_arm_env`` keeps it off unless asked (``bias_limit_margin``), and with it every published env and run (a
 ``TrainConfig`` has no such option). With one s, a joint held at its margin by a bias that still pulls it there holds
-the whole bias at 0 until the posture or the policy's action changes.
+the whole bias at 0 until the posture or the policy's action changes. At ``PositionServo`` (Kitchen) ``s`` also keeps
+every executed entry within the servos' linear range, ``|clip(a_i) + s b_i| <= F_i / (kp_i dt u_i)`` (no actuator
+saturates; 0 where the policy alone is beyond it), whether or not the guard is on.
 
 With ``delivery_check`` (ours, beyond the paper; on by default, off in ``make_arm_env``: ``bias_delivery_check``) the
 bias counts only on the joints that deliver what they are commanded. A joint resting against a contact or on its hard
 stop, or whose actuator saturates, does not move as told; a bias in the nullspace of all n columns of J, some of them
 not moving, moves the tip (robosuite's Sawyer: its joint 0 touches the base and delivers 0.3% of its commanded
 velocity). After each step the wrapper compares, per joint i, the velocity it commanded, ``c_i = u_i (clip(a_i) +
-s b_i)`` (rad/s), with the joint velocity p_i measured before the step and v_i after it. Joint i is stuck when
-``|c_i| > DELIVERY_FLOOR`` and it neither reached ``DELIVERY_SHARE`` (h) of its command nor closed that share of the
-gap from p_i:
+s b_i)`` (rad/s; at ``PositionServo``, Kitchen, less the sag ``f_i qfrc_bias_i / (kp_i dt)`` of the load the command
+does not hold: ``psrab.bias.servo.commanded_velocity``), with the joint velocity p_i measured before the step and v_i
+after it. Joint i is stuck when ``|c_i| > DELIVERY_FLOOR`` and it neither reached ``DELIVERY_SHARE`` (h) of its
+command nor closed that share of the gap from p_i:
 
     v_i c_i < h c_i^2    and    (c_i - v_i)^2 > (1 - h)^2 (c_i - p_i)^2;
 
