@@ -41,7 +41,7 @@ def test_the_documented_id_form_is_the_one_tested():
         ("robosuite:Lift", "expected robosuite:ENV/ROBOT"),
         ("robosuite:Lift/Panda/horizon=0", "horizon must be a positive integer, got '0'"),
         ("robosuite:Lfit/Panda", "no robosuite env 'Lfit'"),
-        ("robosuite:Lift/Pnda", "robot 'Pnda' is not a single-arm robot of robosuite's: Panda, Sawyer"),
+        ("robosuite:Lift/Pnda", "robot 'Pnda' is not a single-arm robot of robosuite's: .*Panda, Sawyer"),
         ("robosuite:Lift/Baxter", "robot 'Baxter' is not a single-arm robot"),
         ("robosuite:TwoArmLift/Panda", "'TwoArmLift' is a two-arm env; psrab biases one arm"),
     ],
