@@ -41,7 +41,7 @@ from robosuite.environments.base import REGISTERED_ENVS
 from robosuite.environments.manipulation.two_arm_env import TwoArmEnv
 from robosuite.wrappers import GymWrapper
 
-from psrab.integrations.robosuite import SINGLE_ARM_ROBOTS, joint_velocity_config
+from psrab.integrations.robosuite import SINGLE_ARM_ROBOTS, joint_velocity_config, reseed
 
 CONTROLLER = "JOINT_VELOCITY"
 """The one robosuite controller psrab biases (``psrab.integrations.robosuite``)."""
@@ -208,7 +208,7 @@ class RobosuiteTask(gym.Wrapper):
         """Reset; ``seed`` reseeds robosuite's generator in place (every object holding it, as the placement
         sampler, draws from the new stream)."""
         if seed is not None:
-            self.unwrapped.rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
+            reseed(self.unwrapped, seed)
         obs, info = self.env.reset()
         if self._contacts.model is not self.unwrapped.sim.model._model:  # a hard reset built a new model
             self._contacts = TableContacts(self.unwrapped)
