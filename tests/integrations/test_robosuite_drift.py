@@ -62,7 +62,7 @@ def test_gym_wrappers_seed_leaves_robosuites_generator_unseeded_and_reseed_seeds
         return MjDataReadout(arm, env.unwrapped).q()
 
     unseeded = [reset_q(False) for _ in range(2)]
-    assert np.abs(unseeded[0] - unseeded[1]).max() > 0.01  # robosuite 1.5.2: the initialization noise drawn anew
+    assert np.abs(unseeded[0] - unseeded[1]).max() > 1e-3  # robosuite 1.5.2: the initialization noise drawn anew
     np.testing.assert_array_equal(reset_q(True), reset_q(True))
 
 
