@@ -339,11 +339,11 @@ def final_episode_arrays(config: TrainConfig, policy: Policy, episodes: int) -> 
     return arrays
 
 
-REPRODUCED = {"rtol": 1e-5, "atol": 1e-6}
+REPRODUCED = {"rtol": 1e-4, "atol": 1e-6}
 """How close a finished run's final episodes, run again, must come to the stored ones (``np.allclose``) for
 :func:`measure_finished_run` to add to them: the published Pusher-v5 runs, run again on this machine with the psrab
-and mujoco they were trained with, give their returns (about -35) within 3e-5; mujoco 4.2 for 4.1 moved them by
-up to 0.06, the exact torque bias for the old one by up to 7."""
+and mujoco they were trained with, give their returns (about -35) within 1.3e-3 (4 of 6 runs within 3e-5), not bit
+for bit; mujoco 4.2 for 4.1 moves them by up to 0.06, the exact torque bias for the old one by up to 7."""
 
 
 def measure_finished_run(run_dir: str | Path) -> Path:
