@@ -4,7 +4,9 @@ alone, as one JSON-ready dict (written as ``report.json``; :mod:`psrab.report.re
 Nothing here simulates: the hand flip, grasp tilt, cube distances and final joint positions come from each run's
 ``final_measures.npz`` (written when the run is evaluated, :mod:`psrab.run.final_measures`); a run without one (a
 published run that kept no policy) is listed under ``not_stored`` of the measures it lacks. The L1 optimality gap
-is computed from the stored final joint positions by kinematics only (:mod:`psrab.report.l1_gap`).
+is computed from the stored final joint positions by kinematics only (:mod:`psrab.report.l1_gap`). Where the runs'
+final episodes carry an env's summed control cost (``sum_reward_ctrl``: Gymnasium's MuJoCo envs), a section also
+shows the return without it and the cost itself (:data:`CONTROL_COST_COLUMNS`), each tested against the plain agent.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from __future__ import annotations
 import os
 import platform
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +34,7 @@ from psrab.run.seeds import VALIDATION_SEED
 CONTROL_COST_KEY = f"sum_{SUM_INFO_KEYS[0]}"
 """The per-episode array of ``final_episodes.npz`` that holds an env's control cost as a reward (its ``reward_ctrl``
 summed over the episode; <= 0), where the env reports one (Gymnasium's MuJoCo envs; not psrab's or robosuite's)."""
-CONTROL_COST_COLUMNS = {
+CONTROL_COST_COLUMNS: dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
     "return without control cost": lambda returns, ctrl: returns - ctrl,
     "control cost": lambda returns, ctrl: -ctrl,
 }
