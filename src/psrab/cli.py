@@ -231,7 +231,7 @@ def _evaluate(argv: list[str]) -> None:
         action="store_true",
         help="instead: (re)measure the final episodes' joint positions and hand angles into final_measures.npz "
         "with the last policy, for psrab report, and add the aggregates final_episodes.npz lacks (sum_reward_ctrl); "
-        "refused where the episodes no longer reproduce the stored ones",
+        "not where the episodes no longer reproduce the stored ones (a warning says so)",
     )
     add_policy_option(parser)
     args = parser.parse_args(argv)

@@ -156,15 +156,20 @@ def test_final_episodes_store_the_control_cost_and_evaluate_final_adds_it_to_run
         np.testing.assert_array_equal(again[key], value, err_msg=key)
 
 
-def test_evaluate_final_refuses_episodes_that_no_longer_reproduce_and_leaves_the_files(tmp_path):
-    """Stored returns that the policy no longer gives (the env or the bias changed since the run): refused, naming the
-    array and the largest difference; neither file is touched."""
+def test_evaluate_final_adds_nothing_to_episodes_that_no_longer_reproduce_and_says_so(tmp_path):
+    """Stored returns that the policy no longer gives (the env or the bias changed since the run): final_episodes.npz
+    is left as it was, without the control cost, and a warning names the array and the largest difference; the
+    measures are written as before."""
     config, run = written_run(tmp_path, "none")
     finish_run(config, 4)
     with np.load(run / FINAL_EPISODES_FILE) as archive:
-        changed = {**archive, "returns": archive["returns"] + np.array([0.0, 0.5, 0.0, 0.0])}
+        changed = {key: archive[key] for key in ("returns", "lengths", "final_l1", "final_secondary_loss")}
+    changed["returns"] = changed["returns"] + np.array([0.0, 0.5, 0.0, 0.0])
     np.savez(run / FINAL_EPISODES_FILE, **changed)
-    before = {name: (run / name).read_bytes() for name in (FINAL_EPISODES_FILE, FINAL_MEASURES_FILE)}
-    with pytest.raises(ValueError, match=r"returns differs .* by up to 0\.5"):
+    before = (run / FINAL_EPISODES_FILE).read_bytes()
+    (run / FINAL_MEASURES_FILE).unlink()
+    with pytest.warns(UserWarning, match=r"returns differs .* by up to 0\.5.* left as it was, without sum_reward_ctrl"):
         measure_finished_run(run)
-    assert {name: (run / name).read_bytes() for name in before} == before
+    assert (run / FINAL_EPISODES_FILE).read_bytes() == before
+    with np.load(run / FINAL_MEASURES_FILE) as measures:
+        np.testing.assert_array_equal(measures["seeds"], VALIDATION_SEED + np.arange(4))

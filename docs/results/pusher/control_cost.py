@@ -6,9 +6,10 @@ at a time, split that cost into the policy's torque, the bias's and their cross 
 
 The runs were trained with the torque bias of their time (commit b1b34a2), not today's exact one, so their episodes
 can only be run again with that psrab and the packages they name in ``environment.json`` (mujoco 4.1.0); ``psrab
-evaluate RUN --final`` with today's psrab refuses them, rightly. The numbers in README.md came from commit b1b34a2's
-tree with the sum aggregate of commit bda37cb laid over it (``src/psrab/learn/{metrics,vector_env,population}.py``,
-which the later commits change in nothing else), on mujoco 4.1.0::
+evaluate RUN --final`` with today's psrab adds nothing to them, rightly (it warns that they no longer reproduce).
+The numbers in README.md came from commit b1b34a2's tree with the sum aggregate of commit bda37cb laid over it
+(``src/psrab/learn/{metrics,vector_env,population}.py``; between the two commits these files differ in nothing else
+but ``episode_table``, which evaluation does not use), on mujoco 4.1.0::
 
     git archive b1b34a2 | tar -x -C /tmp/study
     git show bda37cb:src/psrab/learn/metrics.py > /tmp/study/src/psrab/learn/metrics.py   # and the other two

@@ -49,6 +49,7 @@ import itertools
 import shutil
 import tomllib
 import typing
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -350,12 +351,13 @@ def measure_finished_run(run_dir: str | Path) -> Path:
     """(Re)measure a finished run's final episodes (``psrab evaluate RUN --final``) over as many episodes as its
     ``final_episodes.npz`` holds, with its last policy (``policy.npz``); return the path of ``final_measures.npz``.
 
-    With the policy, the episodes are run again (:func:`final_episode_arrays`): ``final_measures.npz`` is written
-    anew, and ``final_episodes.npz`` gets the aggregates that a run written by an older psrab lacks
-    (``sum_reward_ctrl``), its stored arrays kept as they are. Every stored array must be reproduced within
-    :data:`REPRODUCED`: a run whose episodes no longer reproduce (its env or its bias changed since it was trained)
-    is refused with a ``ValueError`` naming the arrays that differ, and neither file is written. Without the policy
-    (published runs that kept only a few policies) only the layouts' measures are written."""
+    With the policy, ``final_measures.npz`` is written anew, and the episodes are run again
+    (:func:`final_episode_arrays`) for the aggregates that a run written by an older psrab lacks
+    (``sum_reward_ctrl``): they are added to ``final_episodes.npz``, its stored arrays kept as they are, only where
+    the run again reproduces every stored array within :data:`REPRODUCED`. Where it does not (the run's env or
+    bias changed since it was trained: they would belong to other episodes), ``final_episodes.npz`` is left as it was
+    and a ``UserWarning`` names the arrays that differ. Without the policy (published runs that kept only a few
+    policies) only the layouts' measures are written."""
     run_dir = Path(run_dir)
     final = run_dir / FINAL_EPISODES_FILE
     if not final.is_file():
@@ -366,25 +368,27 @@ def measure_finished_run(run_dir: str | Path) -> Path:
     config = read_run_config(run_dir)
     policy_path = run_dir / "policy.npz"
     policy = Policy.load(policy_path)[0] if policy_path.is_file() else None
-    measures = measure_final_episodes(config, policy, episodes)
-    if policy is not None:
-        arrays = final_episode_arrays(config, policy, episodes)
-        differing = [
-            f"{key} differs from the stored one by up to {np.nanmax(np.abs(arrays[key] - value)):g}"
-            if key in arrays
-            else f"{key} is no longer reported"
-            for key, value in stored.items()
-            if key not in arrays or not np.allclose(arrays[key], value, equal_nan=True, **REPRODUCED)
-        ]
-        if differing:
-            raise ValueError(
-                f"{run_dir}: its final episodes no longer reproduce with its policy ({'; '.join(differing)}): its env "
-                f"or its bias changed since it was trained; {FINAL_EPISODES_FILE} and {FINAL_MEASURES_FILE} left as "
-                "they were"
-            )
-        np.savez(final, **{**arrays, **stored})
     path = run_dir / FINAL_MEASURES_FILE
-    np.savez(path, **measures)
+    np.savez(path, **measure_final_episodes(config, policy, episodes))
+    if policy is None:
+        return path
+    arrays = final_episode_arrays(config, policy, episodes)
+    differing = [
+        f"{key} differs from the stored one by up to {np.nanmax(np.abs(arrays[key] - value)):g}"
+        if key in arrays
+        else f"{key} is no longer reported"
+        for key, value in stored.items()
+        if key not in arrays or not np.allclose(arrays[key], value, equal_nan=True, **REPRODUCED)
+    ]
+    if differing:
+        warnings.warn(
+            f"{run_dir}: its final episodes no longer reproduce with its policy ({'; '.join(differing)}): its env or "
+            f"its bias changed since it was trained; {FINAL_EPISODES_FILE} left as it was, without "
+            f"{', '.join(sorted(set(arrays) - set(stored))) or 'new arrays'}",
+            stacklevel=2,
+        )
+    elif set(arrays) - set(stored):
+        np.savez(final, **{**arrays, **stored})
     return path
 
 
