@@ -7,11 +7,18 @@ from __future__ import annotations
 import dataclasses
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 
 from psrab.bias import RedundantActionBias
-from psrab.bias.wrapper import DELIVERY_FLOOR, DELIVERY_SHARE, BatchedRedundantActionBias, undelivered
+from psrab.bias.wrapper import (
+    DELIVERY_FLOOR,
+    DELIVERY_SHARE,
+    BatchedRedundantActionBias,
+    SelfContacts,
+    undelivered,
+)
 from psrab.envs import BatchedArmEnv
 from psrab.envs.factory import make_arm_env
 from psrab.robot import PANDA, Robot
@@ -100,6 +107,10 @@ def test_undelivered_by_hand():
     np.testing.assert_array_equal(undelivered(commanded, previous, delivered, before), expected)
     expected[3] = False
     np.testing.assert_array_equal(undelivered(commanded, previous, delivered, None), expected)
+    # pinned by a self-contact: stuck where the command gives no evidence (4), the evidence wins where it does (0, 5)
+    pinned = np.array([True, False, False, False, True, True, False, False])
+    expected[4] = True
+    np.testing.assert_array_equal(undelivered(commanded, previous, delivered, None, pinned), expected)
 
 
 def test_make_arm_env_leaves_the_check_off_unless_asked_and_bad_values_are_refused():
@@ -147,3 +158,61 @@ def test_with_a_joint_stuck_too_few_joints_for_the_rows_get_no_bias():
     _, _, _, _, info = env.step(np.append(np.zeros(7), -1.0))
     assert info["bias"][JOINT] == 0.0 and np.abs(info["bias"]).max() > 0
     env.close()
+
+
+PINNED_ARM = """
+<mujoco>
+  <worldbody>
+    <geom name="floor" type="plane" size="1 1 0.1"/>
+    <body name="table" pos="0.6 0 0.1"><geom type="box" size="0.1 0.1 0.1"/></body>
+    <body name="base" pos="0 0 0.2">
+      <geom type="cylinder" size="0.1 0.1"/>
+      <body name="link0" pos="0 0 0.1">
+        <joint name="j0" axis="0 0 1"/>
+        <geom type="sphere" size="0.05" pos="0 0 -0.02"/>
+        <body name="link1" pos="0 0 0.1">
+          <joint name="j1" axis="0 1 0"/>
+          <geom type="capsule" fromto="0 0 0 0 0 0.3" size="0.03"/>
+          <body name="link2" pos="0 0 0.3">
+            <joint name="j2" axis="0 1 0"/>
+            <geom type="capsule" fromto="0 0 0 0 0 0.3" size="0.03"/>
+            <body name="link3" pos="0 0 0.3">
+              <joint name="j3" axis="0 1 0"/>
+              <geom name="hand" type="sphere" size="0.03" pos="0 0 0.1"/>
+            </body>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+"""A 4-joint arm on a base welded to the world, link0's sphere sunk 2 cm into the base's cylinder (as robosuite's
+Sawyer's link0 in its base: MuJoCo's parent filter spares a parent welded to the world)."""
+
+
+def _pinned_arm(q: list[float]) -> tuple[mujoco.MjModel, mujoco.MjData, list[int]]:
+    model = mujoco.MjModel.from_xml_string(PINNED_ARM)
+    data = mujoco.MjData(model)
+    data.qpos[:] = q
+    mujoco.mj_forward(model, data)
+    return model, data, [model.joint(f"j{i}").id for i in range(4)]
+
+
+def _contact_bodies(model: mujoco.MjModel, data: mujoco.MjData) -> set[frozenset[str]]:
+    return {frozenset(model.body(model.geom_bodyid[g]).name for g in (c.geom1, c.geom2)) for c in data.contact}
+
+
+@pytest.mark.parametrize(
+    ("q", "touching", "pinned"),
+    [
+        ([0.0, 0.0, 0.0, 0.0], {"link0", "base"}, [True, False, False, False]),  # link0 in the base: joint 0
+        ([0.0, 1.7, 2.1, 0.0], {"link2", "base"}, [True, True, True, False]),  # folded: every joint between them
+        ([0.0, 1.1, 1.4, 0.0], {"link3", "table"}, [True, False, False, False]),  # on the table: none more
+        ([0.0, 1.9, 0.9, 0.0], {"link3", "world"}, [True, False, False, False]),  # on the floor: none more
+    ],
+)
+def test_a_joint_is_pinned_where_a_link_it_moves_touches_a_body_it_is_attached_to(q, touching, pinned):
+    model, data, joints = _pinned_arm(q)
+    assert touching in _contact_bodies(model, data)
+    np.testing.assert_array_equal(SelfContacts(model, joints)(data), pinned)

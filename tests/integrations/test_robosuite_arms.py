@@ -1,7 +1,7 @@
 """robosuite's other arms: the Kinova3 (continuous joints, no ranges) biased without limits given, the Sawyer (its first
-joint against a standing self-contact) biased without that joint by the delivery check, two-arm robots
-refused naming the supported ones, and an arm description that does not fit refused naming what to pass. Run in a
-venv with the ``[robosuite]`` extra (.ci/run)."""
+joint against a standing self-contact) biased without that joint by the delivery check from the first step, two-arm
+robots refused naming the supported ones, and an arm description that does not fit refused naming what to pass. Run in
+a venv with the ``[robosuite]`` extra (.ci/run)."""
 
 from __future__ import annotations
 
@@ -68,6 +68,21 @@ def test_sawyer_zero_action_keeps_the_tip_only_with_the_delivery_check(delivery_
     else:
         assert check.tip_offset > 0.02  # the bias counts on joint 0 moving: the tip moves 3.4 cm
     assert check.unprojected_tip_offset >= 0.05
+
+
+@pytest.mark.parametrize(("robot", "pinned"), [("Sawyer", [True] + [False] * 6), ("Panda", [False] * 7)])
+def test_a_joint_a_standing_self_contact_pins_gets_no_bias_from_the_first_step(robot, pinned):
+    # the Sawyer's link0 sits in its base's collision cylinder; the Panda touches nothing of itself
+    env = robosuite_env(robot)
+    arm = describe(env)
+    env = psrab.wrap(env, reference_pose=MjDataReadout(arm, env.unwrapped).q() + OFFSET, arm=arm)
+    env.reset(seed=0)
+    np.testing.assert_array_equal(env.bias.stuck, pinned)  # known before any command
+    for _ in range(5):
+        _, _, _, _, info = env.step(np.zeros(env.action_space.shape))
+        bias = info["bias"][arm.action_slice]
+        np.testing.assert_array_equal(info["stuck_joints"], pinned)
+        assert np.all(bias[pinned] == 0) and np.abs(bias).max() > 0.1
 
 
 def test_kinova3_l1_turns_a_continuous_joint_the_short_way_round():  # q_ref and q_ref + 2 pi: the same bias

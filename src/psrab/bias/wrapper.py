@@ -80,6 +80,23 @@ over the others. Then ``J b = 0`` over all n joints still holds, and the tip sta
 moves. Where the moving joints are no more than the rows (``n - stuck <= k + c``) no nullspace is left and b = 0.
 The check acts on the velocity levels (a torque bias sets no velocity); ``info["stuck_joints"]`` (*batch, n) holds
 the joints the next step leaves out.
+
+A joint pinned by a standing self-contact is known before it is commanded: after the reset and after each step the
+check reads MuJoCo's contacts (``data.contact``, geoms to bodies by ``geom_bodyid``), and joint i is pinned when a
+contact joins a body that joint i moves (its body or one below it) to one its body hangs from (its parent or one above,
+``body_parentid``; not the world body, so a link on the floor, a table or an object pins nothing); a contact between
+links k and l pins every joint between them (:class:`SelfContacts`). A pinned joint starts the episode stuck, and a step
+that gives no evidence on it (``|c_i| <= DELIVERY_FLOOR``) leaves it stuck while the contact stands:
+
+    stuck_i  =  the two conditions above              where |c_i| > DELIVERY_FLOOR,
+                stuck_i (before the step) or pinned_i  elsewhere;
+
+so it is left out until the policy commands it faster than the floor and it follows (robosuite's Sawyer: its link0's
+collision sphere sits in the base's cylinder, pressed with 0.3-1 kN, MuJoCo's parent filter sparing a parent welded to
+the world; joint 0 delivers 0.07-1.5% of a command, and without the rule the bias's first step, or a bias under the
+floor, moved the tip). The contacts are read from a described arm's MjData (``psrab.bias.arm.MjDataReadout``: robosuite,
+Kitchen, any MuJoCo env); psrab's own arms cannot touch themselves (their links collide with the table and the objects
+only), and their readout reads no contacts.
 """
 
 from __future__ import annotations
@@ -88,6 +105,7 @@ from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 from gymnasium.vector import VectorWrapper
 
@@ -406,6 +424,8 @@ class _Bias:
         only; see the module docstring)."""
         self.stuck: np.ndarray | None = None
         """The joints (*batch, n) the next step's bias leaves out (they did not deliver); None: none checked yet."""
+        self.contacts: SelfContacts | None = None
+        """The self-contacts of the model last read (a described arm's, with the delivery check); None: not built."""
         q_ref = {} if reference_pose is None else {"q_ref": reference_pose}
 
         def named(name: str) -> SecondaryObjective:
@@ -461,15 +481,26 @@ class _Bias:
         self, env: Any, result: tuple[Any, dict[str, Any]], options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
         """After ``env``'s reset (``options`` as handed to it: a batch's ``reset_mask`` restarts only some envs): no
-        joint of a restarted env is known to be stuck; the loss and gradient at the new q into ``info``."""
+        joint of a restarted env is known to be stuck but those a standing self-contact pins (:meth:`pinned`); the
+        loss and gradient at the new q into ``info``."""
         obs, info = result
         mask = None if not options or "reset_mask" not in options else np.asarray(options["reset_mask"], dtype=bool)
+        self.readout.refresh(env.unwrapped)  # robosuite builds a new model and data on reset
         if self.stuck is not None and mask is not None:
             self.stuck = np.where(mask[:, None], False, self.stuck)
         else:
-            self.stuck = None
-        self.readout.refresh(env.unwrapped)  # robosuite builds a new model and data on reset
+            self.stuck = self.pinned()
         return obs, self.report(info)
+
+    def pinned(self) -> np.ndarray | None:
+        """The joints (n,) a standing self-contact pins at the env's current state (:class:`SelfContacts`); None
+        without the delivery check or on psrab's own envs, whose arms cannot touch themselves."""
+        readout = self.readout
+        if not self.delivery_check or not isinstance(readout, MjDataReadout):
+            return None
+        if self.contacts is None or self.contacts.model is not readout.model:
+            self.contacts = SelfContacts(readout.model, readout.kinematics.joint_ids)
+        return self.contacts(readout.data)
 
     def step(self, env_step: Callable[[np.ndarray], tuple], actions: np.ndarray) -> tuple:
         actions = check_actions(actions, self.action_shape, self.action_holds)
@@ -516,13 +547,17 @@ class _Bias:
         info["bias"] = bias
         info["bias_scale"] = scale
         if previous is not None:
-            self.stuck = undelivered(commanded, previous, readout.qd(), self.stuck)
+            self.stuck = undelivered(commanded, previous, readout.qd(), self.stuck, self.pinned())
             info["stuck_joints"] = self.stuck.copy()
         return obs, reward, terminated, truncated, self.report(info)
 
 
 def undelivered(
-    commanded: np.ndarray, previous: np.ndarray, delivered: np.ndarray, stuck: np.ndarray | None
+    commanded: np.ndarray,
+    previous: np.ndarray,
+    delivered: np.ndarray,
+    stuck: np.ndarray | None,
+    pinned: np.ndarray | None = None,
 ) -> np.ndarray:
     """The delivery check (see the module docstring): which joints are stuck after a step.
 
@@ -531,15 +566,55 @@ def undelivered(
         previous: the joint velocities p (*batch, n) rad/s measured before the step.
         delivered: the joint velocities v (*batch, n) rad/s measured after the step.
         stuck: the joints (*batch, n) stuck before the step, or None (none).
+        pinned: the joints (*batch, n) pinned by a standing self-contact after the step (:class:`SelfContacts`), or
+            None (none).
     Returns:
         (*batch, n) bool: a joint commanded faster than ``DELIVERY_FLOOR`` is stuck when it reached less than
         ``DELIVERY_SHARE`` of its command, ``v c < share c^2``, and closed less than that share of the gap from p to
-        c, ``(c - v)^2 > (1 - share)^2 (c - p)^2``; a slower command leaves the joint as it was.
+        c, ``(c - v)^2 > (1 - share)^2 (c - p)^2``; a slower command leaves the joint as it was, or stuck where it is
+        pinned.
     """
     before = np.zeros(commanded.shape, dtype=bool) if stuck is None else stuck
+    if pinned is not None:
+        before = before | pinned
     gap, miss, kept = commanded - previous, commanded - delivered, 1.0 - DELIVERY_SHARE
     short = (delivered * commanded < DELIVERY_SHARE * commanded * commanded) & (miss * miss > kept * kept * gap * gap)
     return np.where(np.abs(commanded) > DELIVERY_FLOOR, short, before)
+
+
+class SelfContacts:
+    """Which of an arm's joints a standing self-contact pins (see the module docstring): joint i is pinned when one of
+    MuJoCo's contacts (``data.contact``) joins a body that joint i moves (its body or one below it) to a body that
+    joint i's body hangs from (its parent or one above it; the world body not counted: a link on the floor, a table or
+    an object pins nothing). A contact between links k and l pins every joint between them.
+
+    Args:
+        model: the model the contacts are found in.
+        joint_ids: the arm's n joint ids in ``model``, base to tip.
+    """
+
+    def __init__(self, model: mujoco.MjModel, joint_ids: list[int]):
+        above = np.zeros((model.nbody, model.nbody), dtype=bool)
+        """above[b, a]: body a is b or a body b hangs from (the world body excluded)."""
+        for body in range(1, model.nbody):
+            ancestor = body
+            while ancestor != 0:
+                above[body, ancestor] = True
+                ancestor = model.body_parentid[ancestor]
+        self.model = model
+        self.above = above
+        self.moves = above[:, model.jnt_bodyid[joint_ids]]
+        """moves[b, i]: joint i moves body b, (nbody, n)."""
+        self.geom_body = model.geom_bodyid.copy()
+
+    def __call__(self, data: mujoco.MjData) -> np.ndarray:
+        """The joints (n,) bool pinned by ``data``'s contacts (as of its last ``mj_forward`` or step)."""
+        first, second = self.geom_body[data.contact.geom1], self.geom_body[data.contact.geom2]
+        # the joints between the two bodies where one hangs from the other: those that move the lower, not the upper
+        pins = (self.above[first, second][:, None] & self.moves[first] & ~self.moves[second]) | (
+            self.above[second, first][:, None] & self.moves[second] & ~self.moves[first]
+        )
+        return pins.any(axis=0)
 
 
 def _reported_l1(readout: ArmReadout, reference_pose: np.ndarray | None) -> tuple[ReferencePose | None, bool]:
