@@ -20,10 +20,6 @@ from psrab.integrations.robosuite import SINGLE_ARM_ROBOTS, reseed
 MISSES = {
     "SpotWithArm": "robosuite's Spot cannot stand: its base falls from 0.48 to 0.16 m in 8 steps, whatever the legs "
     "command, and the gripper strikes the table (Lift) a step apart in the two runs: tips 1.5-2.3 cm apart",
-    "Sawyer": "the Sawyer's joint 0 does not move (link0 pressed into its base with ~1 kN); on Lift from seed 2 the "
-    "bias asks it for 0.04 rad/s, under the delivery check's floor (0.05), so it is never left out: tips 1.5 cm "
-    "apart; the first step, before the check has seen joint 0 stay, puts them 0.21-0.27 cm apart (Door, seed 2: "
-    "0.21 cm after 40 steps)",
 }
 """The robots that miss the criterion, and why (measured; docs/integrations.md's robosuite table)."""
 
