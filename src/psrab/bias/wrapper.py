@@ -94,9 +94,12 @@ that gives no evidence on it (``|c_i| <= DELIVERY_FLOOR``) leaves it stuck while
 so it is left out until the policy commands it faster than the floor and it follows (robosuite's Sawyer: its link0's
 collision sphere sits in the base's cylinder, pressed with 0.3-1 kN, MuJoCo's parent filter sparing a parent welded to
 the world; joint 0 delivers 0.07-1.5% of a command, and without the rule the bias's first step, or a bias under the
-floor, moved the tip). The contacts are read from a described arm's MjData (``psrab.bias.arm.MjDataReadout``: robosuite,
-Kitchen, any MuJoCo env); psrab's own arms cannot touch themselves (their links collide with the table and the objects
-only), and their readout reads no contacts.
+floor, moved the tip). A contact alone is no proof: where the rule errs, the joint loses only its share of the
+nullspace (the tip still holds) until the policy commands it and it follows. The contacts are read from a described
+arm's MjData (``psrab.bias.arm.MjDataReadout``: robosuite, Kitchen, any MuJoCo env). psrab's own envs' readout reads
+none: psrab's Panda and iiwa cannot touch themselves (their links collide with the table and the objects only), and an
+arm of one's own there (``Robot.from_mjcf``) is found stuck only by commanding it (the published Sawyer's link0 sits in
+its base there too, yet psrab's actuators turn joint 0 at 99% of a 0.2 rad/s command).
 """
 
 from __future__ import annotations
@@ -494,7 +497,8 @@ class _Bias:
 
     def pinned(self) -> np.ndarray | None:
         """The joints (n,) a standing self-contact pins at the env's current state (:class:`SelfContacts`); None
-        without the delivery check or on psrab's own envs, whose arms cannot touch themselves."""
+        without the delivery check or on psrab's own envs (their readout reads no contacts: see the module
+        docstring)."""
         readout = self.readout
         if not self.delivery_check or not isinstance(readout, MjDataReadout):
             return None
