@@ -530,11 +530,12 @@ ADDED_FIELDS: dict[str, Any] = {
     "td3.critic_layer_norm": False,
     "td3.reward_bound": None,
     "td3.max_grad_norm": None,
+    "validation.critic_check": False,
 }
 """Run configuration fields added since the stored digest's commit, each with the value that keeps the old behaviour
-(issue 33's critic levers). A spec case drops such a field where it holds that value, so a spec expands to the same
-configurations as before exactly when every new field is off; set to anything else, the field stays and the case
-differs, as it should."""
+(issue 33's critic levers and critic check). A spec case drops such a field where it holds that value, so a spec
+expands to the same configurations as before exactly when every new field is off; set to anything else, the field
+stays and the case differs, as it should."""
 
 
 def as_before_added_fields(config: dict[str, Any]) -> dict[str, Any]:

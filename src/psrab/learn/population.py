@@ -105,6 +105,11 @@ class PopulationEvaluation:
     """``(P, N, obs_dim)`` sum of the observations each episode acted on (``lengths`` of them)."""
     observation_square_sums: npt.NDArray[np.float64]
     """``(P, N, obs_dim)`` sum of their squares (with the sums: running observation normalisation)."""
+    start_observations: npt.NDArray[np.float32] | None = None
+    """``(P, N, obs_dim)`` each episode's first observation (after its reset), with a ``discount``; else None."""
+    discounted_returns: npt.NDArray[np.float64] | None = None
+    """``(P, N)`` each episode's discounted return ``sum_t discount^t r_t`` from its first step, with a ``discount``;
+    else None."""
 
     def observation_moments(self) -> ObservationMoments:
         """Moments of all the observations of all the episodes (the same however they were batched)."""
@@ -122,6 +127,7 @@ def evaluate_population(
     final_info_keys: Sequence[str] = FINAL_INFO_KEYS,
     any_info_keys: Sequence[str] = ANY_INFO_KEYS,
     sum_info_keys: Sequence[str] = SUM_INFO_KEYS,
+    discount: float | None = None,
 ) -> PopulationEvaluation:
     """Run every offspring on the same N task seeds over a batched lockstep env.
 
@@ -139,6 +145,8 @@ def evaluate_population(
         hidden_activation: policy hidden activation.
         max_steps: guard against an env that never ends (ValueError beyond it).
         final_info_keys, any_info_keys, sum_info_keys: info keys to aggregate when the env provides them.
+        discount: also record each episode's first observation and its return discounted by this factor per step
+            (``start_observations``, ``discounted_returns``), e.g. TD3's gamma to hold its critic against; None: not.
 
     Returns:
         :class:`PopulationEvaluation`; ``fitness`` is what :func:`psrab.learn.openai_es.tell` wants.
@@ -160,6 +168,8 @@ def evaluate_population(
     final_info: dict[str, np.ndarray] = {}
     any_info: dict[str, np.ndarray] = {}
     sum_info: dict[str, np.ndarray] = {}
+    start_observations = np.zeros((rows, layer_sizes[0]), np.float32)
+    discounted_returns = np.zeros(rows)
 
     population = unflatten_population(population_params, layer_sizes)  # once, not per step (population_act)
     # Chunks start at multiples of B and offspring at multiples of N, so each chunk splits into runs of
@@ -173,8 +183,10 @@ def evaluate_population(
         whole = np.array_equal(members, np.arange(num_pop))
         params = population if whole else select_policies(population, jnp.asarray(members))
         obs = reset_ended(env, np.ones(num_envs, bool), row_seeds)
+        chunk_start = obs.copy()
         active = np.ones(num_envs, bool)
         chunk_return = np.zeros(num_envs)
+        chunk_discounted, weight = np.zeros(num_envs), 1.0
         chunk_length = np.zeros(num_envs, np.int64)
         chunk_sums = np.zeros((num_envs, layer_sizes[0]))
         chunk_square_sums = np.zeros((num_envs, layer_sizes[0]))
@@ -188,6 +200,9 @@ def evaluate_population(
             obs, reward, terminated, truncated, info = env.step(action)
             ended = np.asarray(terminated, bool) | np.asarray(truncated, bool)
             chunk_return += np.where(active, np.asarray(reward, np.float64), 0.0)
+            if discount is not None:
+                chunk_discounted += weight * np.where(active, np.asarray(reward, np.float64), 0.0)
+                weight *= discount
             chunk_length += active
             tracker.update(info, active, active & ended)
             active &= ~ended
@@ -202,6 +217,8 @@ def evaluate_population(
         lengths[out] = chunk_length[valid]
         observation_sums[out] = chunk_sums[valid]
         observation_square_sums[out] = chunk_square_sums[valid]
+        start_observations[out] = chunk_start[valid]
+        discounted_returns[out] = chunk_discounted[valid]
         for table, chunk, fill in zip(
             (final_info, any_info, sum_info), tracker.take(valid), (np.nan, 0.0, np.nan), strict=True
         ):
@@ -218,4 +235,6 @@ def evaluate_population(
         sum_info={key: v.reshape(shape) for key, v in sum_info.items()},
         observation_sums=observation_sums.reshape(*shape, -1),
         observation_square_sums=observation_square_sums.reshape(*shape, -1),
+        start_observations=None if discount is None else start_observations.reshape(*shape, -1),
+        discounted_returns=None if discount is None else discounted_returns.reshape(shape),
     )

@@ -1,4 +1,5 @@
-"""Paper-style figures: learning curves (Fig. 2 layout), the shaping trade-off, episode filmstrips."""
+"""Paper-style figures: learning curves (Fig. 2 layout), the critic against its returns, the shaping trade-off, episode
+filmstrips."""
 
 from __future__ import annotations
 
@@ -41,6 +42,37 @@ def learning_curves(title: str, conditions: dict[str, list[dict[str, np.ndarray]
         axes[0].set_ylim(-0.02, 1.02)
     axes[0].legend(fontsize=8)
     figure.suptitle(title)
+    figure.savefig(out, dpi=110)
+    plt.close(figure)
+    return out
+
+
+CRITIC_BAND = 2.0
+"""The factor within which an honest critic's estimate of its greedy policy stays of the measured return (issue 33)."""
+
+
+def critic_honesty(title: str, conditions: dict[str, list[dict[str, np.ndarray]]], out: Path) -> Path:
+    """The critic's estimate of its greedy policy over the policy's measured discounted return, from the validation
+    episodes' first states (``val_critic_over_return``, ``validation.critic_check``), against training episodes: one
+    line per seed, the band [1/2, 2] shaded, log scale.
+
+    Args:
+        conditions: label -> one dict of metrics.csv columns (arrays) per seed, those with the column.
+    """
+    figure, axis = plt.subplots(figsize=(6.5, 3.6), constrained_layout=True)
+    axis.axhspan(1 / CRITIC_BAND, CRITIC_BAND, color="0.9", label=f"within {CRITIC_BAND:g}x")
+    for label, seeds in conditions.items():
+        color = None
+        for i, seed in enumerate(seeds):
+            ratio = np.abs(seed["val_critic_over_return"])
+            (line,) = axis.plot(seed["episodes"], ratio, color=color, label=label if i == 0 else None)
+            color = line.get_color()
+    axis.axhline(1.0, color="0.5", linewidth=0.8)
+    axis.set_yscale("log")
+    axis.set_xlabel("training episodes")
+    axis.set_ylabel("|critic estimate / measured return|")
+    axis.legend(fontsize=8)
+    figure.suptitle(f"{title}: the critic against its policy's discounted return")
     figure.savefig(out, dpi=110)
     plt.close(figure)
     return out

@@ -15,7 +15,7 @@ import numpy as np
 from psrab.offscreen import INSTALL_HINT
 from psrab.report.conditions import FINAL_COLUMNS
 from psrab.report.cube_distance import bin_labels
-from psrab.report.figures import filmstrip, learning_curves, tilt_histogram, tradeoff
+from psrab.report.figures import critic_honesty, filmstrip, learning_curves, tilt_histogram, tradeoff
 from psrab.report.grasp import SIDE_TILT
 from psrab.report.hand_flip import FLIPPED_ANGLE
 from psrab.report.stats import INTERVAL_TEXT, Estimate
@@ -60,6 +60,14 @@ def _section(section: dict[str, Any], out_dir: Path, filmstrip_episodes: bool, n
     }
     figure = learning_curves(title, curves, section["reward_key"], out_dir / f"curves-{files}.png")
     lines = [f"## {algorithm.upper()} on {task}", "", f"![learning curves]({figure.name})", ""]
+    checked = {
+        label: [run for run in runs if "val_critic_over_return" in run]
+        for label, runs in curves.items()
+        if any("val_critic_over_return" in run for run in runs)
+    }
+    if checked:
+        figure = critic_honesty(title, checked, out_dir / f"critic-{files}.png")
+        lines += [f"![the critic against its policy's discounted return]({figure.name})", ""]
     lines += _final_table(entry, section.get("control_cost", False))
     lines += _per_run_table(entry, section["seeds"])
     lines += _comparison_table(entry)

@@ -42,8 +42,15 @@ CONTROL_COST_COLUMNS: dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]] 
 less the summed ``reward_ctrl`` (the task's own reward terms: Pusher's distance terms), and the control cost itself
 (minus that sum, >= 0), both in reward per episode; a run without the key has n/a."""
 
-CURVE_COLUMNS = ("episodes", "val_success_rate", "val_l1", "val_reward_per_step", "val_episode_return")
-"""The metrics.csv columns the learning curves draw."""
+CURVE_COLUMNS = (
+    "episodes",
+    "val_success_rate",
+    "val_l1",
+    "val_reward_per_step",
+    "val_episode_return",
+    "val_critic_over_return",
+)
+"""The metrics.csv columns the learning curves draw (the last only where ``validation.critic_check`` logged it)."""
 
 
 def machine() -> dict[str, Any]:

@@ -103,6 +103,11 @@ class ValidationConfig:
     """Training episodes between validations (paper: 2500)."""
     episodes: int = 1000
     """Validation episodes (at least 1), no exploration, bias still on for biased agents (paper: 1000)."""
+    critic_check: bool = False
+    """TD3 only (ours; off: the paper's validation): also log what the critic says the greedy policy earns from each
+    validation episode's first state, ``Q1(s_0, pi(s_0))``, against the discounted return it measured there (columns
+    ``val_critic_start_value``, ``val_discounted_return``, ``val_critic_over_return``;
+    ``psrab.run.validation.critic_against_returns``)."""
 
 
 @dataclass(frozen=True)
@@ -167,6 +172,8 @@ class TrainConfig:
                 raise ValueError(f"{name} must be >= 1, got {count}")
         if self.algorithm == "td3" and self.td3.demo_episodes:
             check_demonstration_task(self.task)
+        if self.validation.critic_check and self.algorithm != "td3":
+            raise ValueError(f"validation.critic_check needs TD3's critic, and {self.algorithm!r} has none")
         if self.td3.demo_tilt_gain is not None and self.task != "pick-and-lift":
             raise ValueError(f"td3.demo_tilt_gain applies to pick-and-lift's demonstrator only, not to {self.task!r}")
         if self.grasp != FRICTION_GRASP and self.task != "pick-and-lift":

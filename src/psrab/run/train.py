@@ -45,7 +45,7 @@ from psrab.run.final_measures import drop_final_episodes
 from psrab.run.log import MetricsLog, progress_bar
 from psrab.run.machine_record import record_environment
 from psrab.run.policy import POLICY_FILES
-from psrab.run.validation import validate
+from psrab.run.validation import critic_against_returns, episode_metrics, validation_episodes
 
 CHECKPOINT_FILE = "checkpoint.npz"
 
@@ -248,10 +248,15 @@ class _Run:
 
     def validate(self, results: EpisodeResults) -> None:
         """Log a row: the greedy policy's validation metrics and the training episodes' means since the last row."""
-        learner = self.learner
-        metrics = validate(
-            self.validation_env, learner.policy(), self.config.validation.episodes, self.config.bias.objective
+        learner, config = self.learner, self.config
+        discount = config.td3.gamma if config.validation.critic_check else None
+        evaluation = validation_episodes(
+            self.validation_env, learner.policy(), config.validation.episodes, None, discount
         )
+        metrics = episode_metrics(evaluation, config.bias.objective)
+        if discount is not None:
+            assert isinstance(learner, TD3Learner)  # TrainConfig refuses the check for ES
+            metrics.update(critic_against_returns(evaluation, learner.critic_value))
         row = {"episodes": learner.episodes, "env_steps": learner.env_steps, "wall_time_s": self.wall_time}
         row.update({f"val_{key}": value for key, value in metrics.items()})
         row.update(_training_summary(results))

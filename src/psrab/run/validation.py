@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import get_args
 
 import jax.numpy as jnp
@@ -42,9 +42,14 @@ def episode_metrics(evaluation: PopulationEvaluation, objective: str) -> dict[st
 
 
 def validation_episodes(
-    env: VectorEnv, policy: Policy, episodes: int, seeds: Sequence[int] | None = None
+    env: VectorEnv,
+    policy: Policy,
+    episodes: int,
+    seeds: Sequence[int] | None = None,
+    discount: float | None = None,
 ) -> PopulationEvaluation:
-    """Run ``episodes`` greedy episodes of ``policy`` on the batched ``env`` (default seeds: the validation set)."""
+    """Run ``episodes`` greedy episodes of ``policy`` on the batched ``env`` (default seeds: the validation set); with
+    a ``discount``, also record each episode's first observation and discounted return."""
     seeds = list(range(VALIDATION_SEED, VALIDATION_SEED + episodes)) if seeds is None else list(seeds)
     return evaluate_population(
         env,
@@ -52,7 +57,35 @@ def validation_episodes(
         seeds,
         policy.layer_sizes,
         hidden_activation=policy.activation,
+        discount=discount,
     )
+
+
+def critic_against_returns(
+    evaluation: PopulationEvaluation, critic_value: Callable[[np.ndarray], np.ndarray]
+) -> dict[str, float]:
+    """What a critic says its greedy policy earns against what the policy earned (issue 33's honesty check).
+
+    Args:
+        evaluation: greedy episodes run with a ``discount`` (:func:`validation_episodes`), gamma.
+        critic_value: ``Q1(s, pi(s))`` of observations (E, obs_dim) -> (E,), the learner's critic and actor.
+    Returns:
+        ``critic_start_value``: the mean over the episodes of the critic's value of each first state;
+        ``discounted_return``: the mean measured return ``sum_t gamma^t r_t`` from it. The episodes end at the time
+        limit T, so the measure misses at most ``gamma^T max|V|`` of the infinite sum the critic estimates (0.6% at
+        gamma 0.95 and T = 100); ``critic_over_return``: their ratio (NaN at a zero return).
+    """
+    if evaluation.start_observations is None or evaluation.discounted_returns is None:
+        raise ValueError("the episodes were run without a discount: validation_episodes(..., discount=gamma)")
+    values = np.asarray(
+        critic_value(evaluation.start_observations.reshape(-1, evaluation.start_observations.shape[-1]))
+    )
+    estimate, measured = float(np.mean(values)), float(np.mean(evaluation.discounted_returns))
+    return {
+        "critic_start_value": estimate,
+        "discounted_return": measured,
+        "critic_over_return": estimate / measured if measured else float("nan"),
+    }
 
 
 def validate(

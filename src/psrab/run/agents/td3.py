@@ -29,7 +29,9 @@ from psrab.learn.replay import ReplayBuffer
 from psrab.learn.td3 import (
     HIDDEN_ACTIVATION,
     TD3State,
+    act,
     critic_action_gradient,
+    critic_apply,
     epsilon_schedule,
     td3_init,
     td3_state_from_arrays,
@@ -152,6 +154,13 @@ class TD3Learner:
         (B for r = 1), a function of the step count alone, so a resumed run updates exactly as an uninterrupted one."""
         ratio, steps = self.config.td3.updates_per_transition, self.collector.env_steps
         return math.floor(ratio * steps) - math.floor(ratio * (steps - self.collector.num_envs))
+
+    def critic_value(self, obs: np.ndarray) -> np.ndarray:
+        """``Q1(s, pi(s))``: what the online critic says the greedy policy earns from observations (E, obs_dim) ->
+        (E,), in the task's reward units discounted by gamma."""
+        state = self._settle()
+        obs = jnp.asarray(obs, jnp.float32)
+        return np.asarray(critic_apply(state.critics[0], obs, act(state.actor, obs)))
 
     def policy(self) -> Policy:
         sizes = (self.obs_dim, *self.config.td3.hidden_sizes, self.act_dim)
