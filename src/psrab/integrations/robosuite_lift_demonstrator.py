@@ -27,6 +27,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from psrab.envs.scripted import damped_least_squares
+
 
 class ScriptedLift:
     """The controller (see the module docstring); ``controller(suite_env)`` is the action (n + 1,) of one robosuite
@@ -84,7 +86,7 @@ class ScriptedLift:
                 self.orientation_gain * np.cross(hand_z, [0.0, 0.0, -1.0]),
             ]
         )
-        qd = jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + self.damping**2 * np.eye(6), twist)
+        qd = damped_least_squares(jacobian, twist, self.damping)
         speed = robot.part_controllers["right"].output_max  # rad/s of action 1 (JOINT_VELOCITY, input_max 1)
         return np.append(np.clip(qd / speed, -1.0, 1.0), grip)
 
