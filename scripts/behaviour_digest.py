@@ -560,7 +560,8 @@ def spec_cases(only: str) -> Iterator[tuple[str, Outcome]]:
         try:
             spec = load_spec(path)
         except ValueError as error:  # a spec of an extra's env (robosuite) where the extra is not installed
-            yield f"spec/{path.stem}", Outcome(refusal(error), "refused", f"{type(error).__name__}: {error}")
+            if _selected(f"spec/{path.stem}", only):
+                yield f"spec/{path.stem}", Outcome(refusal(error), "refused", f"{type(error).__name__}: {error}")
             continue
         for budget in sorted(spec.budgets):
             name = f"spec/{path.stem}/{budget}"
