@@ -75,7 +75,7 @@ def test_demonstrations_count_apart_from_the_warmup_and_sit_in_the_checkpointed_
 def test_tasks_without_a_scripted_controller_refuse_demonstrations():
     config = preset("quick", "td3", "reach-obstacle")
     with pytest.raises(
-        ValueError, match=r"task 'reach-obstacle' has none; tasks with one: \['pick-and-lift', 'reach'\]"
+        ValueError, match=r"task 'reach-obstacle' has none; tasks with one: pick-and-lift, reach, robosuite:Lift/ROBOT"
     ):
         replace(config, td3=dataclasses.replace(config.td3, demo_episodes=5))
     with pytest.raises(ValueError, match="demo_episodes must be >= 0, got -1"):

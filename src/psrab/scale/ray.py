@@ -186,17 +186,19 @@ def concatenate_results(parts: Sequence[ResultT]) -> ResultT:
     """Join results of consecutive workers (a :class:`PopulationEvaluation` or :class:`CompletedEpisodes`
     each, in the given order) along their first axis.
 
-    An info key missing from a part (its env never reported it) is NaN there (final, sum) or 0.0 (any).
+    An info key missing from a part (its env never reported it) is NaN there (final, sum) or 0.0 (any); a field
+    that no part recorded (None: an evaluation without a discount) stays None.
     """
     shapes = [p.returns.shape for p in parts]
     fills = {"final_info": np.nan, "any_info": 0.0, "sum_info": np.nan}
-    joined = {
-        field.name: _stack_info([getattr(p, field.name) for p in parts], shapes, fills[field.name])
-        if field.name in fills
-        else np.concatenate([getattr(p, field.name) for p in parts])
-        for field in dataclasses.fields(parts[0])
-    }
-    return type(parts[0])(**joined)
+
+    def joined(name: str) -> Any:
+        values = [getattr(p, name) for p in parts]
+        if name in fills:
+            return _stack_info(values, shapes, fills[name])
+        return None if all(value is None for value in values) else np.concatenate(values)
+
+    return type(parts[0])(**{field.name: joined(field.name) for field in dataclasses.fields(parts[0])})
 
 
 class RayESEvaluator:
