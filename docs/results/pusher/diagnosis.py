@@ -3,12 +3,14 @@
 Each run's last policy (``docs/results/raw/pusher/<run>/policy.npz``) plays 20 greedy episodes (task seeds from the
 validation seed on) under psrab.wrap's torque bias at several step sizes alpha (1/s) and velocity gains k (1/s, of
 ``JointTorque``; alpha 0: no bias, L1 still measured), and the mean return, final L1 and mean |torque| of the policy
-and of the bias are printed. Usage: ``python docs/results/pusher/diagnosis.py`` (about a minute per run on 2 cores).
+and of the bias are printed. Usage: ``python docs/results/pusher/diagnosis.py [RUNS_DIR]`` (default: the published
+runs; about a minute per run on 2 cores).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import sys
 from pathlib import Path
 
 import gymnasium as gym
@@ -60,14 +62,14 @@ def measure(run: Path, alpha: float, gain: float) -> tuple[float, float, float, 
     return float(np.mean(returns)), float(np.mean(final_l1)), float(np.mean(policy_torque)), float(np.mean(bias_torque))
 
 
-def main() -> None:
+def main(raw: Path = RAW) -> None:
     print("| run (trained with) | alpha | k | return | final L1 | policy torque (N m) | bias torque (N m) |")
     print("|---|---:|---:|---:|---:|---:|---:|")
-    for run in sorted(RAW.iterdir()):
+    for run in sorted(raw.iterdir()):
         for alpha, gain in BIASES:
             values = measure(run, alpha, gain)
             print(f"| {run.name} | {alpha:g} | {gain:g} | " + " | ".join(f"{v:.2f}" for v in values) + " |")
 
 
 if __name__ == "__main__":
-    main()
+    main(Path(sys.argv[1]) if len(sys.argv) > 1 else RAW)
