@@ -16,8 +16,9 @@ is qd / u (u the arm controller's ``output_max``, rad/s per action unit) clipped
 open, +1 closed). The cube is small against the opening of robosuite's grippers, so the hand's yaw is not aligned
 with it.
 
-With robosuite 1.5.2's Panda at a 100-step horizon it lifts the cube in 20 of 20 seeded episodes (34-41 steps),
-with psrab's bias towards the upright pose and without (``tests/integrations/test_robosuite_lift_demonstrator.py``).
+With robosuite 1.5.2's Panda at a 200-step horizon it lifted the cube in 20 of 20 seeded episodes with psrab's bias
+towards the upright pose and in 10 of 10 without, in 34-41 steps; its test runs 8 seeds each at a 100-step horizon
+(``tests/integrations/test_robosuite_lift_demonstrator.py``).
 """
 
 from __future__ import annotations
