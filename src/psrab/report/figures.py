@@ -54,24 +54,25 @@ CRITIC_BAND = 2.0
 def critic_honesty(title: str, conditions: dict[str, list[dict[str, np.ndarray]]], out: Path) -> Path:
     """The critic's estimate of its greedy policy over the policy's measured discounted return, from the validation
     episodes' first states (``val_critic_over_return``, ``validation.critic_check``), against training episodes: one
-    line per seed, the band [1/2, 2] shaded, log scale.
+    line per seed, the band [1/2, 2] shaded, log scale, the conditions named below the axes.
 
     Args:
         conditions: label -> one dict of metrics.csv columns (arrays) per seed, those with the column.
     """
-    figure, axis = plt.subplots(figsize=(6.5, 3.6), constrained_layout=True)
+    figure, axis = plt.subplots(figsize=(7.5, 3.6 + 0.3 * len(conditions)), layout="constrained")
     axis.axhspan(1 / CRITIC_BAND, CRITIC_BAND, color="0.9", label=f"within {CRITIC_BAND:g}x")
     for label, seeds in conditions.items():
         color = None
         for i, seed in enumerate(seeds):
             ratio = np.abs(seed["val_critic_over_return"])
-            (line,) = axis.plot(seed["episodes"], ratio, color=color, label=label if i == 0 else None)
+            name = textwrap.fill(f"{label} (n={len(seeds)})", 100) if i == 0 else None
+            (line,) = axis.plot(seed["episodes"], ratio, color=color, label=name)
             color = line.get_color()
     axis.axhline(1.0, color="0.5", linewidth=0.8)
     axis.set_yscale("log")
     axis.set_xlabel("training episodes")
     axis.set_ylabel("|critic estimate / measured return|")
-    axis.legend(fontsize=8)
+    figure.legend(loc="outside lower center", fontsize=7)
     figure.suptitle(f"{title}: the critic against its policy's discounted return")
     figure.savefig(out, dpi=110)
     plt.close(figure)
