@@ -120,6 +120,7 @@ from psrab.bias.readout import TASK_ROWS, ArmReadout, SimulationReadout, check_t
 from psrab.bias.servo import commanded_velocity
 from psrab.robot.arm import ArmDescription, PositionServo
 from psrab.robot.description import Robot, check_actions
+from psrab.robot.kinematics import body_ancestry
 
 LIMIT_MARGIN = 0.1
 """The joint-limit guard's default margin m (rad): the bias takes no joint closer than this to a limit."""
@@ -598,13 +599,8 @@ class SelfContacts:
     """
 
     def __init__(self, model: mujoco.MjModel, joint_ids: list[int]):
-        above = np.zeros((model.nbody, model.nbody), dtype=bool)
+        above = body_ancestry(model)
         """above[b, a]: body a is b or a body b hangs from (the world body excluded)."""
-        for body in range(1, model.nbody):
-            ancestor = body
-            while ancestor != 0:
-                above[body, ancestor] = True
-                ancestor = model.body_parentid[ancestor]
         self.model = model
         self.above = above
         self.moves = above[:, model.jnt_bodyid[joint_ids]]

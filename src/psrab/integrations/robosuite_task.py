@@ -42,6 +42,7 @@ from robosuite.environments.manipulation.two_arm_env import TwoArmEnv
 from robosuite.wrappers import GymWrapper
 
 from psrab.integrations.robosuite import SINGLE_ARM_ROBOTS, joint_velocity_config, reseed
+from psrab.robot.kinematics import body_ancestry
 
 CONTROLLER = "JOINT_VELOCITY"
 """The one robosuite controller psrab biases (``psrab.integrations.robosuite``)."""
@@ -122,18 +123,12 @@ class TableContacts:
             for gripper in robot.gripper.values()
             for name in gripper.important_geoms[side]
         }
-        robot_geoms = np.zeros(model.ngeom, bool)
-        table_geoms = np.zeros(model.ngeom, bool)
-        for geom in range(model.ngeom):
-            body = model.geom_bodyid[geom]
-            table_geoms[geom] = model.body(body).name.startswith("table")
-            while body not in (root, 0):
-                body = model.body_parentid[body]
-            robot_geoms[geom] = body == root
+        table_bodies = np.array([model.body(body).name.startswith("table") for body in range(model.nbody)])
         self.model = model
         """The model whose geoms these are (a hard reset builds a new one)."""
-        self.robot_geoms, self.table_geoms = robot_geoms, table_geoms
-        self.arm_geoms = robot_geoms.copy()
+        self.robot_geoms = body_ancestry(model)[model.geom_bodyid, root]
+        self.table_geoms = table_bodies[model.geom_bodyid]
+        self.arm_geoms = self.robot_geoms.copy()
         self.arm_geoms[list(fingers)] = False
 
     def __call__(self, data: mujoco.MjData) -> tuple[bool, bool]:

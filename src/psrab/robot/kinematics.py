@@ -31,6 +31,18 @@ def as_slice(indices: Sequence[int] | np.ndarray) -> slice | np.ndarray:
     return slice(start, start + len(indices)) if consecutive else indices
 
 
+def body_ancestry(model: mujoco.MjModel) -> np.ndarray:
+    """``above[b, a]``, (nbody, nbody) bool: body a is body b or a body b hangs from (its parent, its parent's
+    parent, ...), the world body (0) excluded, so that no body hangs from the world."""
+    above = np.zeros((model.nbody, model.nbody), dtype=bool)
+    for body in range(1, model.nbody):
+        ancestor = body
+        while ancestor != 0:
+            above[body, ancestor] = True
+            ancestor = model.body_parentid[ancestor]
+    return above
+
+
 def _names(model: mujoco.MjModel, kind: str, count: int) -> list[str]:
     return [name for name in (getattr(model, kind)(i).name for i in range(count)) if name]
 
