@@ -1,5 +1,6 @@
-"""TD3's levers against a diverging critic (issue 33, item 1; all off by default): layer-normalised critic layers,
-bootstrap targets clipped to the reward's bound, gradient-norm clipping."""
+"""TD3's levers against a critic that leaves its policy's returns (issue 33, item 1; all off by default):
+layer-normalised critic layers, bootstrap targets clipped to the reward's bound, gradient-norm clipping, and a target
+that weights the twins' minimum against their mean."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from psrab.learn.networks import mlp_apply, mlp_init
+from psrab.learn.networks import actor_apply, mlp_apply, mlp_init
 from psrab.learn.replay import Batch
 from psrab.learn.td3 import (
     TD3Config,
@@ -86,6 +87,33 @@ def test_clipped_targets_never_leave_the_rewards_bound(reward, q_scale):
     assert np.all(np.abs(clipped) <= bound * (1 + 1e-6))
 
 
+@settings(deadline=None, max_examples=20)
+@given(weight=st.floats(0.0, 1.0), bias=st.floats(-50.0, 50.0))
+def test_the_weighted_target_mixes_the_twins_minimum_and_mean_as_hand_computed(weight, bias):
+    key = jax.random.PRNGKey(0)
+    actor = mlp_init(key, (OBS, 4, ACT))
+    low, high = mlp_init(jax.random.PRNGKey(1), (OBS + ACT, 4, 1)), mlp_init(jax.random.PRNGKey(2), (OBS + ACT, 4, 1))
+    high[-1] = {"W": high[-1]["W"], "b": high[-1]["b"] + bias}  # the twins disagree by about `bias`
+    common = dict(
+        reward=jnp.array([1.0, -2.0, 0.5]),
+        next_obs=jnp.arange(9.0).reshape(3, OBS) / 9,
+        terminated=jnp.array([0.0, 0.0, 1.0]),
+        horizon=jnp.ones(3),
+        noise=jnp.zeros((3, ACT)),
+        gamma=0.9,
+        target_noise=0.1,
+        target_noise_clip=0.5,
+    )
+    next_action = actor_apply(actor, common["next_obs"])  # no noise drawn
+    q1, q2 = (np.asarray(critic_apply(twin, common["next_obs"], next_action)) for twin in (low, high))
+    twins = weight * np.minimum(q1, q2) + (1 - weight) * (q1 + q2) / 2
+    expected = np.asarray(common["reward"]) + 0.9 * (1 - np.asarray(common["terminated"])) * twins
+    got = td3_target(actor, (low, high), **common, min_weight=weight)
+    np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-4)
+    plain = td3_target(actor, (low, high), **common)  # TD3's target, bit for bit at weight 1
+    np.testing.assert_array_equal(td3_target(actor, (low, high), **common, min_weight=1.0), plain)
+
+
 def test_a_critic_taught_rewards_beyond_its_bound_stays_within_it():
     rng = np.random.default_rng(0)
     config = dataclasses.replace(SMALL, critic_learning_rate=3e-2, tau=1.0, policy_delay=1)
@@ -142,6 +170,7 @@ def test_a_state_with_a_lever_round_trips_through_its_arrays(change):
         ({"reward_bound": 0.0}, "reward_bound must be finite and > 0 .or unset., got 0.0"),
         ({"max_grad_norm": float("nan")}, "max_grad_norm must be finite and > 0 .or unset., got nan"),
         ({"reward_bound": 1.0, "gamma": 1.0}, "reward_bound .* needs gamma < 1, got 1.0"),
+        ({"target_min_weight": 1.5}, r"target_min_weight must be in \[0, 1\], got 1.5"),
     ],
 )
 def test_bad_lever_values_are_refused_by_name(change, message):
@@ -152,3 +181,4 @@ def test_bad_lever_values_are_refused_by_name(change, message):
 def test_the_levers_are_off_by_default():
     config = TD3Config()
     assert (config.critic_layer_norm, config.reward_bound, config.max_grad_norm) == (False, None, None)
+    assert config.target_min_weight == 1.0  # TD3's clipped double Q

@@ -134,6 +134,11 @@ class TD3Config:
     max_grad_norm: float | None = None
     """Clip each gradient (the critics', the actor's) to this global L2 norm before Adam (ours; None: no clipping,
     as the paper)."""
+    target_min_weight: float = 1.0
+    """w: the bootstrap target takes ``w * min(Q1', Q2') + (1 - w) * (Q1' + Q2') / 2`` of the target twins (ours;
+    1: TD3's clipped double Q, as the paper; 0: their mean). A lever against a critic that *under*estimates: the
+    minimum's pessimism is paid at every bootstrap step, so it compounds over the steps between a state and its
+    rewards (weighting the twins: He & Hou 2020, WD3)."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "hidden_sizes", hidden_layer_sizes(self.hidden_sizes, "td3.hidden_sizes"))
@@ -177,6 +182,8 @@ class TD3Config:
                 "batch_size and buffer_capacity must be >= 1 and warmup_steps >= 0, got "
                 f"{self.batch_size}, {self.buffer_capacity}, {self.warmup_steps}"
             )
+        if not 0.0 <= self.target_min_weight <= 1.0:
+            raise ValueError(f"target_min_weight must be in [0, 1], got {self.target_min_weight}")
         for name in ("reward_bound", "max_grad_norm"):
             value = getattr(self, name)
             if value is not None and not (np.isfinite(value) and value > 0):
@@ -343,12 +350,14 @@ def td3_target(
     target_noise: float,
     target_noise_clip: float,
     value_bound: float | None = None,
+    min_weight: float = 1.0,
 ) -> jax.Array:
     """TD3 bootstrap target with clipped double-Q and target-policy smoothing.
 
     ``a' = clip(pi'(s') + clip(target_noise * noise, -c, c), -1, 1)`` and
     ``y = r + gamma^horizon * (1 - terminated) * min(Q1'(s', a'), Q2'(s', a'))`` (``r`` sums the discounted
-    rewards of ``horizon`` env steps; for one-step transitions, horizon 1, the usual ``r + gamma ...``).
+    rewards of ``horizon`` env steps; for one-step transitions, horizon 1, the usual ``r + gamma ...``). With
+    ``min_weight`` w < 1 the minimum is replaced by ``w * min + (1 - w) * mean`` of the twins.
 
     Args:
         actor_target, critics_target: target networks.
@@ -359,6 +368,7 @@ def td3_target(
         noise: ``(B, act_dim)`` standard-normal draws (scaled by ``target_noise`` here).
         gamma, target_noise, target_noise_clip: as in :class:`TD3Config`.
         value_bound: clip the targets to [-value_bound, value_bound] (``reward_bound / (1 - gamma)``), or None.
+        min_weight: :attr:`TD3Config.target_min_weight`.
 
     Returns:
         ``(B,)`` targets (no gradient flows through them).
@@ -367,7 +377,10 @@ def td3_target(
     next_action = jnp.clip(actor_apply(actor_target, next_obs, HIDDEN_ACTIVATION) + smoothing, -1.0, 1.0)
     q1 = critic_apply(critics_target[0], next_obs, next_action)
     q2 = critic_apply(critics_target[1], next_obs, next_action)
-    target = reward + gamma**horizon * (1.0 - terminated) * jnp.minimum(q1, q2)
+    twins = jnp.minimum(q1, q2)
+    if min_weight != 1.0:
+        twins = min_weight * twins + (1.0 - min_weight) * 0.5 * (q1 + q2)
+    target = reward + gamma**horizon * (1.0 - terminated) * twins
     if value_bound is not None:
         target = jnp.clip(target, -value_bound, value_bound)
     return jax.lax.stop_gradient(target)
@@ -414,6 +427,7 @@ def _update(
         target_noise=config.target_noise,
         target_noise_clip=config.target_noise_clip,
         value_bound=None if config.reward_bound is None else config.reward_bound / (1.0 - config.gamma),
+        min_weight=config.target_min_weight,
     )
 
     def critic_loss(critics: Critics) -> tuple[jax.Array, jax.Array]:
