@@ -23,23 +23,21 @@ from pathlib import Path
 
 import jax.numpy as jnp
 import numpy as np
+from gymnasium.vector import VectorEnv
 
-from psrab.learn.td3 import act, critic_apply, td3_state_from_arrays
+from psrab.learn.td3 import TD3State, act, critic_apply, td3_state_from_arrays
 from psrab.run.checkpoint import load_checkpoint, split_parts
-from psrab.run.config import read_run_config
+from psrab.run.config import TrainConfig, read_run_config
 from psrab.run.env_from_config import make_env
 from psrab.run.seeds import VALIDATION_SEED
 
 STEPS_SHOWN = (0, 10, 20, 30, 40)
 
 
-def play(run_dir: str, episodes: int, noise: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Q1 (T, E), return-to-go G (T, E) and success at any step (E,) of ``episodes`` episodes, actions noised."""
-    config = replace(read_run_config(run_dir), nthread=0)
-    env = make_env(config, episodes, shaped=False)
-    arrays, _ = load_checkpoint(Path(run_dir) / "checkpoint.npz")
-    obs_dim, act_dim = env.single_observation_space.shape[0], env.single_action_space.shape[0]
-    state = td3_state_from_arrays(split_parts(arrays)["td3"], obs_dim, act_dim, config.td3)
+def play(env: VectorEnv, config: TrainConfig, state: TD3State, noise: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Q1 (T, E), return-to-go G (T, E) and success at any step (E,) of the E episodes of the batched ``env`` (from
+    the validation seeds), actions noised."""
+    episodes = env.num_envs
     rng = np.random.default_rng(0)
     obs, _ = env.reset(seed=[VALIDATION_SEED + i for i in range(episodes)])
     values, rewards, success = [], [], np.zeros(episodes, bool)
@@ -53,7 +51,6 @@ def play(run_dir: str, episodes: int, noise: float) -> tuple[np.ndarray, np.ndar
         obs, reward, _, _, info = env.step(np.clip(action + jitter, -1.0, 1.0))
         rewards.append(reward)
         success |= info["is_success"]
-    env.close()
     to_go, running = np.zeros((len(rewards), episodes)), np.zeros(episodes)
     for t in reversed(range(len(rewards))):
         running = rewards[t] + config.td3.gamma * running
@@ -62,10 +59,14 @@ def play(run_dir: str, episodes: int, noise: float) -> tuple[np.ndarray, np.ndar
 
 
 def main(run_dir: str, episodes: int = 50) -> None:
-    target_noise = read_run_config(run_dir).td3.target_noise
+    config = replace(read_run_config(run_dir), nthread=0)
+    env = make_env(config, episodes, shaped=False)
+    obs_dim, act_dim = env.single_observation_space.shape[0], env.single_action_space.shape[0]
+    arrays, _ = load_checkpoint(Path(run_dir) / "checkpoint.npz")
+    state = td3_state_from_arrays(split_parts(arrays)["td3"], obs_dim, act_dim, config.td3)
     print(f"{run_dir} ({episodes} episodes from the table, validation seeds): mean Q1 / mean G_t (ratio)")
-    for noise in (0.0, target_noise):
-        values, to_go, success = play(run_dir, episodes, noise)
+    for noise in (0.0, config.td3.target_noise):
+        values, to_go, success = play(env, config, state, noise)
         cells = ", ".join(
             f"t={t}: {values[t].mean():.1f} / {to_go[t].mean():.1f} ({values[t].mean() / to_go[t].mean():.2f})"
             for t in STEPS_SHOWN
