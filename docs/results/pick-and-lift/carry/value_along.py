@@ -34,7 +34,9 @@ from psrab.run.seeds import VALIDATION_SEED
 STEPS_SHOWN = (0, 10, 20, 30, 40)
 
 
-def play(env: VectorEnv, config: TrainConfig, state: TD3State, noise: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def play(
+    env: VectorEnv, config: TrainConfig, state: TD3State, noise: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Q1 (T, E), return-to-go G (T, E) and success at any step (E,) of the E episodes of the batched ``env`` (from
     the validation seeds), actions noised."""
     episodes = env.num_envs
