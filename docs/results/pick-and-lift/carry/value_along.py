@@ -75,6 +75,7 @@ def main(run_dir: str, episodes: int = 50) -> None:
         )
         label = "greedy" if noise == 0.0 else f"noise {noise}"
         print(f"  {label} (success {success.mean():.2f}): {cells}")
+    env.close()
 
 
 if __name__ == "__main__":
