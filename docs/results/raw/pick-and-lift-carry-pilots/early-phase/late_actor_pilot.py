@@ -2,7 +2,7 @@
 initial weights for the first HOLD env steps, so that the critics first fit the warm-up data and the untrained
 actor's value; stopped after STOP validations.
 
-Usage: ``python late_actor_pilot.py SPEC_RUN_DIR NAME STOP HOLD`` (writes /work/pilots/early/NAME).
+Usage: ``python late_actor_pilot.py SPEC_RUN_DIR NAME STOP HOLD`` (writes experiments/early-phase-pilots/NAME).
 """
 
 import dataclasses
@@ -31,5 +31,5 @@ def held_advance(self: agent.TD3Learner) -> object:
 
 
 agent.TD3Learner.advance = held_advance
-config = dataclasses.replace(config, run_name=name, runs_dir="/work/pilots/early")
+config = dataclasses.replace(config, run_name=name, runs_dir="experiments/early-phase-pilots")
 train(config, resume=False, show_progress=False, stop_after=stop)

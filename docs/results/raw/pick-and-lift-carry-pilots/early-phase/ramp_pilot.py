@@ -1,7 +1,7 @@
 """Pilot, not an option of psrab: a run whose training grasped-start share grows linearly from 0 to its config's
 share over RAMP env steps (set on the training env's task before each step), stopped after STOP validations.
 
-Usage: ``python ramp_pilot.py SPEC_RUN_DIR NAME STOP RAMP`` (writes /work/pilots/early/NAME).
+Usage: ``python ramp_pilot.py SPEC_RUN_DIR NAME STOP RAMP`` (writes experiments/early-phase-pilots/NAME).
 """
 
 import dataclasses
@@ -24,5 +24,5 @@ def ramped_advance(self: agent.TD3Learner) -> object:
 
 
 agent.TD3Learner.advance = ramped_advance
-config = dataclasses.replace(config, run_name=name, runs_dir="/work/pilots/early")
+config = dataclasses.replace(config, run_name=name, runs_dir="experiments/early-phase-pilots")
 train(config, resume=False, show_progress=False, stop_after=stop)
