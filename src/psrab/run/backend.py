@@ -22,6 +22,11 @@ from psrab.run.config import TrainConfig
 class Backend(Protocol):
     """Builds the learners' env-facing parts."""
 
+    def start(self, config: TrainConfig) -> None:
+        """Start what the backend runs on, before this process builds its envs and learner: a process forked after
+        JAX has started its threads may deadlock, and JAX warns of it ("os.fork() was called")."""
+        ...
+
     def td3_collector(
         self, config: TrainConfig, env: VectorEnv, buffer: ReplayBuffer, **collector_args: Any
     ) -> ExperienceCollector:
@@ -36,6 +41,9 @@ class Backend(Protocol):
 class LocalBackend:
     """Experience and fitness from this process, over the run's batched env."""
 
+    def start(self, config: TrainConfig) -> None:
+        return None
+
     def td3_collector(
         self, config: TrainConfig, env: VectorEnv, buffer: ReplayBuffer, **collector_args: Any
     ) -> ExperienceCollector:
@@ -47,6 +55,11 @@ class LocalBackend:
 
 class RayBackend:
     """Experience and fitness from Ray actors with their own envs (the run's env is then used for nothing else)."""
+
+    def start(self, config: TrainConfig) -> None:
+        from psrab.scale.ray import connect
+
+        connect(config)  # ray.init forks Ray's own processes from this one
 
     def td3_collector(
         self, config: TrainConfig, env: VectorEnv, buffer: ReplayBuffer, **collector_args: Any

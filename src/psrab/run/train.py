@@ -37,6 +37,7 @@ from psrab.learn.vector_env import EpisodeResults
 from psrab.run.agents.es import ESLearner
 from psrab.run.agents.protocol import Learner
 from psrab.run.agents.td3 import TD3Learner
+from psrab.run.backend import backend_of
 from psrab.run.best_policy import RANKING, ranks_above, validation_record
 from psrab.run.checkpoint import join_parts, load_checkpoint, save_checkpoint, split_parts
 from psrab.run.config import TrainConfig, read_run_config, replace, to_dict
@@ -97,6 +98,7 @@ def train(
     # The run folder, the envs and the learner (restored when resuming); a fresh run validates at 0 episodes. The
     # folder is written once the envs and the learner are built, so a config they refuse leaves nothing behind.
     config, run_dir = _resolve_run_folder(config, resume, extend_to)
+    backend_of(config).start(config)  # before JAX's threads: Ray's processes are forked from this one
     env = make_env(config, config.num_envs)
     validation_env = make_env(config, min(config.num_envs, max(config.validation.episodes, 1)), shaped=False)
     learner = _build_learner(config, env)
