@@ -1,6 +1,6 @@
 """TD3's levers against a critic that leaves its policy's returns (issue 33, item 1; all off by default):
-layer-normalised critic layers, bootstrap targets clipped to the reward's bound, gradient-norm clipping, and a target
-that weights the twins' minimum against their mean."""
+layer-normalised critic layers, bootstrap targets clipped to the reward's bound, gradient-norm clipping, a target
+that weights the twins' minimum against their mean, and an ensemble of more than two critics."""
 
 from __future__ import annotations
 
@@ -17,6 +17,7 @@ from psrab.learn.networks import actor_apply, mlp_apply, mlp_init
 from psrab.learn.replay import Batch
 from psrab.learn.td3 import (
     TD3Config,
+    actor_value,
     critic_apply,
     td3_init,
     td3_state_from_arrays,
@@ -150,8 +151,49 @@ def test_gradient_clipping_bounds_each_step_of_the_critics():
     assert first_adam_input(dataclasses.replace(config, max_grad_norm=1.0)) == pytest.approx(1.0, rel=1e-4)
 
 
+def test_an_ensembles_target_takes_the_drawn_pair_and_its_actor_the_ensembles_mean():
+    actor = mlp_init(jax.random.PRNGKey(0), (OBS, 8, ACT))
+    critics = tuple(mlp_init(jax.random.PRNGKey(10 + i), (OBS + ACT, 8, 1)) for i in range(4))
+    rng = np.random.default_rng(7)
+    common = dict(
+        reward=jnp.asarray(rng.normal(size=5), jnp.float32),
+        next_obs=jnp.asarray(rng.normal(size=(5, OBS)), jnp.float32),
+        terminated=jnp.zeros(5),
+        horizon=jnp.ones(5),
+        noise=jnp.zeros((5, ACT)),
+        gamma=0.9,
+        target_noise=0.1,
+        target_noise_clip=0.5,
+    )
+    next_action = actor_apply(actor, common["next_obs"])
+    q = [np.asarray(critic_apply(critic, common["next_obs"], next_action)) for critic in critics]
+    got = td3_target(actor, critics, **common, min_weight=0.75, pair=jnp.array([3, 1]))
+    twins = 0.75 * np.minimum(q[3], q[1]) + 0.25 * (q[3] + q[1]) / 2
+    np.testing.assert_allclose(got, np.asarray(common["reward"]) + 0.9 * twins, rtol=1e-5, atol=1e-5)
+    with pytest.raises(ValueError, match="4 target critics: td3_target needs the pair"):
+        td3_target(actor, critics, **common)
+    obs, action = common["next_obs"], next_action
+    np.testing.assert_allclose(actor_value(critics, obs, action), np.mean(q, axis=0), rtol=1e-5, atol=1e-6)
+    np.testing.assert_array_equal(actor_value(critics[:2], obs, action), q[0])  # the twins: Q1, as TD3
+
+
+def test_every_critic_of_an_ensemble_learns_and_the_twins_draw_no_pair():
+    config = dataclasses.replace(SMALL, critics=3, policy_delay=1)
+    state = td3_init(jax.random.PRNGKey(2), OBS, ACT, config)
+    assert len(state.critics) == 3
+    twins = td3_init(jax.random.PRNGKey(2), OBS, ACT, SMALL)
+    for member, twin in zip(state.critics[:2], twins.critics, strict=True):  # the first two are the twins' draws
+        np.testing.assert_array_equal(member[0]["W"], twin[0]["W"])
+    updated, _ = td3_update(state, _batch(np.random.default_rng(3)), config)
+    for before, after in zip(state.critics, updated.critics, strict=True):
+        assert not np.array_equal(before[0]["W"], after[0]["W"])
+    assert not np.array_equal(state.actor[0]["W"], updated.actor[0]["W"])
+
+
 @pytest.mark.parametrize(
-    "change", [{"critic_layer_norm": True}, {"max_grad_norm": 0.5}, {"reward_bound": 1.0}], ids=lambda c: next(iter(c))
+    "change",
+    [{"critic_layer_norm": True}, {"max_grad_norm": 0.5}, {"reward_bound": 1.0}, {"critics": 4}],
+    ids=lambda c: next(iter(c)),
 )
 def test_a_state_with_a_lever_round_trips_through_its_arrays(change):
     config = dataclasses.replace(SMALL, **change)
@@ -159,8 +201,8 @@ def test_a_state_with_a_lever_round_trips_through_its_arrays(change):
     restored = td3_state_from_arrays(td3_state_to_arrays(state), OBS, ACT, config)
     for a, b in zip(jax.tree_util.tree_leaves(state), jax.tree_util.tree_leaves(restored), strict=True):
         np.testing.assert_array_equal(a, b)
-    if change == {"critic_layer_norm": True}:
-        with pytest.raises(ValueError):  # a layer-normed checkpoint does not load into the paper's critics
+    if change in ({"critic_layer_norm": True}, {"critics": 4}):
+        with pytest.raises(ValueError):  # such a checkpoint does not load into the paper's critics
             td3_state_from_arrays(td3_state_to_arrays(state), OBS, ACT, SMALL)
 
 
@@ -171,6 +213,7 @@ def test_a_state_with_a_lever_round_trips_through_its_arrays(change):
         ({"max_grad_norm": float("nan")}, "max_grad_norm must be finite and > 0 .or unset., got nan"),
         ({"reward_bound": 1.0, "gamma": 1.0}, "reward_bound .* needs gamma < 1, got 1.0"),
         ({"target_min_weight": 1.5}, r"target_min_weight must be in \[0, 1\], got 1.5"),
+        ({"critics": 1}, r"critics must be >= 2 .the twins' minimum needs a pair., got 1"),
     ],
 )
 def test_bad_lever_values_are_refused_by_name(change, message):
@@ -182,3 +225,4 @@ def test_the_levers_are_off_by_default():
     config = TD3Config()
     assert (config.critic_layer_norm, config.reward_bound, config.max_grad_norm) == (False, None, None)
     assert config.target_min_weight == 1.0  # TD3's clipped double Q
+    assert config.critics == 2  # TD3's twins

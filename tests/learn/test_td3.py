@@ -211,7 +211,8 @@ def test_config_validation() -> None:
 
 
 def test_behaviour_cloning_loss_hand_computed() -> None:
-    # Actor pi(s) = tanh(s) (one linear layer); critic Q1(s, a) = relu(c a + 5): it prefers a > 0 for c = 1.
+    # Actor pi(s) = tanh(s) (one linear layer); critic Q1(s, a) = relu(c a + 5): it prefers a > 0 for c = 1. Both
+    # twins are that critic (the actor reads Q1).
     from psrab.learn.td3 import _actor_loss
 
     config = TD3Config(demo_episodes=1, bc_weight=2.0)
@@ -233,9 +234,9 @@ def test_behaviour_cloning_loss_hand_computed() -> None:
         cloning = np.mean(better * (np.tanh([0.2, 0.4]) - [0.9, -0.9]) ** 2)
         expected = -np.mean(q) / np.mean(np.abs(q)) + 2.0 * cloning
         assert better.tolist() == ([True, False] if c > 0 else [False, True])
-        np.testing.assert_allclose(_actor_loss(actor, critic, obs, demos, config), expected, rtol=1e-5)
-    np.testing.assert_allclose(_actor_loss(actor, critic, obs, None, config), -np.mean(q), rtol=1e-5)
+        np.testing.assert_allclose(_actor_loss(actor, (critic, critic), obs, demos, config), expected, rtol=1e-5)
+    np.testing.assert_allclose(_actor_loss(actor, (critic, critic), obs, None, config), -np.mean(q), rtol=1e-5)
     unfiltered = dataclasses.replace(config, bc_q_filter=False)  # every demonstration is copied
     cloning = np.mean((np.tanh([0.2, 0.4]) - [0.9, -0.9]) ** 2)
     expected = -np.mean(q) / np.mean(np.abs(q)) + 2.0 * cloning
-    np.testing.assert_allclose(_actor_loss(actor, critic, obs, demos, unfiltered), expected, rtol=1e-5)
+    np.testing.assert_allclose(_actor_loss(actor, (critic, critic), obs, demos, unfiltered), expected, rtol=1e-5)

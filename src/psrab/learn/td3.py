@@ -38,7 +38,8 @@ from psrab.learn.networks import (
 )
 from psrab.learn.replay import Batch, NStepWriter, ReplayBuffer
 
-Critics = tuple[MLPParams, MLPParams]
+Critics = tuple[MLPParams, ...]
+"""The online or target critics: TD3's twins (Q1, Q2), or an ensemble of ``TD3Config.critics``."""
 
 HIDDEN_ACTIVATION: Activation = "relu"
 """Hidden activation of the actor and the critics (Fujimoto et al. 2018, the paper)."""
@@ -139,6 +140,13 @@ class TD3Config:
     1: TD3's clipped double Q, as the paper; 0: their mean). A lever against a critic that *under*estimates: the
     minimum's pessimism is paid at every bootstrap step, so it compounds over the steps between a state and its
     rewards (weighting the twins: He & Hou 2020, WD3)."""
+    critics: int = 2
+    """N, the critics trained (ours; 2: TD3's twins, as the paper). With N > 2 each update draws a random pair of
+    the N target critics, and the bootstrap target takes that pair's minimum (weighted by ``target_min_weight``),
+    while the actor ascends the mean of all N critics instead of Q1 (REDQ, Chen et al. 2021, at the replay ratio
+    set here). A lever against an actor that climbs one critic's error: the N critics, drawn apart, disagree where
+    the data does not pin them down, and their mean is a flatter slope to climb. Q1 remains the critic that the
+    critic check and the critic row read."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "hidden_sizes", hidden_layer_sizes(self.hidden_sizes, "td3.hidden_sizes"))
@@ -184,6 +192,8 @@ class TD3Config:
             )
         if not 0.0 <= self.target_min_weight <= 1.0:
             raise ValueError(f"target_min_weight must be in [0, 1], got {self.target_min_weight}")
+        if self.critics < 2:
+            raise ValueError(f"critics must be >= 2 (the twins' minimum needs a pair), got {self.critics}")
         for name in ("reward_bound", "max_grad_norm"):
             value = getattr(self, name)
             if value is not None and not (np.isfinite(value) and value > 0):
@@ -203,7 +213,7 @@ class TD3State(NamedTuple):
     actor: MLPParams
     """Online actor, obs_dim -> hidden -> act_dim, tanh output."""
     critics: Critics
-    """Online twin critics, obs_dim + act_dim -> hidden -> 1."""
+    """Online critics (the twins, or ``TD3Config.critics`` of them), obs_dim + act_dim -> hidden -> 1."""
     actor_target: MLPParams
     critics_target: Critics
     actor_opt_state: optax.OptState
@@ -242,7 +252,8 @@ def td3_init(key: jax.Array, obs_dim: int, act_dim: int, config: TD3Config) -> T
     actor = mlp_init(actor_key, (obs_dim, *config.hidden_sizes, act_dim))
     critic_sizes = (obs_dim + act_dim, *config.hidden_sizes, 1)
     norm = config.critic_layer_norm
-    critics = (mlp_init(q1_key, critic_sizes, norm), mlp_init(q2_key, critic_sizes, norm))
+    critic_keys = [q1_key, q2_key, *jax.random.split(jax.random.fold_in(key, 1), config.critics - 2)]
+    critics = tuple(mlp_init(critic_key, critic_sizes, norm) for critic_key in critic_keys)
     copy = functools.partial(jax.tree_util.tree_map, jnp.array)
     return TD3State(
         actor=actor,
@@ -351,13 +362,15 @@ def td3_target(
     target_noise_clip: float,
     value_bound: float | None = None,
     min_weight: float = 1.0,
+    pair: jax.Array | None = None,
 ) -> jax.Array:
     """TD3 bootstrap target with clipped double-Q and target-policy smoothing.
 
     ``a' = clip(pi'(s') + clip(target_noise * noise, -c, c), -1, 1)`` and
     ``y = r + gamma^horizon * (1 - terminated) * min(Q1'(s', a'), Q2'(s', a'))`` (``r`` sums the discounted
     rewards of ``horizon`` env steps; for one-step transitions, horizon 1, the usual ``r + gamma ...``). With
-    ``min_weight`` w < 1 the minimum is replaced by ``w * min + (1 - w) * mean`` of the twins.
+    ``min_weight`` w < 1 the minimum is replaced by ``w * min + (1 - w) * mean`` of the twins. With more than two
+    target critics, the twins are the ``pair`` of them.
 
     Args:
         actor_target, critics_target: target networks.
@@ -369,14 +382,22 @@ def td3_target(
         gamma, target_noise, target_noise_clip: as in :class:`TD3Config`.
         value_bound: clip the targets to [-value_bound, value_bound] (``reward_bound / (1 - gamma)``), or None.
         min_weight: :attr:`TD3Config.target_min_weight`.
+        pair: ``(2,)`` int indices of the two target critics to use; needed with more than two
+            (:attr:`TD3Config.critics`).
 
     Returns:
         ``(B,)`` targets (no gradient flows through them).
     """
     smoothing = jnp.clip(target_noise * noise, -target_noise_clip, target_noise_clip)
     next_action = jnp.clip(actor_apply(actor_target, next_obs, HIDDEN_ACTIVATION) + smoothing, -1.0, 1.0)
-    q1 = critic_apply(critics_target[0], next_obs, next_action)
-    q2 = critic_apply(critics_target[1], next_obs, next_action)
+    if len(critics_target) == 2:
+        q1 = critic_apply(critics_target[0], next_obs, next_action)
+        q2 = critic_apply(critics_target[1], next_obs, next_action)
+    else:
+        if pair is None:
+            raise ValueError(f"{len(critics_target)} target critics: td3_target needs the pair of them to use")
+        values = jnp.stack([critic_apply(critic, next_obs, next_action) for critic in critics_target])
+        q1, q2 = values[pair[0]], values[pair[1]]
     twins = jnp.minimum(q1, q2)
     if min_weight != 1.0:
         twins = min_weight * twins + (1.0 - min_weight) * 0.5 * (q1 + q2)
@@ -390,19 +411,27 @@ def _polyak(online: object, target: object, tau: float) -> object:
     return jax.tree_util.tree_map(lambda o, t: tau * o + (1.0 - tau) * t, online, target)
 
 
+def actor_value(critics: Critics, obs: jax.Array, action: jax.Array) -> jax.Array:
+    """The value the actor ascends: Q1 of TD3's twins, the mean of a larger ensemble (:attr:`TD3Config.critics`);
+    obs ``(..., obs_dim)``, action ``(..., act_dim)`` -> ``(...)``."""
+    if len(critics) == 2:
+        return critic_apply(critics[0], obs, action)
+    return jnp.mean(jnp.stack([critic_apply(critic, obs, action) for critic in critics]), axis=0)
+
+
 def _actor_loss(
-    actor: MLPParams, critic: MLPParams, obs: jax.Array, demos: Batch | None, config: TD3Config
+    actor: MLPParams, critics: Critics, obs: jax.Array, demos: Batch | None, config: TD3Config
 ) -> jax.Array:
-    """The actor's loss: ``-mean Q1(s, pi(s))``; with demonstrations, normalised and with Q-filtered behaviour
-    cloning added (see :attr:`TD3Config.bc_weight`)."""
-    q = critic_apply(critic, obs, actor_apply(actor, obs, HIDDEN_ACTIVATION))
+    """The actor's loss: ``-mean Q(s, pi(s))`` of :func:`actor_value`; with demonstrations, normalised and with
+    Q-filtered behaviour cloning added (see :attr:`TD3Config.bc_weight`)."""
+    q = actor_value(critics, obs, actor_apply(actor, obs, HIDDEN_ACTIVATION))
     if demos is None:
         return -jnp.mean(q)
     demo_obs, demo_action = jnp.asarray(demos.obs), jnp.asarray(demos.action)
     imitated = actor_apply(actor, demo_obs, HIDDEN_ACTIVATION)
     squared_error = jnp.sum((imitated - demo_action) ** 2, axis=-1)
     if config.bc_q_filter:
-        better = critic_apply(critic, demo_obs, demo_action) > critic_apply(critic, demo_obs, imitated)
+        better = actor_value(critics, demo_obs, demo_action) > actor_value(critics, demo_obs, imitated)
         squared_error = jax.lax.stop_gradient(better) * squared_error
     cloning = jnp.mean(squared_error)
     return -jnp.mean(q) / jax.lax.stop_gradient(jnp.mean(jnp.abs(q)) + 1e-6) + config.bc_weight * cloning
@@ -415,6 +444,9 @@ def _update(
     obs = jnp.asarray(batch.obs)
     action = jnp.asarray(batch.action)
     noise = jax.random.normal(noise_key, action.shape)
+    pair = None
+    if config.critics > 2:
+        pair = jax.random.choice(jax.random.fold_in(noise_key, 1), config.critics, (2,), replace=False)
     target = td3_target(
         state.actor_target,
         state.critics_target,
@@ -428,12 +460,13 @@ def _update(
         target_noise_clip=config.target_noise_clip,
         value_bound=None if config.reward_bound is None else config.reward_bound / (1.0 - config.gamma),
         min_weight=config.target_min_weight,
+        pair=pair,
     )
 
     def critic_loss(critics: Critics) -> tuple[jax.Array, jax.Array]:
-        q1 = critic_apply(critics[0], obs, action)
-        q2 = critic_apply(critics[1], obs, action)
-        return jnp.mean((q1 - target) ** 2) + jnp.mean((q2 - target) ** 2), q1
+        values = [critic_apply(critic, obs, action) for critic in critics]
+        losses = [jnp.mean((q - target) ** 2) for q in values]
+        return sum(losses[1:], losses[0]), values[0]
 
     (c_loss, q1), c_grads = jax.value_and_grad(critic_loss, has_aux=True)(state.critics)
     c_updates, critic_opt_state = _critic_optimizer(config).update(c_grads, state.critic_opt_state, state.critics)
@@ -441,9 +474,9 @@ def _update(
     critics_updated = state._replace(critics=critics, critic_opt_state=critic_opt_state, step=state.step + 1, key=key)
 
     def update_actor_and_targets(state: TD3State) -> tuple[TD3State, jax.Array]:
-        """The delayed step: the actor ascends Q1, both targets follow by Polyak averaging."""
+        """The delayed step: the actor ascends Q1 (an ensemble's mean), the targets follow by Polyak averaging."""
 
-        a_loss, a_grads = jax.value_and_grad(_actor_loss)(state.actor, state.critics[0], obs, demos, config)
+        a_loss, a_grads = jax.value_and_grad(_actor_loss)(state.actor, state.critics, obs, demos, config)
         a_updates, actor_opt_state = _actor_optimizer(config).update(a_grads, state.actor_opt_state, state.actor)
         actor = optax.apply_updates(state.actor, a_updates)
         updated = state._replace(
