@@ -1,6 +1,7 @@
 """TD3's levers against a critic that leaves its policy's returns (issue 33, item 1; all off by default):
 layer-normalised critic layers, bootstrap targets clipped to the reward's bound, gradient-norm clipping, a target
-that weights the twins' minimum against their mean, and an ensemble of more than two critics."""
+that weights the twins' minimum against their mean, an ensemble of more than two critics, and a conservative term at
+the actor's actions."""
 
 from __future__ import annotations
 
@@ -190,6 +191,39 @@ def test_every_critic_of_an_ensemble_learns_and_the_twins_draw_no_pair():
     assert not np.array_equal(state.actor[0]["W"], updated.actor[0]["W"])
 
 
+def test_the_conservative_term_adds_beta_times_each_critics_gap_at_the_actors_action():
+    state = td3_init(jax.random.PRNGKey(4), OBS, ACT, SMALL)
+    batch = _batch(np.random.default_rng(5))
+    policy_action = actor_apply(state.actor, jnp.asarray(batch.obs))
+    gaps = [
+        float(jnp.mean(critic_apply(c, batch.obs, policy_action) - critic_apply(c, batch.obs, batch.action)))
+        for c in state.critics
+    ]
+    plain = float(td3_update(state, batch, SMALL)[1]["critic_loss"])
+    conservative = dataclasses.replace(SMALL, conservative_weight=100.0)  # gaps of ~1e-3 at the initial weights
+    got = float(td3_update(state, batch, conservative)[1]["critic_loss"])  # the same target: it has no beta in it
+    assert got == pytest.approx(plain + 100.0 * sum(gaps), rel=1e-5)
+    assert abs(got - plain) > 0.1
+
+
+def test_a_conservative_critic_values_the_actors_actions_below_the_datas():
+    rng = np.random.default_rng(6)
+    batch = _batch(rng)
+    config = dataclasses.replace(SMALL, policy_delay=10_000)  # the actor stays at its initial weights
+
+    def gap_after_training(beta: float) -> float:
+        cfg = dataclasses.replace(config, conservative_weight=beta)
+        state = td3_init(jax.random.PRNGKey(7), OBS, ACT, cfg)
+        for _ in range(200):
+            state, _ = td3_update(state, batch, cfg)
+        policy_action = actor_apply(state.actor, jnp.asarray(batch.obs))
+        q1 = state.critics[0]
+        return float(jnp.mean(critic_apply(q1, batch.obs, policy_action) - critic_apply(q1, batch.obs, batch.action)))
+
+    plain, conservative = gap_after_training(0.0), gap_after_training(1.0)
+    assert conservative < plain - 0.5, (plain, conservative)
+
+
 @pytest.mark.parametrize(
     "change",
     [{"critic_layer_norm": True}, {"max_grad_norm": 0.5}, {"reward_bound": 1.0}, {"critics": 4}],
@@ -214,6 +248,8 @@ def test_a_state_with_a_lever_round_trips_through_its_arrays(change):
         ({"reward_bound": 1.0, "gamma": 1.0}, "reward_bound .* needs gamma < 1, got 1.0"),
         ({"target_min_weight": 1.5}, r"target_min_weight must be in \[0, 1\], got 1.5"),
         ({"critics": 1}, r"critics must be >= 2 .the twins' minimum needs a pair., got 1"),
+        ({"conservative_weight": -1.0}, "conservative_weight must be finite and >= 0, got -1.0"),
+        ({"conservative_weight": float("inf")}, "conservative_weight must be finite and >= 0, got inf"),
     ],
 )
 def test_bad_lever_values_are_refused_by_name(change, message):
@@ -226,3 +262,4 @@ def test_the_levers_are_off_by_default():
     assert (config.critic_layer_norm, config.reward_bound, config.max_grad_norm) == (False, None, None)
     assert config.target_min_weight == 1.0  # TD3's clipped double Q
     assert config.critics == 2  # TD3's twins
+    assert config.conservative_weight == 0.0

@@ -140,6 +140,11 @@ class TD3Config:
     1: TD3's clipped double Q, as the paper; 0: their mean). A lever against a critic that *under*estimates: the
     minimum's pessimism is paid at every bootstrap step, so it compounds over the steps between a state and its
     rewards (weighting the twins: He & Hou 2020, WD3)."""
+    conservative_weight: float = 0.0
+    """beta: add ``beta * mean(Q_i(s, pi(s)) - Q_i(s, a))`` over the batch to each critic's loss, pi the online actor
+    held fixed and ``a`` the stored action (ours, after CQL, Kumar et al. 2020, with the actor's action in place of
+    CQL's log-sum-exp over actions; 0: none, as the paper). It lowers the critics' values at the actor's own actions
+    towards those of the actions the data took, so that the actor cannot climb values no data support."""
     critics: int = 2
     """N, the critics trained (ours; 2: TD3's twins, as the paper). With N > 2 each update draws a random pair of
     the N target critics, and the bootstrap target takes that pair's minimum (weighted by ``target_min_weight``),
@@ -192,6 +197,8 @@ class TD3Config:
             )
         if not 0.0 <= self.target_min_weight <= 1.0:
             raise ValueError(f"target_min_weight must be in [0, 1], got {self.target_min_weight}")
+        if not (np.isfinite(self.conservative_weight) and self.conservative_weight >= 0):
+            raise ValueError(f"conservative_weight must be finite and >= 0, got {self.conservative_weight}")
         if self.critics < 2:
             raise ValueError(f"critics must be >= 2 (the twins' minimum needs a pair), got {self.critics}")
         for name in ("reward_bound", "max_grad_norm"):
@@ -466,6 +473,10 @@ def _update(
     def critic_loss(critics: Critics) -> tuple[jax.Array, jax.Array]:
         values = [critic_apply(critic, obs, action) for critic in critics]
         losses = [jnp.mean((q - target) ** 2) for q in values]
+        if config.conservative_weight:  # the actor is a constant here: the gradient is the critics' alone
+            policy_action = actor_apply(state.actor, obs, HIDDEN_ACTIVATION)
+            gaps = [jnp.mean(critic_apply(c, obs, policy_action) - q) for c, q in zip(critics, values, strict=True)]
+            losses = [loss + config.conservative_weight * gap for loss, gap in zip(losses, gaps, strict=True)]
         return sum(losses[1:], losses[0]), values[0]
 
     (c_loss, q1), c_grads = jax.value_and_grad(critic_loss, has_aux=True)(state.critics)
