@@ -16,16 +16,12 @@ Usage: ``python bellman_residual.py RUN_DIR`` (CPU; ~1 min).
 from __future__ import annotations
 
 import sys
-from dataclasses import replace
-from pathlib import Path
 
 import jax.numpy as jnp
 import numpy as np
+from value_along import load_run  # beside this script
 
-from psrab.learn.td3 import act, critic_apply, td3_state_from_arrays
-from psrab.run.checkpoint import load_checkpoint, split_parts
-from psrab.run.config import read_run_config
-from psrab.run.env_from_config import make_env
+from psrab.learn.td3 import act, critic_apply
 from psrab.run.seeds import VALIDATION_SEED
 
 EPISODES = 50
@@ -33,12 +29,7 @@ BINS = ((0.0, 0.03), (0.03, 0.06), (0.06, 0.1), (0.1, 0.15), (0.15, 0.25), (0.25
 
 
 def main(run_dir: str) -> None:
-    config = replace(read_run_config(run_dir), nthread=0)
-    env = make_env(config, EPISODES, shaped=False)
-    obs_dim, act_dim = env.single_observation_space.shape[0], env.single_action_space.shape[0]
-    arrays, _ = load_checkpoint(Path(run_dir) / "checkpoint.npz")
-    parts = split_parts(arrays)
-    state = td3_state_from_arrays(parts["td3"], obs_dim, act_dim, config.td3)
+    config, env, parts, state = load_run(run_dir, EPISODES)
     grasped_column = env.unwrapped.sim.observation_layout["grasped"].start
     gamma = config.td3.gamma
 

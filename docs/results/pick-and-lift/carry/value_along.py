@@ -26,6 +26,7 @@ import numpy as np
 from gymnasium.vector import VectorEnv
 
 from psrab.learn.td3 import TD3State, act, critic_apply, td3_state_from_arrays
+from psrab.run.agents.protocol import CheckpointParts
 from psrab.run.checkpoint import load_checkpoint, split_parts
 from psrab.run.config import TrainConfig, read_run_config
 from psrab.run.env_from_config import make_env
@@ -60,12 +61,19 @@ def play(
     return np.array(values), to_go, success
 
 
-def main(run_dir: str, episodes: int = 50) -> None:
+def load_run(run_dir: str, episodes: int) -> tuple[TrainConfig, VectorEnv, CheckpointParts, TD3State]:
+    """A TD3 run folder's config, a batched env of ``episodes`` workers biased as the run was, its checkpoint's parts
+    (the TD3 state, the replay buffer, ...) and the TD3 state in them. Close the env when done."""
     config = replace(read_run_config(run_dir), nthread=0)
     env = make_env(config, episodes, shaped=False)
     obs_dim, act_dim = env.single_observation_space.shape[0], env.single_action_space.shape[0]
     arrays, _ = load_checkpoint(Path(run_dir) / "checkpoint.npz")
-    state = td3_state_from_arrays(split_parts(arrays)["td3"], obs_dim, act_dim, config.td3)
+    parts = split_parts(arrays)
+    return config, env, parts, td3_state_from_arrays(parts["td3"], obs_dim, act_dim, config.td3)
+
+
+def main(run_dir: str, episodes: int = 50) -> None:
+    config, env, _, state = load_run(run_dir, episodes)
     print(f"{run_dir} ({episodes} episodes from the table, validation seeds): mean Q1 / mean G_t (ratio)")
     for noise in (0.0, config.td3.target_noise):
         values, to_go, success = play(env, config, state, noise)
