@@ -42,6 +42,21 @@ def _batch(rng: np.random.Generator, size: int = 32, reward_scale: float = 1.0) 
     )
 
 
+def _target_inputs(reward: jax.Array, next_obs: jax.Array, terminated: jax.Array | None = None) -> dict:
+    """td3_target's keyword inputs for these transitions: one-step, no smoothing noise drawn, gamma 0.9."""
+    size = reward.shape[0]
+    return dict(
+        reward=reward,
+        next_obs=next_obs,
+        terminated=jnp.zeros(size) if terminated is None else terminated,
+        horizon=jnp.ones(size),
+        noise=jnp.zeros((size, ACT)),
+        gamma=0.9,
+        target_noise=0.1,
+        target_noise_clip=0.5,
+    )
+
+
 def test_a_layer_normalised_hidden_layer_is_hand_computed():
     params = mlp_init(jax.random.PRNGKey(0), (2, 3, 1), layer_norm=True)
     params[0] = {"W": jnp.eye(2, 3), "b": jnp.array([0.0, 0.0, 3.0]), "gain": jnp.array([1.0, 2.0, 1.0])}
@@ -73,16 +88,7 @@ def test_clipped_targets_never_leave_the_rewards_bound(reward, q_scale):
     actor = mlp_init(key, (OBS, 4, ACT))
     critic = mlp_init(key, (OBS + ACT, 4, 1))
     critic[-1] = {"W": critic[-1]["W"], "b": jnp.full((1,), q_scale)}  # a critic that says q_scale everywhere-ish
-    common = dict(
-        reward=jnp.full((4,), reward),
-        next_obs=jnp.ones((4, OBS)),
-        terminated=jnp.zeros(4),
-        horizon=jnp.ones(4),
-        noise=jnp.zeros((4, ACT)),
-        gamma=0.9,
-        target_noise=0.1,
-        target_noise_clip=0.5,
-    )
+    common = _target_inputs(jnp.full((4,), reward), jnp.ones((4, OBS)))
     free = td3_target(actor, (critic, critic), **common)
     clipped = td3_target(actor, (critic, critic), **common, value_bound=bound)
     np.testing.assert_allclose(clipped, np.clip(free, -bound, bound), rtol=1e-6)
@@ -96,15 +102,8 @@ def test_the_weighted_target_mixes_the_twins_minimum_and_mean_as_hand_computed(w
     actor = mlp_init(key, (OBS, 4, ACT))
     low, high = mlp_init(jax.random.PRNGKey(1), (OBS + ACT, 4, 1)), mlp_init(jax.random.PRNGKey(2), (OBS + ACT, 4, 1))
     high[-1] = {"W": high[-1]["W"], "b": high[-1]["b"] + bias}  # the twins disagree by about `bias`
-    common = dict(
-        reward=jnp.array([1.0, -2.0, 0.5]),
-        next_obs=jnp.arange(9.0).reshape(3, OBS) / 9,
-        terminated=jnp.array([0.0, 0.0, 1.0]),
-        horizon=jnp.ones(3),
-        noise=jnp.zeros((3, ACT)),
-        gamma=0.9,
-        target_noise=0.1,
-        target_noise_clip=0.5,
+    common = _target_inputs(
+        jnp.array([1.0, -2.0, 0.5]), jnp.arange(9.0).reshape(3, OBS) / 9, terminated=jnp.array([0.0, 0.0, 1.0])
     )
     next_action = actor_apply(actor, common["next_obs"])  # no noise drawn
     q1, q2 = (np.asarray(critic_apply(twin, common["next_obs"], next_action)) for twin in (low, high))
@@ -156,15 +155,8 @@ def test_an_ensembles_target_takes_the_drawn_pair_and_its_actor_the_ensembles_me
     actor = mlp_init(jax.random.PRNGKey(0), (OBS, 8, ACT))
     critics = tuple(mlp_init(jax.random.PRNGKey(10 + i), (OBS + ACT, 8, 1)) for i in range(4))
     rng = np.random.default_rng(7)
-    common = dict(
-        reward=jnp.asarray(rng.normal(size=5), jnp.float32),
-        next_obs=jnp.asarray(rng.normal(size=(5, OBS)), jnp.float32),
-        terminated=jnp.zeros(5),
-        horizon=jnp.ones(5),
-        noise=jnp.zeros((5, ACT)),
-        gamma=0.9,
-        target_noise=0.1,
-        target_noise_clip=0.5,
+    common = _target_inputs(
+        jnp.asarray(rng.normal(size=5), jnp.float32), jnp.asarray(rng.normal(size=(5, OBS)), jnp.float32)
     )
     next_action = actor_apply(actor, common["next_obs"])
     q = [np.asarray(critic_apply(critic, common["next_obs"], next_action)) for critic in critics]
