@@ -518,8 +518,8 @@ def _update(
 def td3_update(state: TD3State, batch: Batch, config: TD3Config) -> tuple[TD3State, dict[str, jax.Array]]:
     """One TD3 gradient step (jitted, pure).
 
-    Always updates the twin critics; on every ``config.policy_delay``-th call (counted by ``state.step``
-    after its increment, as in Fujimoto's code) also the actor and, by Polyak averaging, the targets.
+    Always updates the critics (the twins, or the ensemble); on every ``config.policy_delay``-th call (counted by
+    ``state.step`` after its increment, as in Fujimoto's code) also the actor and, by Polyak averaging, the targets.
 
     Args:
         state: current :class:`TD3State`.
