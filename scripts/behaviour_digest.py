@@ -536,6 +536,7 @@ ADDED_FIELDS: dict[str, Any] = {
     "td3.target_min_weight": 1.0,
     "td3.critics": 2,
     "td3.conservative_weight": 0.0,
+    "td3.critic_symlog": False,
 }
 """Run configuration fields added since the stored digest's commit, each with the value that keeps the old behaviour
 (issue 33's critic levers, critic check and pick-and-lift's grasped starts; a name without a dot is a top-level

@@ -1,7 +1,7 @@
 """TD3's levers against a critic that leaves its policy's returns (issue 33, item 1; all off by default):
 layer-normalised critic layers, bootstrap targets clipped to the reward's bound, gradient-norm clipping, a target
-that weights the twins' minimum against their mean, an ensemble of more than two critics, and a conservative term at
-the actor's actions."""
+that weights the twins' minimum against their mean, an ensemble of more than two critics, a conservative term at
+the actor's actions, and critics that regress symlog(Q)."""
 
 from __future__ import annotations
 
@@ -19,7 +19,10 @@ from psrab.learn.replay import Batch
 from psrab.learn.td3 import (
     TD3Config,
     actor_value,
+    critic_action_gradient,
     critic_apply,
+    symexp,
+    symlog,
     td3_init,
     td3_state_from_arrays,
     td3_state_to_arrays,
@@ -216,9 +219,100 @@ def test_a_conservative_critic_values_the_actors_actions_below_the_datas():
     assert conservative < plain - 0.5, (plain, conservative)
 
 
+@settings(deadline=None, max_examples=50)
+@given(x=st.floats(-1e4, 1e4))
+def test_symexp_inverts_symlog_which_is_odd_and_grows_as_the_log(x):
+    value = jnp.float32(x)
+    assert float(symexp(symlog(value))) == pytest.approx(x, rel=1e-5, abs=1e-5)
+    assert float(symlog(-value)) == -float(symlog(value))
+    assert float(symlog(value)) == pytest.approx(np.sign(x) * np.log1p(abs(x)), rel=1e-5, abs=1e-6)
+
+
+def test_a_symlog_critic_is_read_in_reward_units_by_the_target_the_actor_and_the_critic_row():
+    actor = mlp_init(jax.random.PRNGKey(0), (OBS, 8, ACT))
+    low, high = (mlp_init(jax.random.PRNGKey(k), (OBS + ACT, 8, 1)) for k in (1, 2))
+    high[-1] = {"W": high[-1]["W"], "b": high[-1]["b"] + 3.0}  # outputs ~3 above: values ~e^3 times the other's
+    rng = np.random.default_rng(8)
+    common = _target_inputs(
+        jnp.asarray(rng.normal(size=5), jnp.float32), jnp.asarray(rng.normal(size=(5, OBS)), jnp.float32)
+    )
+    obs, action = common["next_obs"], actor_apply(actor, common["next_obs"])
+    outputs = [np.asarray(critic_apply(c, obs, action)) for c in (low, high)]
+    values = [np.sign(o) * np.expm1(np.abs(o)) for o in outputs]
+    np.testing.assert_allclose(critic_apply(low, obs, action, symlog_output=True), values[0], rtol=1e-5, atol=1e-6)
+    expected = np.asarray(common["reward"]) + 0.9 * (0.75 * np.minimum(*values) + 0.25 * (values[0] + values[1]) / 2)
+    got = td3_target(actor, (low, high), **common, min_weight=0.75, symlog_output=True)
+    np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-5)  # in reward units, not in the outputs' log units
+    np.testing.assert_allclose(actor_value((low, high), obs, action, True), values[0], rtol=1e-5, atol=1e-6)
+    slope = np.exp(np.abs(outputs[0]))[:, None]  # d symexp(y) / dy = e^|y|
+    np.testing.assert_allclose(
+        critic_action_gradient(low, obs, action, True), slope * critic_action_gradient(low, obs, action), rtol=1e-4
+    )
+
+
+def test_a_symlog_critic_regresses_on_the_symlog_of_its_target():
+    config = dataclasses.replace(SMALL, critic_symlog=True)
+    state = td3_init(jax.random.PRNGKey(4), OBS, ACT, config)
+    batch = _batch(np.random.default_rng(5), reward_scale=20.0)
+    _, noise_key = jax.random.split(state.key)  # the update's own smoothing-noise draw
+    target = td3_target(
+        state.actor_target,
+        state.critics_target,
+        jnp.asarray(batch.reward),
+        jnp.asarray(batch.next_obs),
+        jnp.asarray(batch.terminated),
+        jnp.asarray(batch.horizon),
+        jax.random.normal(noise_key, batch.action.shape),
+        gamma=config.gamma,
+        target_noise=config.target_noise,
+        target_noise_clip=config.target_noise_clip,
+        symlog_output=True,
+    )
+    outputs = [np.asarray(critic_apply(c, batch.obs, batch.action)) for c in state.critics]
+    in_log_units = sum(np.mean((o - np.sign(target) * np.log1p(np.abs(target))) ** 2) for o in outputs)
+    in_reward_units = sum(np.mean((np.sign(o) * np.expm1(np.abs(o)) - target) ** 2) for o in outputs)
+    metrics = td3_update(state, batch, config)[1]
+    assert float(metrics["critic_loss"]) == pytest.approx(in_log_units, rel=1e-5)
+    assert abs(in_reward_units - in_log_units) > 10.0  # rewards ~20: the two losses are far apart
+    assert float(metrics["target_mean"]) == pytest.approx(float(np.mean(target)), rel=1e-5)
+
+
+def test_a_symlog_critic_fits_small_and_large_values_to_the_same_relative_error():
+    """Terminal transitions (the target is the reward itself) with rewards from 1 to ~400 at random inputs, more than
+    a small critic can fit: the plain critic's squared error is set by the large values, so it misses the small ones
+    by many times what they are worth; the symlog critic's error is relative, about alike for small and large."""
+    rng = np.random.default_rng(9)
+    batch = _batch(rng, size=256)
+    reward = np.exp(rng.uniform(0.0, 6.0, 256)).astype(np.float32)
+    batch = batch._replace(reward=reward, terminated=np.ones(256, np.float32))
+    small = reward < 5.0
+
+    def relative_errors(symlog_critic: bool) -> tuple[float, float]:
+        """Median |Q - r| / r over the small rewards (< 5) and over the others."""
+        cfg = dataclasses.replace(
+            SMALL, hidden_sizes=(32, 32), critic_symlog=symlog_critic, critic_learning_rate=3e-3, batch_size=256
+        )
+        state = td3_init(jax.random.PRNGKey(10), OBS, ACT, cfg)
+        for _ in range(1000):
+            state, _ = td3_update(state, batch, cfg)
+        error = np.abs(np.asarray(critic_apply(state.critics[0], batch.obs, batch.action, symlog_critic)) - reward)
+        return float(np.median(error[small] / reward[small])), float(np.median(error[~small] / reward[~small]))
+
+    (plain_small, plain_large), (symlog_small, symlog_large) = relative_errors(False), relative_errors(True)
+    assert plain_small > 10 * plain_large, (plain_small, plain_large)  # measured: 13.7 against 0.59
+    assert symlog_small < 3 * symlog_large, (symlog_small, symlog_large)  # 0.46 against 0.28
+    assert symlog_small < plain_small / 5
+
+
 @pytest.mark.parametrize(
     "change",
-    [{"critic_layer_norm": True}, {"max_grad_norm": 0.5}, {"reward_bound": 1.0}, {"critics": 4}],
+    [
+        {"critic_layer_norm": True},
+        {"max_grad_norm": 0.5},
+        {"reward_bound": 1.0},
+        {"critics": 4},
+        {"critic_symlog": True},
+    ],
     ids=lambda c: next(iter(c)),
 )
 def test_a_state_with_a_lever_round_trips_through_its_arrays(change):
@@ -255,3 +349,4 @@ def test_the_levers_are_off_by_default():
     assert config.target_min_weight == 1.0  # TD3's clipped double Q
     assert config.critics == 2  # TD3's twins
     assert config.conservative_weight == 0.0
+    assert not config.critic_symlog  # the critics output Q

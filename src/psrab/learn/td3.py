@@ -152,6 +152,14 @@ class TD3Config:
     set here). A lever against an actor that climbs one critic's error: the N critics, drawn apart, disagree where
     the data does not pin them down, and their mean is a flatter slope to climb. Q1 remains the critic that the
     critic check and the critic row read."""
+    critic_symlog: bool = False
+    """Each critic's network outputs ``symlog(Q) = sign(Q) ln(1 + |Q|)`` and regresses on the symlog of its bootstrap
+    target (ours, after Hafner et al. 2023's symlog targets; off: the paper's critics, which output Q). Everything that
+    reads a critic (the bootstrap target, the actor, the critic check, the critic row) reads Q in reward units, the
+    output mapped back by ``symexp``; the target is computed in reward units as without it, then mapped by symlog. A
+    lever against a critic whose error has one absolute scale over values that span two orders of magnitude
+    (pick-and-lift: ~2 far from the cube, ~500 at the target): in log units the error, and so the twins' pessimism
+    and the actor's climb on it, is relative to the value."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "hidden_sizes", hidden_layer_sizes(self.hidden_sizes, "td3.hidden_sizes"))
@@ -274,16 +282,31 @@ def td3_init(key: jax.Array, obs_dim: int, act_dim: int, config: TD3Config) -> T
     )
 
 
-def critic_apply(params: MLPParams, obs: jax.Array, action: jax.Array) -> jax.Array:
-    """Q(s, a): obs ``(..., obs_dim)``, action ``(..., act_dim)`` -> ``(...)``."""
-    return mlp_apply(params, jnp.concatenate([obs, action], axis=-1), HIDDEN_ACTIVATION)[..., 0]
+def symlog(x: jax.Array) -> jax.Array:
+    """``sign(x) ln(1 + |x|)``, elementwise: a critic's output for the value x with :attr:`TD3Config.critic_symlog`."""
+    return jnp.sign(x) * jnp.log1p(jnp.abs(x))
 
 
-@jax.jit
-def critic_action_gradient(critic_params: MLPParams, obs: jax.Array, action: jax.Array) -> jax.Array:
-    """grad_a Q(s, a) of one critic: obs ``(B, obs_dim)``, action ``(B, act_dim)`` -> ``(B, act_dim)`` (Q per action
-    unit). Each row's Q depends on its own action only, so the gradient of their sum is every row's own."""
-    return jax.grad(lambda a: jnp.sum(critic_apply(critic_params, obs, a)))(action)
+def symexp(x: jax.Array) -> jax.Array:
+    """``sign(x) (exp(|x|) - 1)``, elementwise, the inverse of :func:`symlog`."""
+    return jnp.sign(x) * jnp.expm1(jnp.abs(x))
+
+
+def critic_apply(params: MLPParams, obs: jax.Array, action: jax.Array, symlog_output: bool = False) -> jax.Array:
+    """Q(s, a) in reward units: obs ``(..., obs_dim)``, action ``(..., act_dim)`` -> ``(...)``; ``symlog_output``
+    (:attr:`TD3Config.critic_symlog`): the network outputs symlog(Q), mapped back here by :func:`symexp`."""
+    output = mlp_apply(params, jnp.concatenate([obs, action], axis=-1), HIDDEN_ACTIVATION)[..., 0]
+    return symexp(output) if symlog_output else output
+
+
+@functools.partial(jax.jit, static_argnames=("symlog_output",))
+def critic_action_gradient(
+    critic_params: MLPParams, obs: jax.Array, action: jax.Array, symlog_output: bool = False
+) -> jax.Array:
+    """grad_a Q(s, a) of one critic (``symlog_output`` as in :func:`critic_apply`): obs ``(B, obs_dim)``, action
+    ``(B, act_dim)`` -> ``(B, act_dim)`` (Q per action unit). Each row's Q depends on its own action only, so the
+    gradient of their sum is every row's own."""
+    return jax.grad(lambda a: jnp.sum(critic_apply(critic_params, obs, a, symlog_output)))(action)
 
 
 @jax.jit
@@ -370,6 +393,7 @@ def td3_target(
     value_bound: float | None = None,
     min_weight: float = 1.0,
     pair: jax.Array | None = None,
+    symlog_output: bool = False,
 ) -> jax.Array:
     """TD3 bootstrap target with clipped double-Q and target-policy smoothing.
 
@@ -391,19 +415,21 @@ def td3_target(
         min_weight: :attr:`TD3Config.target_min_weight`.
         pair: ``(2,)`` int indices of the two target critics to use; needed with more than two
             (:attr:`TD3Config.critics`).
+        symlog_output: the critics output symlog(Q) (:attr:`TD3Config.critic_symlog`); the target is in reward
+            units either way.
 
     Returns:
-        ``(B,)`` targets (no gradient flows through them).
+        ``(B,)`` targets in reward units (no gradient flows through them).
     """
     smoothing = jnp.clip(target_noise * noise, -target_noise_clip, target_noise_clip)
     next_action = jnp.clip(actor_apply(actor_target, next_obs, HIDDEN_ACTIVATION) + smoothing, -1.0, 1.0)
     if len(critics_target) == 2:
-        q1 = critic_apply(critics_target[0], next_obs, next_action)
-        q2 = critic_apply(critics_target[1], next_obs, next_action)
+        q1 = critic_apply(critics_target[0], next_obs, next_action, symlog_output)
+        q2 = critic_apply(critics_target[1], next_obs, next_action, symlog_output)
     else:
         if pair is None:
             raise ValueError(f"{len(critics_target)} target critics: td3_target needs the pair of them to use")
-        values = jnp.stack([critic_apply(critic, next_obs, next_action) for critic in critics_target])
+        values = jnp.stack([critic_apply(critic, next_obs, next_action, symlog_output) for critic in critics_target])
         q1, q2 = values[pair[0]], values[pair[1]]
     twins = jnp.minimum(q1, q2)
     if min_weight != 1.0:
@@ -418,12 +444,13 @@ def _polyak(online: object, target: object, tau: float) -> object:
     return jax.tree_util.tree_map(lambda o, t: tau * o + (1.0 - tau) * t, online, target)
 
 
-def actor_value(critics: Critics, obs: jax.Array, action: jax.Array) -> jax.Array:
-    """The value the actor ascends: Q1 of TD3's twins, the mean of a larger ensemble (:attr:`TD3Config.critics`);
-    obs ``(..., obs_dim)``, action ``(..., act_dim)`` -> ``(...)``."""
+def actor_value(critics: Critics, obs: jax.Array, action: jax.Array, symlog_output: bool = False) -> jax.Array:
+    """The value the actor ascends, in reward units: Q1 of TD3's twins, the mean of a larger ensemble
+    (:attr:`TD3Config.critics`); obs ``(..., obs_dim)``, action ``(..., act_dim)`` -> ``(...)``; ``symlog_output`` as
+    in :func:`critic_apply`."""
     if len(critics) == 2:
-        return critic_apply(critics[0], obs, action)
-    return jnp.mean(jnp.stack([critic_apply(critic, obs, action) for critic in critics]), axis=0)
+        return critic_apply(critics[0], obs, action, symlog_output)
+    return jnp.mean(jnp.stack([critic_apply(critic, obs, action, symlog_output) for critic in critics]), axis=0)
 
 
 def _actor_loss(
@@ -431,14 +458,17 @@ def _actor_loss(
 ) -> jax.Array:
     """The actor's loss: ``-mean Q(s, pi(s))`` of :func:`actor_value`; with demonstrations, normalised and with
     Q-filtered behaviour cloning added (see :attr:`TD3Config.bc_weight`)."""
-    q = actor_value(critics, obs, actor_apply(actor, obs, HIDDEN_ACTIVATION))
+    symlog_output = config.critic_symlog
+    q = actor_value(critics, obs, actor_apply(actor, obs, HIDDEN_ACTIVATION), symlog_output)
     if demos is None:
         return -jnp.mean(q)
     demo_obs, demo_action = jnp.asarray(demos.obs), jnp.asarray(demos.action)
     imitated = actor_apply(actor, demo_obs, HIDDEN_ACTIVATION)
     squared_error = jnp.sum((imitated - demo_action) ** 2, axis=-1)
     if config.bc_q_filter:
-        better = actor_value(critics, demo_obs, demo_action) > actor_value(critics, demo_obs, imitated)
+        better = actor_value(critics, demo_obs, demo_action, symlog_output) > actor_value(
+            critics, demo_obs, imitated, symlog_output
+        )
         squared_error = jax.lax.stop_gradient(better) * squared_error
     cloning = jnp.mean(squared_error)
     return -jnp.mean(q) / jax.lax.stop_gradient(jnp.mean(jnp.abs(q)) + 1e-6) + config.bc_weight * cloning
@@ -468,18 +498,20 @@ def _update(
         value_bound=None if config.reward_bound is None else config.reward_bound / (1.0 - config.gamma),
         min_weight=config.target_min_weight,
         pair=pair,
+        symlog_output=config.critic_symlog,
     )
+    regressed = symlog(target) if config.critic_symlog else target  # the critics' outputs regress on it
 
     def critic_loss(critics: Critics) -> tuple[jax.Array, jax.Array]:
-        values = [critic_apply(critic, obs, action) for critic in critics]
-        losses = [jnp.mean((q - target) ** 2) for q in values]
+        values = [critic_apply(critic, obs, action) for critic in critics]  # the networks' outputs
+        losses = [jnp.mean((q - regressed) ** 2) for q in values]
         if config.conservative_weight:  # the actor is a constant here: the gradient is the critics' alone
             policy_action = actor_apply(state.actor, obs, HIDDEN_ACTIVATION)
             gaps = [jnp.mean(critic_apply(c, obs, policy_action) - q) for c, q in zip(critics, values, strict=True)]
             losses = [loss + config.conservative_weight * gap for loss, gap in zip(losses, gaps, strict=True)]
         return sum(losses[1:], losses[0]), values[0]
 
-    (c_loss, q1), c_grads = jax.value_and_grad(critic_loss, has_aux=True)(state.critics)
+    (c_loss, q1_output), c_grads = jax.value_and_grad(critic_loss, has_aux=True)(state.critics)
     c_updates, critic_opt_state = _critic_optimizer(config).update(c_grads, state.critic_opt_state, state.critics)
     critics = optax.apply_updates(state.critics, c_updates)
     critics_updated = state._replace(critics=critics, critic_opt_state=critic_opt_state, step=state.step + 1, key=key)
@@ -508,7 +540,7 @@ def _update(
         "critic_loss": c_loss,
         "actor_loss": a_loss,
         "actor_updated": actor_updated,
-        "q1_mean": jnp.mean(q1),
+        "q1_mean": jnp.mean(symexp(q1_output) if config.critic_symlog else q1_output),
         "target_mean": jnp.mean(target),
     }
     return new_state, metrics

@@ -97,7 +97,7 @@ class TD3Learner:
             raise ValueError("bias.critic needs a biased env; this run's env has no bias wrapper")
 
         def hand_critic_row(obs: np.ndarray, action: np.ndarray) -> None:
-            gradient = critic_action_gradient(self.state.critics[0], obs, action)
+            gradient = critic_action_gradient(self.state.critics[0], obs, action, self.config.td3.critic_symlog)
             bias.constrain_next_step(np.asarray(gradient, dtype=float)[:, None, :])
 
         return hand_critic_row
@@ -160,7 +160,7 @@ class TD3Learner:
         (E,), in the task's reward units discounted by gamma."""
         state = self._settle()
         obs = jnp.asarray(obs, jnp.float32)
-        return np.asarray(critic_apply(state.critics[0], obs, act(state.actor, obs)))
+        return np.asarray(critic_apply(state.critics[0], obs, act(state.actor, obs), self.config.td3.critic_symlog))
 
     def policy(self) -> Policy:
         sizes = (self.obs_dim, *self.config.td3.hidden_sizes, self.act_dim)
