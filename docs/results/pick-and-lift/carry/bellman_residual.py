@@ -34,7 +34,8 @@ def main(run_dir: str) -> None:
     gamma = config.td3.gamma
 
     def q1(obs: np.ndarray, action: np.ndarray) -> np.ndarray:
-        return np.asarray(critic_apply(state.critics[0], jnp.asarray(obs, jnp.float32), jnp.asarray(action)))
+        observed = jnp.asarray(obs, jnp.float32)
+        return np.asarray(critic_apply(state.critics[0], observed, jnp.asarray(action), config.td3.critic_symlog))
 
     def greedy(obs: np.ndarray) -> np.ndarray:
         return np.asarray(act(state.actor, jnp.asarray(obs, jnp.float32)))

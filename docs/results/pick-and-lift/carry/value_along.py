@@ -47,7 +47,8 @@ def play(
     for _ in range(env.unwrapped.sim.task.episode_steps):
         observed = jnp.asarray(obs, jnp.float32)
         action = np.asarray(act(state.actor, observed))
-        values.append(np.asarray(critic_apply(state.critics[0], observed, jnp.asarray(action))).reshape(-1))
+        q1 = critic_apply(state.critics[0], observed, jnp.asarray(action), config.td3.critic_symlog)
+        values.append(np.asarray(q1).reshape(-1))
         jitter = np.clip(
             rng.normal(0.0, noise, action.shape), -config.td3.target_noise_clip, config.td3.target_noise_clip
         )
