@@ -4,6 +4,8 @@ policy measured there."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -58,8 +60,10 @@ def test_the_critic_is_held_against_the_measured_returns():
         critic_against_returns(without, critic)
 
 
-def test_a_td3_run_logs_its_critics_value_of_the_validation_starts(tmp_path):
+@pytest.mark.parametrize("symlog", [False, True], ids=["Q", "symlog-Q"])
+def test_a_td3_run_logs_its_critics_value_of_the_validation_starts(tmp_path, symlog):
     config = tiny("td3", tmp_path, validation=ValidationConfig(interval_episodes=8, episodes=4, critic_check=True))
+    config = replace(config, td3=replace(config.td3, critic_symlog=symlog))
     run_dir = train(config, show_progress=False)
     table = rows(run_dir)
     columns = ("val_critic_start_value", "val_discounted_return", "val_critic_over_return")
@@ -75,8 +79,12 @@ def test_a_td3_run_logs_its_critics_value_of_the_validation_starts(tmp_path):
     state = td3_state_from_arrays(state_arrays, obs_dim, act_dim, config.td3)
     starts, _ = env.reset(seed=list(range(VALIDATION_SEED, VALIDATION_SEED + 4)))
     starts = jnp.asarray(starts, jnp.float32)
-    estimate = float(np.mean(critic_apply(state.critics[0], starts, act(state.actor, starts))))
-    assert float(table[-1]["val_critic_start_value"]) == pytest.approx(estimate, rel=1e-5)
+    outputs = critic_apply(state.critics[0], starts, act(state.actor, starts))
+    estimate = float(np.mean(critic_apply(state.critics[0], starts, act(state.actor, starts), symlog)))
+    assert float(table[-1]["val_critic_start_value"]) == pytest.approx(estimate, rel=1e-5)  # in reward units
+    if symlog:
+        assert estimate == pytest.approx(float(np.mean(np.sign(outputs) * np.expm1(np.abs(outputs)))), rel=1e-5)
+        assert abs(estimate - float(np.mean(outputs))) > 1e-3  # not the network's own output
     env.close()
 
 

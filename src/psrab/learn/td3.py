@@ -159,7 +159,8 @@ class TD3Config:
     output mapped back by ``symexp``; the target is computed in reward units as without it, then mapped by symlog. A
     lever against a critic whose error has one absolute scale over values that span two orders of magnitude
     (pick-and-lift: ~2 far from the cube, ~500 at the target): in log units the error, and so the twins' pessimism
-    and the actor's climb on it, is relative to the value."""
+    and the actor's climb on it, is relative to the value. The conservative term (``conservative_weight``) then
+    compares the networks' outputs, in log units."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "hidden_sizes", hidden_layer_sizes(self.hidden_sizes, "td3.hidden_sizes"))
