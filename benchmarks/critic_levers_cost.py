@@ -1,6 +1,7 @@
-"""The update cost of TD3's critic levers against its twins: an ensemble of N critics (``td3.critics``) and the
-conservative term (``td3.conservative_weight``), at the pick-and-lift recipe's sizes (35 observations, 8 actions,
-64-64 networks, batch 256, layer-normalised critics, the reward bound), measured side by side in one run (issue 33).
+"""The update cost of TD3's critic levers against its twins: an ensemble of N critics (``td3.critics``), the
+conservative term (``td3.conservative_weight``) and critics in log units (``td3.critic_symlog``), at the pick-and-lift
+recipe's sizes (35 observations, 8 actions, 64-64 networks, batch 256, layer-normalised critics, the reward bound),
+measured side by side in one run (issue 33).
 
 Each round times ``--calls`` jitted calls of ``td3_update_steps`` with 10 updates each, per condition, interleaved
 round by round; each condition keeps its best round, so a load spike on this (shared) machine hits them alike and
@@ -34,6 +35,7 @@ RECIPE = TD3Config(
 """The weighted pick-and-lift spec's TD3 (``configs/pick_and_lift_carry_weighted.toml``)."""
 CONDITIONS = {
     "twins (the spec)": {},
+    "twins in log units (symlog)": {"critic_symlog": True},
     "twins + conservative term": {"conservative_weight": 0.1},
     "ensemble of 5": {"critics": 5},
     "ensemble of 10": {"critics": 10},
