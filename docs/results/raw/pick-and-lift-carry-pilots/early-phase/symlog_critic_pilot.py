@@ -12,24 +12,15 @@ Usage: ``python symlog_critic_pilot.py SPEC_RUN_DIR NAME STOP`` (writes experime
 import dataclasses
 import sys
 
-import jax.numpy as jnp
-
 import psrab.learn.td3 as td3
 import psrab.run.agents.td3 as agent
+from psrab.learn.td3 import symexp, symlog
 from psrab.run.config import read_run_config
 from psrab.run.train import train
 
 source, name, stop = sys.argv[1], sys.argv[2], int(sys.argv[3])
 config = read_run_config(source)
 log_value_apply, value_target, value_of_actor = td3.critic_apply, td3.td3_target, td3.actor_value
-
-
-def symlog(x: jnp.ndarray) -> jnp.ndarray:
-    return jnp.sign(x) * jnp.log1p(jnp.abs(x))
-
-
-def symexp(x: jnp.ndarray) -> jnp.ndarray:
-    return jnp.sign(x) * jnp.expm1(jnp.abs(x))
 
 
 def value_apply(params, obs, action):
